@@ -1,0 +1,326 @@
+//! `tactile`: the headless command line over `tactile_core`.
+//!
+//! Exit status: 0 on success, 2 on bad usage or bad input, with one line on stderr that names the
+//! file and the problem.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+use tactile_core::io;
+use tactile_core::preprocess::{self, CropBox, OutlierParams, PlaneParams};
+use tactile_core::texture::{self, Control, FeatureParams, Thresholds, UpAxis, export};
+
+#[derive(Parser)]
+#[command(
+    name = "tactile",
+    version,
+    about = "Pseudo-tactile texture extraction from point clouds (PCD, PLY)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Describe a cloud: format, points, fields, bounds, colour
+    Info {
+        /// PCD or PLY file
+        file: PathBuf,
+        /// Print one JSON object
+        #[arg(long)]
+        json: bool,
+    },
+    /// Compute normals and grey variance, and label texture points (paper §3.2)
+    Extract {
+        /// PCD or PLY file
+        file: PathBuf,
+        /// Neighbourhood radius in metres
+        #[arg(long, default_value_t = 0.05)]
+        radius: f64,
+        /// Threshold on |n · up| (0..1)
+        #[arg(long, default_value_t = 0.15)]
+        normal_threshold: f64,
+        /// Threshold on the grey variance (>= 0)
+        #[arg(long, default_value_t = 0.002)]
+        variance_threshold: f64,
+        /// KD-tree leaf size (8, 16, 32, 64, 128 or 256)
+        #[arg(long, default_value_t = 32)]
+        leaf_size: usize,
+        /// Vertical axis: x, y or z
+        #[arg(long, default_value = "y")]
+        up: UpAxis,
+        /// Write the labelled cloud as binary PLY
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print one JSON object
+        #[arg(long)]
+        json: bool,
+    },
+    /// Preprocess (paper §3.1.2): translate, pass-through crop, plane and outlier removal
+    Crop {
+        /// PCD or PLY file
+        file: PathBuf,
+        /// Move the minimum corner to the origin (done first)
+        #[arg(long)]
+        translate_to_origin: bool,
+        /// Minimum corner X,Y,Z (inclusive; "-inf" leaves an axis open)
+        #[arg(long, value_parser = parse_triple, allow_hyphen_values = true)]
+        min: Option<[f32; 3]>,
+        /// Maximum corner X,Y,Z (inclusive; "inf" leaves an axis open)
+        #[arg(long, value_parser = parse_triple, allow_hyphen_values = true)]
+        max: Option<[f32; 3]>,
+        /// Remove the N most dominant planes (table, wall) by RANSAC
+        #[arg(long, value_name = "N")]
+        remove_planes: Option<usize>,
+        /// Statistical outlier removal: K neighbours, STD ratio
+        #[arg(long, value_name = "K,STD", value_parser = parse_outliers)]
+        remove_outliers: Option<OutlierParams>,
+        /// Output file (.pcd or .ply)
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Write the embedded demo scene (a lidded cup on a table)
+    Demo {
+        /// Output file (.pcd or .ply)
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+fn parse_triple(s: &str) -> Result<[f32; 3], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("expected X,Y,Z, got '{s}'"));
+    }
+    let mut out = [0.0f32; 3];
+    for (o, p) in out.iter_mut().zip(&parts) {
+        let v: f32 = p.parse().map_err(|_| format!("'{p}' is not a number"))?;
+        if v.is_nan() {
+            return Err("NaN is not a bound".into());
+        }
+        *o = v;
+    }
+    Ok(out)
+}
+
+fn parse_outliers(s: &str) -> Result<OutlierParams, String> {
+    let (k, std) = s
+        .split_once(',')
+        .ok_or_else(|| format!("expected K,STD, got '{s}'"))?;
+    let k: usize = k
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{k}' is not a whole number"))?;
+    let std_ratio: f64 = std
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{std}' is not a number"))?;
+    Ok(OutlierParams { k, std_ratio })
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let chain: Vec<String> = e.chain().map(ToString::to_string).collect();
+            eprintln!("tactile: {}", chain.join(": "));
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn load(path: &Path) -> Result<(tactile_core::PointCloud, f64)> {
+    let t = Instant::now();
+    let cloud = io::load(path)?;
+    Ok((cloud, t.elapsed().as_secs_f64()))
+}
+
+fn print_json(value: &impl serde::Serialize) -> Result<()> {
+    println!(
+        "{}",
+        serde_json::to_string_pretty(value).context("encoding JSON")?
+    );
+    Ok(())
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Info { file, json } => {
+            let (cloud, _) = load(&file)?;
+            let info = cloud.info();
+            if json {
+                return print_json(&info);
+            }
+            println!("file:      {}", info.file);
+            println!("format:    {}", info.format);
+            println!("points:    {}", info.points);
+            println!("fields:    {}", info.fields.join(" "));
+            if !info.skipped_fields.is_empty() {
+                println!("skipped:   {}", info.skipped_fields.join(", "));
+            }
+            match info.bounds {
+                Some(b) => println!(
+                    "bounds:    min {:?} max {:?} (size {:?})",
+                    b.min,
+                    b.max,
+                    b.size()
+                ),
+                None => println!("bounds:    (empty cloud)"),
+            }
+            println!("non-finite dropped: {}", info.nonfinite_dropped);
+            println!("grey:      {:?}", info.grey_source);
+            if let Some(v) = info.viewpoint {
+                println!("viewpoint: {v:?}");
+            }
+            if let Some((w, h)) = info.organized {
+                println!("organized: {w} × {h}");
+            }
+            Ok(())
+        }
+        Command::Extract {
+            file,
+            radius,
+            normal_threshold,
+            variance_threshold,
+            leaf_size,
+            up,
+            out,
+            json,
+        } => {
+            let params = FeatureParams {
+                radius_m: radius,
+                leaf_size,
+                up,
+            };
+            let thresholds = Thresholds {
+                normal: normal_threshold,
+                variance: variance_threshold,
+            };
+            params.validate()?;
+            thresholds.validate()?;
+            let (cloud, load_s) = load(&file)?;
+            let features = texture::compute_features(&cloud, &params, Control::default())?;
+            let t = Instant::now();
+            let labels = texture::classify(&features, &thresholds)?;
+            let classify_s = t.elapsed().as_secs_f64();
+            if let Some(out) = &out {
+                if out
+                    .extension()
+                    .and_then(|e| e.to_str())
+                    .map(str::to_ascii_lowercase)
+                    .as_deref()
+                    != Some("ply")
+                {
+                    bail!(
+                        "{}: the labelled output is PLY; use a .ply name",
+                        out.display()
+                    );
+                }
+                let bytes = export::labelled_ply(&cloud, &features, &labels)
+                    .map_err(|p| tactile_core::Error::format(out, p))?;
+                io::atomic::write(out, &bytes)?;
+            }
+            let summary = export::Summary::new(&cloud, &features, &labels, load_s, classify_s);
+            if json {
+                return print_json(&summary);
+            }
+            println!(
+                "{}: {} points, {} texture points ({:.1} %), {} degenerate, {} non-finite dropped",
+                summary.file,
+                summary.points,
+                summary.texture_points,
+                100.0 * summary.texture_fraction,
+                summary.degenerate_points,
+                summary.nonfinite_dropped
+            );
+            println!(
+                "radius {} m, leaf size {}, up {}, thresholds |n_{}| >= {}, variance >= {}; mean {:.1} neighbours",
+                summary.radius_m,
+                summary.leaf_size,
+                summary.up,
+                summary.up,
+                summary.normal_threshold,
+                summary.variance_threshold,
+                summary.mean_neighbors
+            );
+            let s = summary.seconds;
+            println!(
+                "seconds: load {:.3}, tree {:.3}, features {:.3}, classify {:.4}",
+                s.load, s.tree, s.features, s.classify
+            );
+            if let Some(out) = out {
+                println!("wrote {}", out.display());
+            }
+            Ok(())
+        }
+        Command::Crop {
+            file,
+            translate_to_origin,
+            min,
+            max,
+            remove_planes,
+            remove_outliers,
+            out,
+        } => {
+            if io::CloudFormat::from_extension(&out).is_none() {
+                bail!("{}: output must end in .pcd or .ply", out.display());
+            }
+            let (mut cloud, _) = load(&file)?;
+            let mut reports = Vec::new();
+            if translate_to_origin {
+                let (c, r, _) = preprocess::translate_to_origin(&cloud);
+                cloud = c;
+                reports.push(r);
+            }
+            if min.is_some() || max.is_some() {
+                let bounds = CropBox {
+                    min: min.unwrap_or([f32::NEG_INFINITY; 3]),
+                    max: max.unwrap_or([f32::INFINITY; 3]),
+                };
+                let (c, r) = preprocess::crop(&cloud, &bounds)?;
+                cloud = c;
+                reports.push(r);
+            }
+            if let Some(n) = remove_planes {
+                let params = PlaneParams {
+                    max_planes: n,
+                    ..PlaneParams::default()
+                };
+                let (c, r, _) = preprocess::remove_planes(&cloud, &params)?;
+                cloud = c;
+                reports.push(r);
+            }
+            if let Some(params) = remove_outliers {
+                let (c, r) = preprocess::remove_statistical_outliers(&cloud, &params)?;
+                cloud = c;
+                reports.push(r);
+            }
+            io::save(&cloud, &out)?;
+            for r in &reports {
+                let detail = if r.detail.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", r.detail)
+                };
+                println!("{}: removed {} of {}{detail}", r.step, r.removed, r.before);
+            }
+            println!("wrote {} points to {}", cloud.len(), out.display());
+            Ok(())
+        }
+        Command::Demo { out } => {
+            let cloud = tactile_core::demo::demo_cloud();
+            io::save(&cloud, &out)?;
+            println!(
+                "wrote the demo scene ({} points) to {}",
+                cloud.len(),
+                out.display()
+            );
+            Ok(())
+        }
+    }
+}

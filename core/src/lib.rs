@@ -1,0 +1,19 @@
+//! Headless core of the Pseudo-Tactile Workbench.
+//!
+//! Everything that computes lives here, with no GUI or GPU dependency: point clouds and their
+//! file formats ([`io`]), preprocessing ([`preprocess`]), the paper's texture extraction
+//! ([`texture`]) and the embedded demo scene ([`demo`]). The `tactile` CLI and the workbench app
+//! are thin layers over this crate.
+//!
+//! Frames and axes: clouds are in the paper's world frame, metres, with **Y vertical** unless an
+//! [`texture::UpAxis`] says otherwise.
+
+pub mod cloud;
+pub mod demo;
+pub mod error;
+pub mod io;
+pub mod preprocess;
+pub mod texture;
+
+pub use cloud::{Aabb, CloudOrigin, GreySource, PointCloud, ScalarField};
+pub use error::{Error, FormatProblem, ParamError};

@@ -1,0 +1,126 @@
+//! Eigen-decomposition of symmetric 3×3 matrices (cyclic Jacobi, f64).
+//!
+//! Jacobi rotations are slower than the closed-form cubic but accurate to a few ulps in both
+//! eigenvalues and eigenvectors even for nearly repeated eigenvalues, which is what a normal
+//! estimate on a flat patch needs.
+
+/// A symmetric 3×3 matrix given by its upper triangle: `[xx, xy, xz, yy, yz, zz]`.
+pub type Sym3 = [f64; 6];
+
+/// Eigenvalues in ascending order with their unit eigenvectors (`vectors[k]` belongs to
+/// `values[k]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Eigen3 {
+    /// Eigenvalues, ascending.
+    pub values: [f64; 3],
+    /// Unit eigenvectors, one per eigenvalue.
+    pub vectors: [[f64; 3]; 3],
+}
+
+/// Decomposes a symmetric matrix. Non-finite input gives non-finite output, never a panic.
+pub fn sym3_eigen(m: &Sym3) -> Eigen3 {
+    let mut a = [[m[0], m[1], m[2]], [m[1], m[3], m[4]], [m[2], m[4], m[5]]];
+    let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    for _sweep in 0..32 {
+        let off = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
+        let diag = a[0][0] * a[0][0] + a[1][1] * a[1][1] + a[2][2] * a[2][2];
+        if off <= 1e-36 * diag || off == 0.0 || !off.is_finite() {
+            break;
+        }
+        for (p, q) in [(0usize, 1usize), (0, 2), (1, 2)] {
+            let apq = a[p][q];
+            if apq == 0.0 {
+                continue;
+            }
+            let theta = (a[q][q] - a[p][p]) / (2.0 * apq);
+            let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+            let t = if theta == 0.0 { 1.0 } else { t };
+            let c = 1.0 / (t * t + 1.0).sqrt();
+            let s = t * c;
+            // A' = Jᵀ A J with the rotation in the (p, q) plane.
+            for k in 0..3 {
+                let akp = a[k][p];
+                let akq = a[k][q];
+                a[k][p] = c * akp - s * akq;
+                a[k][q] = s * akp + c * akq;
+            }
+            for k in 0..3 {
+                let apk = a[p][k];
+                let aqk = a[q][k];
+                a[p][k] = c * apk - s * aqk;
+                a[q][k] = s * apk + c * aqk;
+            }
+            for row in &mut v {
+                let vp = row[p];
+                let vq = row[q];
+                row[p] = c * vp - s * vq;
+                row[q] = s * vp + c * vq;
+            }
+        }
+    }
+    let mut order = [0usize, 1, 2];
+    let d = [a[0][0], a[1][1], a[2][2]];
+    order.sort_by(|&i, &j| d[i].total_cmp(&d[j]));
+    let column = |k: usize| {
+        let c = [v[0][k], v[1][k], v[2][k]];
+        let n = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+        [c[0] / n, c[1] / n, c[2] / n]
+    };
+    Eigen3 {
+        values: [d[order[0]], d[order[1]], d[order[2]]],
+        vectors: [column(order[0]), column(order[1]), column(order[2])],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn apply(m: &Sym3, x: [f64; 3]) -> [f64; 3] {
+        [
+            m[0] * x[0] + m[1] * x[1] + m[2] * x[2],
+            m[1] * x[0] + m[3] * x[1] + m[4] * x[2],
+            m[2] * x[0] + m[4] * x[1] + m[5] * x[2],
+        ]
+    }
+
+    #[test]
+    fn diagonal_and_repeated() {
+        let e = sym3_eigen(&[3.0, 0.0, 0.0, 1.0, 0.0, 2.0]);
+        assert_eq!(e.values, [1.0, 2.0, 3.0]);
+        assert_eq!(e.vectors[0], [0.0, 1.0, 0.0]);
+        let z = sym3_eigen(&[0.0; 6]);
+        assert_eq!(z.values, [0.0; 3]);
+    }
+
+    #[test]
+    fn plane_normal() {
+        // Points spread in x and z: the normal is y.
+        let e = sym3_eigen(&[1.0, 0.0, 0.2, 1e-9, 0.0, 0.5]);
+        assert!((e.vectors[0][1].abs() - 1.0).abs() < 1e-12);
+    }
+
+    proptest! {
+        #[test]
+        fn residuals_are_tiny(m in proptest::array::uniform6(-1.0f64..1.0)) {
+            let e = sym3_eigen(&m);
+            let scale = m.iter().fold(0.0f64, |a, b| a.max(b.abs())).max(1e-300);
+            for k in 0..3 {
+                let ax = apply(&m, e.vectors[k]);
+                for i in 0..3 {
+                    prop_assert!((ax[i] - e.values[k] * e.vectors[k][i]).abs() <= 1e-12 * scale);
+                }
+            }
+            prop_assert!(e.values[0] <= e.values[1] && e.values[1] <= e.values[2]);
+            // Orthonormal.
+            for i in 0..3 {
+                for j in 0..3 {
+                    let d: f64 = (0..3).map(|k| e.vectors[i][k] * e.vectors[j][k]).sum();
+                    let want = if i == j { 1.0 } else { 0.0 };
+                    prop_assert!((d - want).abs() < 1e-12);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,223 @@
+//! Writing extraction results: the labelled PLY and the JSON-ready summary.
+
+use super::{Classification, Features, Thresholds};
+use crate::cloud::PointCloud;
+use crate::error::FormatProblem;
+use crate::io::Encoding;
+use crate::io::ply::{Column, ColumnData, columns_to_bytes};
+
+/// The labelled cloud as binary little-endian PLY, vertices in input order, with properties
+/// `float x y z; uchar red green blue; float nx ny nz; float abs_ny; float variance;
+/// uint neighbors; uchar degenerate; uchar texture`. Clouds without colour write their grey.
+pub fn labelled_ply(
+    cloud: &PointCloud,
+    features: &Features,
+    labels: &Classification,
+) -> Result<Vec<u8>, FormatProblem> {
+    if features.len() != cloud.len() || labels.texture.len() != cloud.len() {
+        return Err(FormatProblem::Data {
+            line: None,
+            message: format!(
+                "{} features and {} labels for {} points",
+                features.len(),
+                labels.texture.len(),
+                cloud.len()
+            ),
+        });
+    }
+    let pos = cloud.positions();
+    let grey = cloud.grey();
+    let rgb = cloud.rgb();
+    let colour = |i: usize, c: usize| match rgb {
+        Some(rgb) => rgb[i][c],
+        None => (grey[i] * 255.0).round() as u8,
+    };
+    let (x, y, z) = (
+        |i: usize| pos[i][0],
+        |i: usize| pos[i][1],
+        |i: usize| pos[i][2],
+    );
+    let (r, g, b) = (
+        |i: usize| colour(i, 0),
+        |i: usize| colour(i, 1),
+        |i: usize| colour(i, 2),
+    );
+    let nrm = &features.normals;
+    let (nx, ny, nz) = (
+        |i: usize| nrm[i][0],
+        |i: usize| nrm[i][1],
+        |i: usize| nrm[i][2],
+    );
+    let abs_ny = |i: usize| features.abs_ny[i];
+    let variance = |i: usize| features.variance[i];
+    let neighbours = |i: usize| features.neighbours[i];
+    let degenerate = |i: usize| u8::from(features.degenerate[i]);
+    let texture = |i: usize| u8::from(labels.texture[i]);
+    let columns = [
+        Column {
+            name: "x",
+            data: ColumnData::F32(&x),
+        },
+        Column {
+            name: "y",
+            data: ColumnData::F32(&y),
+        },
+        Column {
+            name: "z",
+            data: ColumnData::F32(&z),
+        },
+        Column {
+            name: "red",
+            data: ColumnData::U8(&r),
+        },
+        Column {
+            name: "green",
+            data: ColumnData::U8(&g),
+        },
+        Column {
+            name: "blue",
+            data: ColumnData::U8(&b),
+        },
+        Column {
+            name: "nx",
+            data: ColumnData::F32(&nx),
+        },
+        Column {
+            name: "ny",
+            data: ColumnData::F32(&ny),
+        },
+        Column {
+            name: "nz",
+            data: ColumnData::F32(&nz),
+        },
+        Column {
+            name: "abs_ny",
+            data: ColumnData::F32(&abs_ny),
+        },
+        Column {
+            name: "variance",
+            data: ColumnData::F32(&variance),
+        },
+        Column {
+            name: "neighbors",
+            data: ColumnData::U32(&neighbours),
+        },
+        Column {
+            name: "degenerate",
+            data: ColumnData::U8(&degenerate),
+        },
+        Column {
+            name: "texture",
+            data: ColumnData::U8(&texture),
+        },
+    ];
+    let p = &features.params;
+    let t: &Thresholds = &labels.thresholds;
+    let comments = vec![
+        "tactile-core texture extraction".to_string(),
+        format!(
+            "radius_m {} leaf_size {} up {} normal_threshold {} variance_threshold {}",
+            p.radius_m,
+            p.leaf_size,
+            p.up.name(),
+            t.normal,
+            t.variance
+        ),
+    ];
+    columns_to_bytes(
+        cloud.len(),
+        &columns,
+        Encoding::BinaryLittleEndian,
+        &comments,
+    )
+}
+
+/// Counts and parameters of one extraction, as `tactile extract --json` prints them.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Summary {
+    /// Source file, or "demo scene".
+    pub file: String,
+    /// Points processed (after non-finite removal).
+    pub points: usize,
+    /// Texture points.
+    pub texture_points: usize,
+    /// texture_points / points.
+    pub texture_fraction: f64,
+    /// Points whose normal is undefined.
+    pub degenerate_points: usize,
+    /// Points dropped on load for non-finite coordinates.
+    pub nonfinite_dropped: usize,
+    /// Neighbourhood radius, metres.
+    pub radius_m: f64,
+    /// abs_ny threshold.
+    pub normal_threshold: f64,
+    /// Variance threshold.
+    pub variance_threshold: f64,
+    /// KD-tree leaf size.
+    pub leaf_size: usize,
+    /// Up axis.
+    pub up: &'static str,
+    /// Mean neighbour count.
+    pub mean_neighbors: f64,
+    /// Timings.
+    pub seconds: Seconds,
+}
+
+/// Wall-clock seconds of each stage.
+#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+pub struct Seconds {
+    /// Reading the file.
+    pub load: f64,
+    /// Building the KD tree.
+    pub tree: f64,
+    /// Computing features.
+    pub features: f64,
+    /// Classifying.
+    pub classify: f64,
+}
+
+impl Summary {
+    /// Summarises one extraction.
+    pub fn new(
+        cloud: &PointCloud,
+        features: &Features,
+        labels: &Classification,
+        load_s: f64,
+        classify_s: f64,
+    ) -> Self {
+        let n = features.len();
+        let mean_neighbors = if n == 0 {
+            0.0
+        } else {
+            features
+                .neighbours
+                .iter()
+                .map(|&c| f64::from(c))
+                .sum::<f64>()
+                / n as f64
+        };
+        Summary {
+            file: cloud.origin().path.as_ref().map_or_else(
+                || cloud.origin().format.clone(),
+                |p| p.display().to_string(),
+            ),
+            points: cloud.len(),
+            texture_points: labels.texture_count,
+            texture_fraction: labels.texture_fraction(),
+            degenerate_points: labels.degenerate_count,
+            nonfinite_dropped: cloud.nonfinite_dropped(),
+            radius_m: features.params.radius_m,
+            normal_threshold: labels.thresholds.normal,
+            variance_threshold: labels.thresholds.variance,
+            leaf_size: features.params.leaf_size,
+            up: features.params.up.name(),
+            mean_neighbors,
+            seconds: Seconds {
+                load: load_s,
+                tree: features.tree_s,
+                features: features.features_s,
+                classify: classify_s,
+            },
+        }
+    }
+}
