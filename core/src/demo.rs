@@ -138,7 +138,7 @@ impl DemoScene {
     pub fn surface_at(&self, p: [f32; 3]) -> Surface {
         let (x, y, z) = (f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
         let rho = (x * x + z * z).sqrt();
-        if y < 0.02 && rho > self.cup_radius_m - 0.01 {
+        if y < 0.02 && rho > self.cup_radius_m + 0.006 {
             Surface::Table
         } else if y >= self.cup_height_m - 0.003 && rho <= self.cup_radius_m - 0.002 {
             if rho >= self.band_inner_m && rho <= self.band_outer_m {

@@ -35,6 +35,7 @@ enum Command {
         json: bool,
     },
     /// Compute normals and grey variance, and label texture points (paper §3.2)
+    #[command(allow_negative_numbers = true)]
     Extract {
         /// PCD or PLY file
         file: PathBuf,
@@ -76,9 +77,15 @@ enum Command {
         /// Remove the N most dominant planes (table, wall) by RANSAC
         #[arg(long, value_name = "N")]
         remove_planes: Option<usize>,
+        /// Inlier distance of plane removal, metres (RealSense depth noise grows with range)
+        #[arg(long, value_name = "M", default_value_t = PlaneParams::default().distance_m)]
+        plane_distance: f64,
         /// Statistical outlier removal: K neighbours, STD ratio
         #[arg(long, value_name = "K,STD", value_parser = parse_outliers)]
         remove_outliers: Option<OutlierParams>,
+        /// Keep only the largest Euclidean cluster, points closer than TOL metres joined (done last)
+        #[arg(long, value_name = "TOL")]
+        keep_largest_cluster: Option<f64>,
         /// Output file (.pcd or .ply)
         #[arg(long)]
         out: PathBuf,
@@ -264,7 +271,9 @@ fn run(cli: Cli) -> Result<()> {
             min,
             max,
             remove_planes,
+            plane_distance,
             remove_outliers,
+            keep_largest_cluster,
             out,
         } => {
             if io::CloudFormat::from_extension(&out).is_none() {
@@ -289,6 +298,7 @@ fn run(cli: Cli) -> Result<()> {
             if let Some(n) = remove_planes {
                 let params = PlaneParams {
                     max_planes: n,
+                    distance_m: plane_distance,
                     ..PlaneParams::default()
                 };
                 let (c, r, _) = preprocess::remove_planes(&cloud, &params)?;
@@ -297,6 +307,11 @@ fn run(cli: Cli) -> Result<()> {
             }
             if let Some(params) = remove_outliers {
                 let (c, r) = preprocess::remove_statistical_outliers(&cloud, &params)?;
+                cloud = c;
+                reports.push(r);
+            }
+            if let Some(tol) = keep_largest_cluster {
+                let (c, r) = preprocess::keep_largest_cluster(&cloud, tol)?;
                 cloud = c;
                 reports.push(r);
             }

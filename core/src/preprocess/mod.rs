@@ -1,9 +1,11 @@
 //! Preprocessing (paper §3.1.2): pure functions from a cloud to a new cloud and a report.
 
+mod clusters;
 mod crop;
 mod outliers;
 mod plane;
 
+pub use clusters::{euclidean_clusters, keep_largest_cluster};
 pub use crop::{CropBox, crop, remove_nonfinite, translate_to_origin};
 pub use outliers::{OutlierParams, remove_statistical_outliers};
 pub use plane::{PlaneParams, RemovedPlane, remove_planes};
@@ -20,3 +22,6 @@ pub struct Report {
     /// Extra detail (offset applied, planes found, …).
     pub detail: String,
 }
+
+#[cfg(test)]
+mod tests;

@@ -28,7 +28,7 @@ impl Default for PlaneParams {
     fn default() -> Self {
         PlaneParams {
             max_planes: 2,
-            distance_m: 0.005,
+            distance_m: 0.02,
             iterations: 500,
             min_inliers: 1000,
             seed: 1,
