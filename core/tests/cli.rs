@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! End-to-end tests of the `tactile` binary: outputs, JSON, exit codes and error lines.
 
 use std::path::{Path, PathBuf};

@@ -1,4 +1,7 @@
 //! Shared helpers for the workspace's end-to-end tests (`tests/tests/*.rs`).
+//!
+//! Test support code: it panics with a clear message on malformed reference files.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::path::PathBuf;
 

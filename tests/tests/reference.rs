@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! Agreement with the independent float64 reference implementation in `../shared/data/reference`.
 //!
 //! On points that are neither degenerate (in either implementation) nor `radius_tie` with a

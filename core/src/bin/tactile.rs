@@ -20,8 +20,9 @@ use tactile_core::texture::{self, Control, FeatureParams, Thresholds, UpAxis, ex
     about = "Pseudo-tactile texture extraction from point clouds (PCD, PLY)"
 )]
 struct Cli {
+    /// Without a command: extract texture from the embedded demo scene and print the summary
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand)]
@@ -155,8 +156,43 @@ fn print_json(value: &impl serde::Serialize) -> Result<()> {
     Ok(())
 }
 
+/// No command: the demo scene with the paper's defaults, so a fresh checkout shows something.
+fn run_demo_summary() -> Result<()> {
+    let t = Instant::now();
+    let cloud = tactile_core::demo::demo_cloud();
+    let load_s = t.elapsed().as_secs_f64();
+    let features =
+        texture::compute_features(&cloud, &FeatureParams::default(), Control::default())?;
+    let t = Instant::now();
+    let labels = texture::classify(&features, &Thresholds::default())?;
+    let summary = export::Summary::new(
+        &cloud,
+        &features,
+        &labels,
+        load_s,
+        t.elapsed().as_secs_f64(),
+    );
+    println!(
+        "demo scene (a lidded cup on a table): {} points, {} texture points ({:.1} %) on the lid's ridge band, {} degenerate",
+        summary.points,
+        summary.texture_points,
+        100.0 * summary.texture_fraction,
+        summary.degenerate_points
+    );
+    println!(
+        "parameters: radius 0.05 m, leaf size 32, |n_y| >= 0.15, variance >= 0.002 (the paper's)"
+    );
+    println!(
+        "try: tactile demo --out demo.ply && tactile extract demo.ply --out labelled.ply; tactile --help"
+    );
+    Ok(())
+}
+
 fn run(cli: Cli) -> Result<()> {
-    match cli.command {
+    let Some(command) = cli.command else {
+        return run_demo_summary();
+    };
+    match command {
         Command::Info { file, json } => {
             let (cloud, _) = load(&file)?;
             let info = cloud.info();

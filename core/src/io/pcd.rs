@@ -430,7 +430,7 @@ pub fn parse(bytes: &[u8], path: Option<&Path>) -> Result<PointCloud, FormatProb
         }
         Encoding::BinaryLittleEndian => {
             let need = (stride as u64).checked_mul(n_declared);
-            let have_points = if stride == 0 { 0 } else { body.len() / stride } as u64;
+            let have_points = body.len().checked_div(stride).unwrap_or(0) as u64;
             match need {
                 Some(need) if need <= body.len() as u64 => {}
                 _ => {

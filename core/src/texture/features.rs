@@ -89,7 +89,9 @@ impl Control<'_> {
 /// The degeneracy rule on ascending eigenvalues (see the module header).
 pub fn degenerate_by_eigenvalues(values: [f64; 3]) -> bool {
     let [l0, l1, l2] = values;
-    !(l2 > 0.0) || !(l1 - l0 >= 1e-3 * l2)
+    // Written so that NaN eigenvalues count as degenerate too.
+    let defined = l2 > 0.0 && l1 - l0 >= 1e-3 * l2;
+    !defined
 }
 
 #[derive(Default)]
