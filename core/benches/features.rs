@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use tactile_core::cloud::{CloudOrigin, CloudParts, GreySource, PointCloud};
+use tactile_core::cloud::{CloudOrigin, PointCloud};
 use tactile_core::texture::{
     Control, FeatureParams, Thresholds, UpAxis, classify, compute_features,
 };
@@ -23,22 +23,11 @@ fn synthetic_million() -> PointCloud {
             rgb.push([g, g, g]);
         }
     }
-    let grey = rgb
-        .iter()
-        .map(|c: &[u8; 3]| f32::from(c[0]) / 255.0)
-        .collect();
-    let parts = CloudParts {
-        positions,
-        grey,
-        rgb: Some(rgb),
-        grey_source: GreySource::Grey,
-        origin: CloudOrigin {
-            format: "synthetic".into(),
-            ..CloudOrigin::default()
-        },
-        ..CloudParts::default()
+    let origin = CloudOrigin {
+        format: "synthetic".into(),
+        ..CloudOrigin::default()
     };
-    PointCloud::from_parts(parts).expect("valid synthetic cloud")
+    PointCloud::from_rgb(positions, rgb, origin).expect("valid synthetic cloud")
 }
 
 fn bench(c: &mut Criterion) {

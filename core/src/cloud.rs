@@ -42,6 +42,21 @@ pub fn grey_of_rgb(rgb: [u8; 3]) -> f64 {
     }
 }
 
+/// Grey values of colours and whether they are all grey ([`GreySource::Grey`]) or not
+/// ([`GreySource::Luminance`]).
+pub fn grey_of_colours(rgb: &[[u8; 3]]) -> (Vec<f32>, GreySource) {
+    let all_grey = rgb.iter().all(|c| c[0] == c[1] && c[1] == c[2]);
+    let grey = rgb.iter().map(|&c| grey_of_rgb(c) as f32).collect();
+    (
+        grey,
+        if all_grey {
+            GreySource::Grey
+        } else {
+            GreySource::Luminance
+        },
+    )
+}
+
 /// An extra per-point scalar (a PCD field or PLY vertex property we do not interpret).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScalarField {
@@ -196,6 +211,23 @@ impl PointCloud {
         }
     }
 
+    /// A cloud of coloured points; grey values follow from the colours.
+    pub fn from_rgb(
+        positions: Vec<[f32; 3]>,
+        rgb: Vec<[u8; 3]>,
+        origin: CloudOrigin,
+    ) -> Result<Self, InvariantError> {
+        let (grey, grey_source) = grey_of_colours(&rgb);
+        Self::from_parts(CloudParts {
+            positions,
+            grey,
+            rgb: Some(rgb),
+            grey_source,
+            origin,
+            ..CloudParts::default()
+        })
+    }
+
     /// A cloud of positions only (grey 0.5, no colour).
     pub fn from_positions(
         positions: Vec<[f32; 3]>,
@@ -282,6 +314,19 @@ impl PointCloud {
     /// Bounding box, `None` for an empty cloud.
     pub fn bounds(&self) -> Option<Aabb> {
         Aabb::of_points(&self.parts.positions)
+    }
+
+    /// A warning when the coordinates look like they are not in metres (a cloud more than 50 m
+    /// across is almost certainly in millimetres), `None` otherwise.
+    pub fn units_warning(&self) -> Option<String> {
+        let b = self.bounds()?;
+        let extent = b.size().iter().fold(0.0f32, |m, &s| m.max(s));
+        (extent > 50.0).then(|| {
+            format!(
+                "{}: the cloud spans {extent:.1} units; tactile expects metres (millimetres would need scaling by 0.001)",
+                self.display_name()
+            )
+        })
     }
 
     /// The sub-cloud of the points whose `keep` flag is true, in their original order.

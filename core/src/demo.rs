@@ -10,7 +10,7 @@
 //! about 0.3 × 0.6: that way the paper's radius (0.05) means the same thing on the demo as on
 //! the real clouds.
 
-use crate::cloud::{CloudOrigin, CloudParts, GreySource, PointCloud};
+use crate::cloud::{CloudOrigin, PointCloud};
 
 /// Geometry and camera of the demo scene. `Default` is the scene the app opens with.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -243,25 +243,14 @@ impl DemoScene {
                 rgb.push([g8, g8, g8]);
             }
         }
-        let grey = rgb
-            .iter()
-            .map(|c: &[u8; 3]| f32::from(c[0]) / 255.0)
-            .collect();
-        let parts = CloudParts {
-            positions,
-            grey,
-            rgb: Some(rgb),
-            scalars: Vec::new(),
-            grey_source: GreySource::Grey,
-            origin: CloudOrigin {
-                format: "demo scene".into(),
-                ..CloudOrigin::default()
-            },
-            nonfinite_dropped: 0,
+        let origin = CloudOrigin {
+            format: "demo scene".into(),
+            ..CloudOrigin::default()
         };
         // Every generated value is finite and in range, so the invariants hold; degrade to an
         // empty cloud rather than panic should that ever change.
-        PointCloud::from_parts(parts).unwrap_or_else(|_| PointCloud::empty(CloudOrigin::default()))
+        PointCloud::from_rgb(positions, rgb, origin)
+            .unwrap_or_else(|_| PointCloud::empty(CloudOrigin::default()))
     }
 }
 
@@ -295,7 +284,7 @@ mod tests {
                 "depth {d}"
             );
         }
-        assert_eq!(a.grey_source(), GreySource::Grey);
+        assert_eq!(a.grey_source(), crate::cloud::GreySource::Grey);
     }
 
     #[test]

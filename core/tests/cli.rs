@@ -269,3 +269,37 @@ fn crop_translate_and_remove_background_of_the_raw_scene() {
         .contains("min <= max")
     );
 }
+
+#[test]
+fn empty_cloud_and_millimetre_units_are_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let empty = dir.path().join("zero.pcd");
+    std::fs::write(
+        &empty,
+        "FIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F F\nWIDTH 0\nPOINTS 0\nDATA binary\n",
+    )
+    .unwrap();
+    assert!(ok(&["info", s(&empty)]).contains("points:    0"));
+    let err = fails(&["extract", s(&empty)]);
+    assert!(
+        err.contains(s(&empty)) && err.contains("no points"),
+        "{err}"
+    );
+
+    let mm = dir.path().join("mm.pcd");
+    let mut text =
+        String::from("FIELDS x y z intensity\nSIZE 4 4 4 4\nTYPE F F F F\nWIDTH 100\nDATA ascii\n");
+    for k in 0..100 {
+        text.push_str(&format!(
+            "{} 0 {} {}\n",
+            (k % 10) * 30,
+            (k / 10) * 30,
+            k % 7
+        ));
+    }
+    std::fs::write(&mm, text).unwrap();
+    let out = tactile(&["extract", s(&mm), "--json"]);
+    assert!(out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("expects metres"), "{err}");
+}

@@ -246,24 +246,23 @@ fn run(cli: Cli) -> Result<()> {
             };
             params.validate()?;
             thresholds.validate()?;
+            if let Some(out) = &out
+                && io::CloudFormat::from_extension(out) != Some(io::CloudFormat::Ply)
+            {
+                bail!(
+                    "{}: the labelled output is PLY; use a .ply name",
+                    out.display()
+                );
+            }
             let (cloud, load_s) = load(&file)?;
+            if let Some(w) = cloud.units_warning() {
+                eprintln!("tactile: warning: {w}");
+            }
             let features = texture::compute_features(&cloud, &params, Control::default())?;
             let t = Instant::now();
             let labels = texture::classify(&features, &thresholds)?;
             let classify_s = t.elapsed().as_secs_f64();
             if let Some(out) = &out {
-                if out
-                    .extension()
-                    .and_then(|e| e.to_str())
-                    .map(str::to_ascii_lowercase)
-                    .as_deref()
-                    != Some("ply")
-                {
-                    bail!(
-                        "{}: the labelled output is PLY; use a .ply name",
-                        out.display()
-                    );
-                }
                 let bytes = export::labelled_ply(&cloud, &features, &labels)
                     .map_err(|p| tactile_core::Error::format(out, p))?;
                 io::atomic::write(out, &bytes)?;

@@ -12,7 +12,7 @@
 use std::path::Path;
 
 use super::{Encoding, lzf};
-use crate::cloud::{CloudOrigin, CloudParts, GreySource, PointCloud, ScalarField, grey_of_rgb};
+use crate::cloud::{CloudOrigin, CloudParts, GreySource, PointCloud, ScalarField, grey_of_colours};
 use crate::error::{Error, FormatProblem};
 
 /// Longest header we accept before the `DATA` line.
@@ -622,16 +622,7 @@ fn decode_points(
     }
 
     let (grey, grey_source) = if let Some(rgb) = &rgb {
-        let all_grey = rgb.iter().all(|c| c[0] == c[1] && c[1] == c[2]);
-        let grey = rgb.iter().map(|&c| grey_of_rgb(c) as f32).collect();
-        (
-            grey,
-            if all_grey {
-                GreySource::Grey
-            } else {
-                GreySource::Luminance
-            },
-        )
+        grey_of_colours(rgb)
     } else if let Some(f) = intensity {
         let pos = scalar_idx.iter().position(|&k| k == f).unwrap_or(0);
         let values = &scalars[pos].values;

@@ -19,7 +19,7 @@ use ply_rs_bw::ply::{
 use ply_rs_bw::writer::Writer;
 
 use super::Encoding;
-use crate::cloud::{CloudOrigin, CloudParts, GreySource, PointCloud, ScalarField, grey_of_rgb};
+use crate::cloud::{CloudOrigin, CloudParts, GreySource, PointCloud, ScalarField, grey_of_colours};
 use crate::error::FormatProblem;
 
 const INLINE: usize = 32;
@@ -129,7 +129,7 @@ pub fn parse(bytes: &[u8], path: Option<&Path>) -> Result<PointCloud, FormatProb
         // Elements before the vertices (rare) must be read past.
         for i in 0..def.count {
             read_element(&parser, &mut reader, &header, def, &mut line)
-                .map_err(|e| element_error(e, def, i, line))?;
+                .map_err(|e| element_error(e, def, i, text_line(&header, line)))?;
         }
     }
 
@@ -218,7 +218,7 @@ pub fn parse(bytes: &[u8], path: Option<&Path>) -> Result<PointCloud, FormatProb
     let mut dropped = 0usize;
     for i in 0..vertex_def.count {
         let e = read_element(&parser, &mut reader, &header, vertex_def, &mut line)
-            .map_err(|e| element_error(e, vertex_def, i, line))?;
+            .map_err(|e| element_error(e, vertex_def, i, text_line(&header, line)))?;
         let p = [
             e.get(xyz[0]) as f32,
             e.get(xyz[1]) as f32,
@@ -257,15 +257,7 @@ pub fn parse(bytes: &[u8], path: Option<&Path>) -> Result<PointCloud, FormatProb
     }
 
     let (grey, grey_source) = if let Some(rgb) = &rgb {
-        let all_grey = rgb.iter().all(|c| c[0] == c[1] && c[1] == c[2]);
-        (
-            rgb.iter().map(|&c| grey_of_rgb(c) as f32).collect(),
-            if all_grey {
-                GreySource::Grey
-            } else {
-                GreySource::Luminance
-            },
-        )
+        grey_of_colours(rgb)
     } else if let Some(s) = scalars.iter().find(|s| s.name == "intensity") {
         (
             super::normalise_intensity(&s.values, None)?,
@@ -337,6 +329,11 @@ fn read_element(
     }
 }
 
+/// Line numbers mean something only in ASCII files.
+fn text_line(header: &Header, line: usize) -> Option<usize> {
+    matches!(header.encoding, ply::Encoding::Ascii).then_some(line)
+}
+
 fn parse_ascii_element(line: &str, def: &ElementDef) -> Result<RawElement, String> {
     let mut e = RawElement::new();
     let mut tokens = line.split_whitespace();
@@ -384,7 +381,12 @@ fn one_line(message: &str) -> String {
     message.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
-fn element_error(e: std::io::Error, def: &ElementDef, index: usize, line: usize) -> FormatProblem {
+fn element_error(
+    e: std::io::Error,
+    def: &ElementDef,
+    index: usize,
+    line: Option<usize>,
+) -> FormatProblem {
     if e.kind() == std::io::ErrorKind::UnexpectedEof {
         let unit = if def.name == "vertex" {
             "vertices"
@@ -398,7 +400,7 @@ fn element_error(e: std::io::Error, def: &ElementDef, index: usize, line: usize)
         }
     } else {
         FormatProblem::Data {
-            line: Some(line),
+            line,
             message: one_line(&format!("{} {index}: {e}", def.name)),
         }
     }

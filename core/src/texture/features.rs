@@ -111,6 +111,18 @@ pub fn compute_features(
 ) -> Result<Features, Error> {
     params.validate()?;
     let n = cloud.len();
+    if n == 0 {
+        let dropped = cloud.nonfinite_dropped();
+        let why = if dropped > 0 {
+            format!(" (all {dropped} had non-finite coordinates)")
+        } else {
+            String::new()
+        };
+        return Err(Error::Cloud {
+            cloud: cloud.display_name(),
+            message: format!("the cloud has no points{why}"),
+        });
+    }
     let t0 = Instant::now();
     let index = Neighbourhoods::build(cloud.positions(), params.leaf_size)?;
     let tree_s = t0.elapsed().as_secs_f64();
@@ -528,9 +540,9 @@ mod tests {
     }
 
     #[test]
-    fn empty_cloud() {
+    fn empty_cloud_is_an_error() {
         let c = PointCloud::empty(CloudOrigin::default());
-        let f = compute_features(&c, &FeatureParams::default(), Control::default()).unwrap();
-        assert!(f.is_empty());
+        let e = compute_features(&c, &FeatureParams::default(), Control::default()).unwrap_err();
+        assert_eq!(e.to_string(), "in-memory cloud: the cloud has no points");
     }
 }
