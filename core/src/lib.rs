@@ -7,6 +7,16 @@
 //!
 //! Frames and axes: clouds are in the paper's world frame, metres, with **Y vertical** unless an
 //! [`texture::UpAxis`] says otherwise.
+//!
+//! ```
+//! use tactile_core::texture::{Control, FeatureParams, Thresholds, classify, compute_features};
+//!
+//! let cloud = tactile_core::demo::demo_cloud(); // or tactile_core::io::load(path)?
+//! let features = compute_features(&cloud, &FeatureParams::default(), Control::default())?;
+//! let labels = classify(&features, &Thresholds::default())?; // O(N): re-run per threshold change
+//! assert!(labels.texture_count > 0);
+//! # Ok::<(), tactile_core::Error>(())
+//! ```
 
 pub mod cloud;
 pub mod demo;
