@@ -488,13 +488,12 @@ pub fn parse(bytes: &[u8], path: Option<&Path>) -> Result<PointCloud, FormatProb
             }
             (std::borrow::Cow::Owned(out), Layout::FieldMajor { starts })
         }
-        Encoding::BinaryBigEndian => unreachable_encoding()?,
+        // parse_header never yields it; PCD has no big-endian data.
+        Encoding::BinaryBigEndian => {
+            return Err(FormatProblem::Unsupported("big-endian PCD".into()));
+        }
     };
     decode_points(&header, &data, &layout, path)
-}
-
-fn unreachable_encoding() -> Result<(std::borrow::Cow<'static, [u8]>, Layout), FormatProblem> {
-    Err(FormatProblem::Unsupported("big-endian PCD".into()))
 }
 
 fn field_offsets(fields: &[Field]) -> Vec<usize> {
