@@ -36,6 +36,14 @@ pub enum Error {
         /// Why processing is impossible.
         message: String,
     },
+    /// A robot model (URDF) or a grasp recording is malformed or inconsistent.
+    #[error("{source_name}: {message}")]
+    Model {
+        /// The file concerned (or a description of where the text came from).
+        source_name: String,
+        /// What is wrong, with the element, row or column where it applies.
+        message: String,
+    },
     /// The operation was cancelled by its caller.
     #[error("cancelled")]
     Cancelled,

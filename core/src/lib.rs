@@ -21,6 +21,7 @@
 pub mod cloud;
 pub mod demo;
 pub mod error;
+pub mod hand;
 pub mod io;
 pub mod preprocess;
 pub mod texture;

@@ -303,3 +303,79 @@ fn empty_cloud_and_millimetre_units_are_reported() {
     let err = String::from_utf8(out.stderr).unwrap();
     assert!(err.contains("expects metres"), "{err}");
 }
+
+#[test]
+fn fk_prints_links_and_fingertips_in_the_wrist_frame() {
+    let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/rh8d/rh8d_right.urdf");
+    let zero: serde_json::Value =
+        serde_json::from_str(&ok(&["fk", "--urdf", s(&urdf), "--json"])).unwrap();
+    assert_eq!(zero["base_link"], "base_link");
+    assert_eq!(
+        zero["links"]["r_palm_axis"]["xyz"],
+        serde_json::json!([0.0, 0.0, 0.184])
+    );
+    let quat = zero["links"]["base_link"]["quat_xyzw"].as_array().unwrap();
+    assert_eq!(quat.len(), 4);
+    for finger in ["thumb", "index", "middle", "ring", "little"] {
+        assert_eq!(
+            zero["fingertips"][finger].as_array().unwrap().len(),
+            3,
+            "{finger}"
+        );
+    }
+    // Flexing the index by its actuator (ticks) moves only the index tip.
+    let at = |ticks: &str| -> serde_json::Value {
+        let actuators = format!("2048,2048,2048,0,0,{ticks},0,0");
+        serde_json::from_str(&ok(&[
+            "fk",
+            "--urdf",
+            s(&urdf),
+            "--actuators",
+            &actuators,
+            "--units",
+            "ticks",
+            "--json",
+        ]))
+        .unwrap()
+    };
+    let (open, flexed) = (at("0"), at("4095"));
+    let moved = |f: &str| flexed["fingertips"][f] != open["fingertips"][f];
+    assert!(moved("index") && !moved("middle"));
+    let by_joint: serde_json::Value = serde_json::from_str(&ok(&[
+        "fk",
+        "--urdf",
+        s(&urdf),
+        "--joint",
+        "r_index_proximal_joint=1.0",
+        "--json",
+    ]))
+    .unwrap();
+    assert_ne!(by_joint["fingertips"]["index"], zero["fingertips"]["index"]);
+
+    let err = fails(&[
+        "fk",
+        "--urdf",
+        s(&urdf),
+        "--joint",
+        "r_index_medial_joint=0.3",
+    ]);
+    assert!(
+        err.contains("rh8d_right") && err.contains("mimics"),
+        "{err}"
+    );
+    let err = fails(&[
+        "fk",
+        "--urdf",
+        s(&urdf),
+        "--actuators",
+        "0,0,0,0,0,9000,0,0",
+        "--units",
+        "ticks",
+    ]);
+    assert!(
+        err.contains("index_flexion") && err.contains("outside 0..4095"),
+        "{err}"
+    );
+    let err = fails(&["fk", "--urdf", "/nonexistent/hand.urdf"]);
+    assert!(err.contains("/nonexistent/hand.urdf"), "{err}");
+}

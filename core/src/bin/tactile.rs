@@ -97,6 +97,35 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Forward kinematics of a URDF: every link's pose and the fingertips, in the base frame
+    Fk {
+        /// The robot model
+        #[arg(long)]
+        urdf: PathBuf,
+        /// An independent joint's value (radians or metres), repeatable: NAME=VALUE
+        #[arg(long = "joint", value_name = "NAME=VALUE", value_parser = parse_joint)]
+        joints: Vec<(String, f64)>,
+        /// The RH8D's eight actuator values, bus IDs 31..38 in order
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        actuators: Option<Vec<f64>>,
+        /// Units of --actuators: rad, deg or ticks
+        #[arg(long, default_value = "rad")]
+        units: tactile_core::hand::ActuatorUnits,
+        /// Print JSON (the only output format)
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn parse_joint(s: &str) -> Result<(String, f64), String> {
+    let (name, value) = s
+        .split_once('=')
+        .ok_or_else(|| format!("expected NAME=VALUE, got '{s}'"))?;
+    let v: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{value}' is not a number"))?;
+    Ok((name.trim().to_owned(), v))
 }
 
 fn parse_triple(s: &str) -> Result<[f32; 3], String> {
@@ -128,6 +157,56 @@ fn parse_outliers(s: &str) -> Result<OutlierParams, String> {
         .parse()
         .map_err(|_| format!("'{std}' is not a number"))?;
     Ok(OutlierParams { k, std_ratio })
+}
+
+fn fk(
+    urdf: &Path,
+    joints: &[(String, f64)],
+    actuators: Option<&[f64]>,
+    units: tactile_core::hand::ActuatorUnits,
+) -> Result<()> {
+    use tactile_core::hand::{ActuatorMap, FINGERS, JointValues, RobotModel, SearchPath};
+    let model = RobotModel::load(urdf, &SearchPath::default())?;
+    if let Some(warning) = model.mesh_warning() {
+        eprintln!("tactile: {}: {warning}", urdf.display());
+    }
+    let bad = |message: String| tactile_core::Error::Model {
+        source_name: urdf.display().to_string(),
+        message,
+    };
+    let mut values = match actuators {
+        Some(a) => {
+            let map = ActuatorMap::for_model(&model).map_err(bad)?;
+            map.joint_values(&model, a, units).map_err(bad)?
+        }
+        None => JointValues::zero(),
+    };
+    for (name, value) in joints {
+        values.set(&model, name, *value).map_err(bad)?;
+    }
+    let poses = tactile_core::hand::forward(&model, &values);
+    let mut links = serde_json::Map::new();
+    for (link, pose) in model.links.iter().zip(&poses) {
+        links.insert(
+            link.name.clone(),
+            serde_json::json!({ "xyz": pose.translation, "quat_xyzw": pose.quat_xyzw() }),
+        );
+    }
+    let mut tips = serde_json::Map::new();
+    for finger in FINGERS {
+        if let Some(l) = finger.fingertip_link(&model) {
+            tips.insert(
+                finger.name().to_owned(),
+                serde_json::json!(poses[l].translation),
+            );
+        }
+    }
+    print_json(&serde_json::json!({
+        "robot": model.name,
+        "base_link": model.links[model.root].name,
+        "links": links,
+        "fingertips": tips,
+    }))
 }
 
 fn main() -> ExitCode {
@@ -362,6 +441,13 @@ fn run(cli: Cli) -> Result<()> {
             println!("wrote {} points to {}", cloud.len(), out.display());
             Ok(())
         }
+        Command::Fk {
+            urdf,
+            joints,
+            actuators,
+            units,
+            json: _,
+        } => fk(&urdf, &joints, actuators.as_deref(), units),
         Command::Demo { out } => {
             let cloud = tactile_core::demo::demo_cloud();
             io::save(&cloud, &out)?;

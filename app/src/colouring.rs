@@ -1,0 +1,222 @@
+//! Colour modes: from a cloud, its features and labels to per-point colours for the viewport.
+
+use tactile_core::PointCloud;
+use tactile_core::texture::{Classification, Features};
+
+use crate::theme;
+
+/// How points are coloured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum ColourMode {
+    /// The paper's: texture points blue→cyan by grey, the rest green.
+    Paper,
+    /// The cloud's own RGB, or its grey.
+    Original,
+    /// abs_ny through the colormap, 0..1.
+    AbsNy,
+    /// Variance through the colormap on a log scale.
+    Variance,
+    /// Texture or not, nothing else.
+    Label,
+    /// Degenerate points highlighted over a dimmed grey.
+    Degenerate,
+}
+
+impl ColourMode {
+    /// Every mode, in menu order.
+    pub const ALL: [ColourMode; 6] = [
+        ColourMode::Paper,
+        ColourMode::Original,
+        ColourMode::AbsNy,
+        ColourMode::Variance,
+        ColourMode::Label,
+        ColourMode::Degenerate,
+    ];
+
+    /// Label for menus.
+    pub fn label(self) -> &'static str {
+        match self {
+            ColourMode::Paper => "Paper (texture blue–cyan, rest green)",
+            ColourMode::Original => "Original colour",
+            ColourMode::AbsNy => "abs_ny",
+            ColourMode::Variance => "Variance (log)",
+            ColourMode::Label => "Label only",
+            ColourMode::Degenerate => "Degenerate highlighted",
+        }
+    }
+
+    /// Whether this mode shows the labels (and so changes with the thresholds).
+    pub fn uses_labels(self) -> bool {
+        matches!(self, ColourMode::Paper | ColourMode::Label)
+    }
+}
+
+/// The variance range the colormap spans: the 1st to 99th percentile of positive variances.
+pub fn variance_range(features: &Features) -> Option<(f32, f32)> {
+    let mut positive: Vec<f32> = features
+        .variance
+        .iter()
+        .copied()
+        .filter(|v| *v > 0.0)
+        .collect();
+    if positive.is_empty() {
+        return None;
+    }
+    let n = positive.len();
+    let lo_at = n / 100;
+    let hi_at = (n * 99 / 100).min(n - 1);
+    let (_, lo, _) = positive.select_nth_unstable_by(lo_at, f32::total_cmp);
+    let lo = *lo;
+    let (_, hi, _) = positive.select_nth_unstable_by(hi_at, f32::total_cmp);
+    Some((lo, hi.max(lo * 1.0001)))
+}
+
+/// What the colours are computed from. `kept` maps cloud indices to feature indices (`None` =
+/// outside the crop box) when a crop is active.
+pub struct ColourInputs<'a> {
+    /// The full cloud, as displayed.
+    pub cloud: &'a PointCloud,
+    /// Features of the kept points, if computed.
+    pub features: Option<&'a Features>,
+    /// Labels of the kept points, if classified.
+    pub labels: Option<&'a Classification>,
+    /// Cloud index → feature index, when a crop is active.
+    pub kept: Option<&'a [u32]>,
+    /// Show points outside the crop box (dimmed) instead of hiding them.
+    pub show_excluded: bool,
+}
+
+/// Index marking a point outside the crop box in a `kept` map.
+pub const EXCLUDED: u32 = u32::MAX;
+
+fn original(cloud: &PointCloud, i: usize) -> [u8; 3] {
+    match cloud.rgb() {
+        Some(rgb) => rgb[i],
+        None => {
+            let g = (cloud.grey()[i].clamp(0.0, 1.0) * 255.0).round() as u8;
+            [g, g, g]
+        }
+    }
+}
+
+/// Per-point RGBA for `mode`; alpha 0 hides a point. Falls back to the original colours while
+/// features or labels are not available yet.
+pub fn colours(mode: ColourMode, inputs: &ColourInputs<'_>) -> Vec<[u8; 4]> {
+    let cloud = inputs.cloud;
+    let range = match (mode, inputs.features) {
+        (ColourMode::Variance, Some(f)) => variance_range(f),
+        _ => None,
+    };
+    let (log_lo, log_span) = range
+        .map(|(lo, hi)| (lo.log10(), (hi.log10() - lo.log10()).max(1e-6)))
+        .unwrap_or((0.0, 1.0));
+    let grey = cloud.grey();
+    (0..cloud.len())
+        .map(|i| {
+            let j = match inputs.kept {
+                Some(kept) => kept[i],
+                None => i as u32,
+            };
+            if j == EXCLUDED {
+                return if inputs.show_excluded {
+                    let [r, g, b] = theme::EXCLUDED;
+                    [r, g, b, 255]
+                } else {
+                    [0, 0, 0, 0]
+                };
+            }
+            let j = j as usize;
+            let rgb = match (mode, inputs.features, inputs.labels) {
+                (ColourMode::Paper, Some(_), Some(labels)) => {
+                    if labels.texture[j] {
+                        theme::mix(theme::TEXTURE_DARK, theme::TEXTURE_BRIGHT, grey[i])
+                    } else {
+                        theme::NOT_TEXTURE
+                    }
+                }
+                (ColourMode::Label, Some(_), Some(labels)) => {
+                    if labels.texture[j] {
+                        theme::LABEL_TEXTURE
+                    } else {
+                        theme::LABEL_OTHER
+                    }
+                }
+                (ColourMode::AbsNy, Some(f), _) => {
+                    if f.degenerate[j] {
+                        theme::LABEL_OTHER
+                    } else {
+                        theme::colormap(f.abs_ny[j])
+                    }
+                }
+                (ColourMode::Variance, Some(f), _) => {
+                    let v = f.variance[j];
+                    if v > 0.0 && range.is_some() {
+                        theme::colormap((v.log10() - log_lo) / log_span)
+                    } else {
+                        theme::colormap(0.0)
+                    }
+                }
+                (ColourMode::Degenerate, Some(f), _) => {
+                    if f.degenerate[j] {
+                        theme::DEGENERATE
+                    } else {
+                        theme::mix([0, 0, 0], original(cloud, i), 0.45)
+                    }
+                }
+                _ => original(cloud, i),
+            };
+            [rgb[0], rgb[1], rgb[2], 255]
+        })
+        .collect()
+}
+
+/// A legend entry: a swatch (or a gradient between two colours) and its meaning.
+pub struct LegendEntry {
+    /// Colours: one for a swatch, several for a gradient.
+    pub colours: Vec<[u8; 3]>,
+    /// What it means.
+    pub text: String,
+}
+
+/// The legend of `mode`.
+pub fn legend(mode: ColourMode, features: Option<&Features>) -> Vec<LegendEntry> {
+    let ramp: Vec<[u8; 3]> = (0..=8).map(|k| theme::colormap(k as f32 / 8.0)).collect();
+    let entry = |colours: Vec<[u8; 3]>, text: &str| LegendEntry {
+        colours,
+        text: text.to_owned(),
+    };
+    match mode {
+        ColourMode::Paper => vec![
+            entry(
+                vec![theme::TEXTURE_DARK, theme::TEXTURE_BRIGHT],
+                "texture point, dark to bright grey",
+            ),
+            entry(vec![theme::NOT_TEXTURE], "not a texture point"),
+        ],
+        ColourMode::Original => vec![entry(
+            vec![[0, 0, 0], [255, 255, 255]],
+            "the cloud's own colour or grey",
+        )],
+        ColourMode::AbsNy => vec![
+            entry(ramp, "abs_ny 0 to 1"),
+            entry(vec![theme::LABEL_OTHER], "degenerate (no normal)"),
+        ],
+        ColourMode::Variance => {
+            let text = match features.and_then(variance_range) {
+                Some((lo, hi)) => {
+                    format!("variance {lo:.2e} to {hi:.2e} (log, 1st–99th percentile)")
+                }
+                None => "variance (log scale)".to_owned(),
+            };
+            vec![entry(ramp, &text)]
+        }
+        ColourMode::Label => vec![
+            entry(vec![theme::LABEL_TEXTURE], "texture point"),
+            entry(vec![theme::LABEL_OTHER], "not a texture point"),
+        ],
+        ColourMode::Degenerate => vec![
+            entry(vec![theme::DEGENERATE], "degenerate: normal undefined"),
+            entry(vec![[60, 60, 60], [115, 115, 115]], "other points, dimmed"),
+        ],
+    }
+}

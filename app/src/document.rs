@@ -1,0 +1,225 @@
+//! One loaded cloud and everything computed from it.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+use tactile_core::PointCloud;
+use tactile_core::preprocess::CropBox;
+use tactile_core::texture::{
+    Classification, Control, FeatureParams, Features, Thresholds, classify, compute_features,
+};
+
+use crate::colouring::EXCLUDED;
+use crate::histogram::Histogram;
+use crate::jobs::{Job, JobContext};
+use crate::viewport::{ColoursHandle, OrbitCamera, PositionsHandle};
+
+/// What a feature computation depends on (the up axis is applied afterwards, in O(N)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ComputeKey {
+    /// Radius, metres.
+    pub radius_m: f64,
+    /// KD-tree leaf size.
+    pub leaf_size: usize,
+    /// Pass-through crop, if any.
+    pub crop: Option<CropBox>,
+}
+
+/// Features of the points inside the crop box.
+pub struct Computed {
+    /// What they were computed with.
+    pub key: ComputeKey,
+    /// Per kept point.
+    pub features: Features,
+    /// Cloud index → feature index ([`EXCLUDED`] outside the crop box); `None` without a crop.
+    pub kept: Option<Arc<[u32]>>,
+    /// Feature index → cloud index; `None` without a crop.
+    pub kept_indices: Option<Vec<u32>>,
+    /// Histogram of abs_ny.
+    pub abs_ny_histogram: Histogram,
+    /// Histogram of log10 variance.
+    pub variance_histogram: Histogram,
+    /// Wall-clock seconds of the whole job (crop, tree, features, histograms).
+    pub total_s: f64,
+}
+
+impl Computed {
+    /// Feature index of cloud point `i`, if it is inside the crop box.
+    pub fn feature_index(&self, i: usize) -> Option<usize> {
+        match &self.kept {
+            Some(kept) => kept.get(i).filter(|&&j| j != EXCLUDED).map(|&j| j as usize),
+            None => (i < self.features.len()).then_some(i),
+        }
+    }
+
+    /// Re-measures abs_ny against the up axis of `params`.
+    pub fn set_up(&mut self, params: &FeatureParams) {
+        self.features.set_up(params.up);
+        self.abs_ny_histogram = Histogram::abs_ny(&self.features);
+    }
+}
+
+/// Runs the feature computation (in a background job).
+pub fn compute(
+    cloud: &PointCloud,
+    key: ComputeKey,
+    params: FeatureParams,
+    cx: &JobContext,
+) -> Result<Computed, String> {
+    let started = Instant::now();
+    let (subset, kept, kept_indices) = match key.crop {
+        None => (None, None, None),
+        Some(crop) => {
+            crop.validate().map_err(|e| e.to_string())?;
+            let mask: Vec<bool> = cloud
+                .positions()
+                .iter()
+                .map(|p| crop.contains(*p))
+                .collect();
+            let mut kept = Vec::with_capacity(mask.len());
+            let mut indices = Vec::new();
+            for (i, &inside) in mask.iter().enumerate() {
+                if inside {
+                    kept.push(indices.len() as u32);
+                    indices.push(i as u32);
+                } else {
+                    kept.push(EXCLUDED);
+                }
+            }
+            if indices.is_empty() {
+                return Err(format!(
+                    "{}: no point lies inside the crop box",
+                    cloud.display_name()
+                ));
+            }
+            (
+                Some(cloud.select(&mask)),
+                Some(Arc::<[u32]>::from(kept)),
+                Some(indices),
+            )
+        }
+    };
+    let target = subset.as_ref().unwrap_or(cloud);
+    let progress = |done: usize, total: usize| cx.set_progress(done, total);
+    let control = Control {
+        cancel: Some(cx.cancel_flag()),
+        progress: Some(&progress),
+    };
+    let params = FeatureParams {
+        radius_m: key.radius_m,
+        leaf_size: key.leaf_size,
+        ..params
+    };
+    let features = compute_features(target, &params, control).map_err(|e| e.to_string())?;
+    let abs_ny_histogram = Histogram::abs_ny(&features);
+    let variance_histogram = Histogram::log_variance(&features);
+    Ok(Computed {
+        key,
+        features,
+        kept,
+        kept_indices,
+        abs_ny_histogram,
+        variance_histogram,
+        total_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// A loaded cloud, its latest results and its view.
+pub struct Document {
+    /// Unique within the session.
+    pub id: u64,
+    /// Short name for tabs and the status bar.
+    pub name: String,
+    /// Where it came from (`None` for the demo scene).
+    pub path: Option<PathBuf>,
+    /// The cloud as loaded.
+    pub cloud: Arc<PointCloud>,
+    /// Positions for the viewport (uploaded once).
+    pub positions: PositionsHandle,
+    /// Seconds it took to load.
+    pub load_s: f64,
+    /// Latest features (stay visible while a newer computation runs).
+    pub computed: Option<Computed>,
+    /// Generation of `computed`, for caches.
+    pub computed_generation: u64,
+    /// Labels for the current thresholds.
+    pub labels: Option<Classification>,
+    /// Why there are no labels, if classification failed.
+    pub labels_error: Option<String>,
+    /// Seconds the last classification took.
+    pub classify_s: f64,
+    /// Thresholds of the last classification attempt (successful or not).
+    pub classified_with: Option<Thresholds>,
+    /// The running computation and its key.
+    pub job: Option<(Job<Computed>, ComputeKey)>,
+    /// A key whose computation failed (not retried until the parameters change).
+    pub failed_key: Option<ComputeKey>,
+    /// Colours for the viewport and what they were made from.
+    pub colours: Option<(ColoursHandle, u64)>,
+    /// This cloud's camera.
+    pub camera: OrbitCamera,
+    /// The camera has not been fitted to the cloud yet.
+    pub needs_fit: bool,
+}
+
+impl Document {
+    /// Wraps a loaded cloud.
+    pub fn new(
+        id: u64,
+        name: String,
+        path: Option<PathBuf>,
+        cloud: PointCloud,
+        load_s: f64,
+        generation: u64,
+    ) -> Self {
+        let positions: Arc<[[f32; 3]]> = Arc::from(cloud.positions());
+        Document {
+            id,
+            name,
+            path,
+            cloud: Arc::new(cloud),
+            positions: PositionsHandle {
+                generation,
+                positions,
+            },
+            load_s,
+            computed: None,
+            computed_generation: 0,
+            labels: None,
+            labels_error: None,
+            classify_s: 0.0,
+            classified_with: None,
+            job: None,
+            failed_key: None,
+            colours: None,
+            camera: OrbitCamera::default(),
+            needs_fit: true,
+        }
+    }
+
+    /// Classifies with `thresholds` (O(N), in the calling frame).
+    pub fn reclassify(&mut self, thresholds: &Thresholds) {
+        let Some(computed) = &self.computed else {
+            return;
+        };
+        let started = Instant::now();
+        match classify(&computed.features, thresholds) {
+            Ok(labels) => {
+                self.labels = Some(labels);
+                self.labels_error = None;
+            }
+            Err(e) => {
+                self.labels = None;
+                self.labels_error = Some(e.to_string());
+            }
+        }
+        self.classify_s = started.elapsed().as_secs_f64();
+        self.classified_with = Some(*thresholds);
+    }
+
+    /// True when the labels are missing or were made with other thresholds.
+    pub fn labels_stale(&self, thresholds: &Thresholds) -> bool {
+        self.computed.is_some() && self.classified_with != Some(*thresholds)
+    }
+}

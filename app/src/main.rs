@@ -1,0 +1,253 @@
+//! `tactile-workbench`: the window, or one headless frame with `--screenshot`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{Context as _, bail};
+use clap::Parser;
+use tactile_core::texture::{FeatureParams, Thresholds, UpAxis};
+use tactile_workbench::Workbench;
+use tactile_workbench::colouring::ColourMode;
+use tactile_workbench::settings::Settings;
+
+/// Pseudo-tactile texture extraction on point clouds, with a live 3D preview.
+#[derive(Parser, Debug)]
+#[command(name = "tactile-workbench", version)]
+struct Args {
+    /// Clouds to open (PCD or PLY); the demo scene when none is given.
+    files: Vec<PathBuf>,
+    /// Neighbourhood radius in metres.
+    #[arg(long)]
+    radius: Option<f64>,
+    /// KD-tree leaf size (8, 16, 32, 64, 128 or 256).
+    #[arg(long)]
+    leaf_size: Option<usize>,
+    /// Normal threshold, 0..1.
+    #[arg(long)]
+    normal_threshold: Option<f64>,
+    /// Variance threshold, >= 0.
+    #[arg(long)]
+    variance_threshold: Option<f64>,
+    /// Up axis for abs_ny: x, y or z.
+    #[arg(long)]
+    up: Option<UpAxis>,
+    /// Colour mode: paper, original, abs-ny, variance, label or degenerate.
+    #[arg(long, value_parser = parse_mode)]
+    colour_mode: Option<ColourMode>,
+    /// Draw normal glyphs.
+    #[arg(long)]
+    show_normals: bool,
+    /// Pin this point (index in the cloud) in the inspector, with its neighbourhood sphere.
+    #[arg(long, value_name = "INDEX")]
+    select_point: Option<u32>,
+    /// Render one frame offscreen (no window, no X server) to this PNG and exit.
+    #[arg(long, value_name = "OUT.png")]
+    screenshot: Option<PathBuf>,
+    /// Size of the headless frame in logical pixels, WxH.
+    #[arg(long, default_value = "1400x860", value_parser = parse_size)]
+    size: [u32; 2],
+    /// Pixels per logical pixel of the headless frame.
+    #[arg(long, default_value_t = 1.0)]
+    scale: f32,
+    /// Start from the paper's defaults instead of the settings saved by the last run.
+    #[arg(long)]
+    fresh: bool,
+    /// In the window: once the first result is shown, save a screenshot here and quit (smoke tests).
+    #[arg(long, hide = true, value_name = "OUT.png")]
+    window_screenshot_and_exit: Option<PathBuf>,
+}
+
+fn parse_mode(s: &str) -> Result<ColourMode, String> {
+    Ok(match s {
+        "paper" => ColourMode::Paper,
+        "original" => ColourMode::Original,
+        "abs-ny" => ColourMode::AbsNy,
+        "variance" => ColourMode::Variance,
+        "label" => ColourMode::Label,
+        "degenerate" => ColourMode::Degenerate,
+        other => return Err(format!("unknown colour mode '{other}'")),
+    })
+}
+
+fn parse_size(s: &str) -> Result<[u32; 2], String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("size '{s}' is not WxH"))?;
+    let parse = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .map_err(|_| format!("size '{s}' is not WxH"))
+    };
+    let (w, h) = (parse(w)?, parse(h)?);
+    if !(64..=8192).contains(&w) || !(64..=8192).contains(&h) {
+        return Err(format!("size {w}x{h} is outside 64..8192 on a side"));
+    }
+    Ok([w, h])
+}
+
+impl Args {
+    /// Applies command-line parameters over `settings`, validating them.
+    fn apply(&self, settings: &mut Settings) -> anyhow::Result<()> {
+        if let Some(r) = self.radius {
+            settings.radius_m = r;
+        }
+        if let Some(l) = self.leaf_size {
+            settings.leaf_size = l;
+        }
+        if let Some(t) = self.normal_threshold {
+            settings.normal_threshold = t;
+        }
+        if let Some(v) = self.variance_threshold {
+            settings.variance_threshold = v;
+        }
+        if let Some(up) = self.up {
+            settings.up = up;
+        }
+        if let Some(mode) = self.colour_mode {
+            settings.colour_mode = mode;
+        }
+        if self.show_normals {
+            settings.show_normals = true;
+        }
+        FeatureParams {
+            ..settings.feature_params()
+        }
+        .validate()?;
+        Thresholds {
+            ..settings.thresholds()
+        }
+        .validate()?;
+        Ok(())
+    }
+
+    fn open(&self, bench: &mut Workbench) {
+        if self.files.is_empty() {
+            bench.open_demo();
+        }
+        for file in &self.files {
+            bench.open_path(file);
+        }
+    }
+}
+
+fn headless(args: &Args, out: &std::path::Path) -> anyhow::Result<()> {
+    let mut settings = Settings::default();
+    args.apply(&mut settings)?;
+    let state = tactile_workbench::screenshot::headless_render_state()?;
+    let adapter = tactile_workbench::screenshot::adapter_description(&state);
+    let mut bench = Workbench::new(settings, adapter);
+    args.open(&mut bench);
+    let rgba = tactile_workbench::screenshot::render_frames(
+        &mut bench,
+        &state,
+        args.size,
+        args.scale,
+        Duration::from_secs(600),
+        |bench| match args.select_point {
+            Some(i) => bench.select_point(i).map_err(anyhow::Error::msg),
+            None => Ok(()),
+        },
+    )?;
+    if let Some(error) = bench.errors.first() {
+        bail!("{}: {}", error.source, error.message);
+    }
+    let size = [
+        (args.size[0] as f32 * args.scale).round() as u32,
+        (args.size[1] as f32 * args.scale).round() as u32,
+    ];
+    tactile_workbench::screenshot::save_rgba_png(&rgba, size, out).map_err(anyhow::Error::msg)?;
+    Ok(())
+}
+
+/// The eframe shell around the workbench: storage, window screenshot, nothing else.
+struct WindowApp {
+    bench: Workbench,
+    screenshot_and_exit: Option<PathBuf>,
+    screenshot_requested: bool,
+}
+
+impl eframe::App for WindowApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.bench.ui(ui);
+        if let Some(path) = &self.screenshot_and_exit {
+            let ready = self
+                .bench
+                .active_document()
+                .is_some_and(|d| d.labels.is_some())
+                && !self.bench.busy();
+            if ready && !self.screenshot_requested {
+                self.screenshot_requested = true;
+                self.bench.request_screenshot(ui.ctx(), path.clone());
+            }
+            let failed = !self.bench.errors.is_empty();
+            let saved = self
+                .bench
+                .notes
+                .iter()
+                .any(|n| n.starts_with("saved screenshot"));
+            if failed || saved {
+                ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
+            }
+            ui.ctx().request_repaint_after(Duration::from_millis(50));
+        }
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        eframe::set_value(storage, eframe::APP_KEY, &self.bench.settings);
+    }
+}
+
+fn window(args: Args) -> anyhow::Result<()> {
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("Pseudo-Tactile Workbench")
+            .with_inner_size([1400.0, 880.0])
+            .with_drag_and_drop(true),
+        renderer: eframe::Renderer::Wgpu,
+        ..Default::default()
+    };
+    let result = eframe::run_native(
+        "tactile-workbench",
+        options,
+        Box::new(move |cc| {
+            let state = cc
+                .wgpu_render_state
+                .as_ref()
+                .context("the window has no wgpu renderer")?;
+            tactile_workbench::viewport::install(state);
+            let adapter = tactile_workbench::screenshot::adapter_description(state);
+            let mut settings = match (&cc.storage, args.fresh) {
+                (Some(storage), false) => {
+                    eframe::get_value(*storage, eframe::APP_KEY).unwrap_or_default()
+                }
+                _ => Settings::default(),
+            };
+            args.apply(&mut settings)?;
+            let mut bench = Workbench::new(settings, adapter);
+            args.open(&mut bench);
+            let screenshot_and_exit = args.window_screenshot_and_exit.clone();
+            Ok(Box::new(WindowApp {
+                bench,
+                screenshot_and_exit,
+                screenshot_requested: false,
+            }))
+        }),
+    );
+    result.map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let result = match args.screenshot.clone() {
+        Some(out) => headless(&args, &out),
+        None => window(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("tactile-workbench: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,108 @@
+//! The right panel: the legend of the colour mode and the picked point's features.
+
+use crate::app::Workbench;
+use crate::colouring;
+use crate::theme;
+
+/// Shows the right panel.
+pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
+    egui::Panel::right("inspector").default_size(250.0).resizable(true).show(ui, |ui| {
+        let label = ui.heading("Colours");
+        egui::ComboBox::from_id_salt("colour mode")
+            .selected_text(bench.settings.colour_mode.label())
+            .width(230.0)
+            .show_ui(ui, |ui| {
+                for mode in colouring::ColourMode::ALL {
+                    ui.selectable_value(&mut bench.settings.colour_mode, mode, mode.label());
+                }
+            })
+            .response
+            .labelled_by(label.id);
+        let features = bench.active_document().and_then(|d| d.computed.as_ref()).map(|c| &c.features);
+        for entry in colouring::legend(bench.settings.colour_mode, features) {
+            ui.horizontal(|ui| {
+                swatch(ui, &entry.colours);
+                ui.label(&entry.text);
+            });
+        }
+        if bench.settings.crop.enabled && bench.settings.show_excluded {
+            ui.horizontal(|ui| {
+                swatch(ui, &[theme::EXCLUDED]);
+                ui.label("outside the crop box");
+            });
+        }
+        ui.separator();
+        ui.heading("Point");
+        point(ui, bench);
+        ui.separator();
+        ui.weak("Left drag orbits, right/middle or shift drag pans, wheel zooms to the cursor, F fits, click picks");
+    });
+}
+
+fn swatch(ui: &mut egui::Ui, colours: &[[u8; 3]]) {
+    let (rect, _) = ui.allocate_exact_size(egui::vec2(36.0, 14.0), egui::Sense::hover());
+    let n = colours.len().max(1);
+    let w = rect.width() / n as f32;
+    for (k, c) in colours.iter().enumerate() {
+        let r = egui::Rect::from_min_size(
+            rect.min + egui::vec2(w * k as f32, 0.0),
+            egui::vec2(w + 0.5, rect.height()),
+        );
+        ui.painter().rect_filled(r, 0.0, theme::color32(*c));
+    }
+}
+
+fn point(ui: &mut egui::Ui, bench: &Workbench) {
+    let Some(doc) = bench.active_document() else {
+        ui.label("no cloud");
+        return;
+    };
+    let Some(i) = bench.view.shown_point() else {
+        ui.label("hover or click a point");
+        return;
+    };
+    let i = i as usize;
+    let Some(p) = doc.cloud.positions().get(i) else {
+        return;
+    };
+    let pinned = bench.view.selected.is_some();
+    egui::Grid::new("point").num_columns(2).show(ui, |ui| {
+        let mut row = |k: &str, v: String| {
+            ui.label(k);
+            ui.monospace(v);
+            ui.end_row();
+        };
+        row(
+            "index",
+            format!("{i}{}", if pinned { " (pinned)" } else { "" }),
+        );
+        row(
+            "x, y, z (m)",
+            format!("{:.4}, {:.4}, {:.4}", p[0], p[1], p[2]),
+        );
+        row("grey", format!("{:.4}", doc.cloud.grey()[i]));
+        let Some(computed) = &doc.computed else {
+            row("features", "computing…".to_owned());
+            return;
+        };
+        let Some(j) = computed.feature_index(i) else {
+            row("features", "outside the crop box".to_owned());
+            return;
+        };
+        let f = &computed.features;
+        row("abs_ny", format!("{:.4}", f.abs_ny[j]));
+        row("variance", format!("{:.3e}", f.variance[j]));
+        row("neighbours", f.neighbours[j].to_string());
+        row("degenerate", yes_no(f.degenerate[j]));
+        let texture = doc
+            .labels
+            .as_ref()
+            .map_or("—".to_owned(), |l| yes_no(l.texture[j]));
+        row("texture", texture);
+        row("radius (m)", format!("{}", computed.key.radius_m));
+    });
+}
+
+fn yes_no(b: bool) -> String {
+    if b { "yes".to_owned() } else { "no".to_owned() }
+}

@@ -1,0 +1,118 @@
+//! The top bar: File menu (open by dialog, by path, recent files, screenshot), clouds, view.
+
+use std::path::PathBuf;
+
+use crate::app::Workbench;
+use crate::colouring::ColourMode;
+
+/// Shows the menu bar.
+pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
+    egui::Panel::top("menu").show(ui, |ui| {
+        egui::MenuBar::new().ui(ui, |ui| {
+            ui.menu_button("File", |ui| file_menu(ui, bench));
+            ui.menu_button("View", |ui| {
+                ui.label("Colour mode");
+                for mode in ColourMode::ALL {
+                    ui.radio_value(&mut bench.settings.colour_mode, mode, mode.label());
+                }
+                ui.separator();
+                ui.checkbox(&mut bench.settings.show_grid, "Ground grid and axes");
+                ui.checkbox(
+                    &mut bench.settings.show_normals,
+                    "Normal glyphs (subsample)",
+                );
+                ui.checkbox(
+                    &mut bench.settings.show_excluded,
+                    "Points outside the crop box",
+                );
+            });
+            ui.separator();
+            let label = ui.label("Open:");
+            let response = ui
+                .add(
+                    egui::TextEdit::singleline(&mut bench.path_entry)
+                        .hint_text("type or paste a .pcd/.ply path, Enter")
+                        .desired_width(280.0),
+                )
+                .labelled_by(label.id);
+            if response.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter)) {
+                open_entry(bench);
+            }
+            if ui.button("Open path").clicked() {
+                open_entry(bench);
+            }
+            if bench.documents.len() > 1 {
+                ui.separator();
+                let mut chosen = bench.active;
+                for (i, doc) in bench.documents.iter().enumerate() {
+                    ui.selectable_value(&mut chosen, Some(i), &doc.name);
+                }
+                if chosen != bench.active {
+                    bench.active = chosen;
+                    bench.view.clear_pick();
+                }
+            }
+        });
+    });
+}
+
+fn open_entry(bench: &mut Workbench) {
+    let text = bench.path_entry.trim().trim_matches('"').trim_matches('\'');
+    if text.is_empty() {
+        return;
+    }
+    let path = PathBuf::from(text);
+    bench.open_path(&path);
+    bench.path_entry.clear();
+}
+
+fn file_menu(ui: &mut egui::Ui, bench: &mut Workbench) {
+    if ui.button("Open…").clicked() {
+        bench.start_dialog();
+        ui.close();
+    }
+    if ui.button("Open demo scene").clicked() {
+        bench.open_demo();
+        ui.close();
+    }
+    ui.menu_button("Recent files", |ui| {
+        if bench.settings.recent_files.is_empty() {
+            ui.label("none yet");
+        }
+        let mut open = None;
+        for path in &bench.settings.recent_files {
+            if ui.button(path.display().to_string()).clicked() {
+                open = Some(path.clone());
+            }
+        }
+        if let Some(path) = open {
+            bench.open_path(&path);
+            ui.close();
+        }
+        if !bench.settings.recent_files.is_empty() && ui.button("Clear list").clicked() {
+            bench.settings.recent_files.clear();
+        }
+    });
+    ui.separator();
+    ui.horizontal(|ui| {
+        ui.label("Screenshot to");
+        ui.add(egui::TextEdit::singleline(&mut bench.screenshot_path).desired_width(200.0));
+    });
+    if ui.button("Save screenshot").clicked() {
+        let path = PathBuf::from(bench.screenshot_path.trim());
+        bench.request_screenshot(ui.ctx(), path);
+        ui.close();
+    }
+    if let Some(i) = bench.active
+        && ui.button("Close cloud").clicked()
+    {
+        bench.documents.remove(i);
+        bench.active = if bench.documents.is_empty() {
+            None
+        } else {
+            Some(i.saturating_sub(1))
+        };
+        bench.view.clear_pick();
+        ui.close();
+    }
+}

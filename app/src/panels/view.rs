@@ -1,0 +1,347 @@
+//! The 3D view: camera input, picking requests, line overlays and the paint callback.
+
+use std::sync::{Arc, Mutex};
+
+use eframe::egui_wgpu;
+use glam::{Vec2, Vec3};
+
+use crate::app::Workbench;
+use crate::document::Document;
+use crate::settings::Settings;
+use crate::theme;
+use crate::viewport::{
+    FrameRequest, LineSet, LineVertex, OrbitCamera, PickRequest, PickSlot, StandardView,
+    ViewportCallback, lines,
+};
+
+/// Most normal glyphs drawn (a regular subsample of the kept points).
+const MAX_GLYPHS: usize = 20_000;
+
+/// Transient state of the view (not persisted).
+#[derive(Default)]
+pub struct ViewState {
+    /// Where the renderer delivers picks.
+    pub pick_slot: Arc<Mutex<PickSlot>>,
+    /// Serial of the last pick request.
+    pub pick_serial: u64,
+    /// Point under the cursor.
+    pub hovered: Option<u32>,
+    /// Point pinned by a click.
+    pub selected: Option<u32>,
+    /// Where the view was drawn last frame (screen points).
+    pub view_rect: Option<egui::Rect>,
+    last_hover_px: Option<egui::Pos2>,
+    lines: Option<(u64, LineSet)>,
+    lines_generation: u64,
+}
+
+impl ViewState {
+    /// The point the inspector shows: the pinned one, else the hovered one.
+    pub fn shown_point(&self) -> Option<u32> {
+        self.selected.or(self.hovered)
+    }
+
+    /// Forgets picks (when the active cloud changes).
+    pub fn clear_pick(&mut self) {
+        self.hovered = None;
+        self.selected = None;
+        self.last_hover_px = None;
+    }
+}
+
+/// Shows the view in the remaining space.
+pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
+    let rect = ui.available_rect_before_wrap();
+    let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
+    bench.view.view_rect = Some(rect);
+    let Some(doc) = bench.active.and_then(|i| bench.documents.get_mut(i)) else {
+        let text = if bench.loads.is_empty() {
+            "Drop a .pcd or .ply file here, type a path above, or use File ▸ Open"
+        } else {
+            "Loading…"
+        };
+        ui.painter().text(
+            rect.center(),
+            egui::Align2::CENTER_CENTER,
+            text,
+            egui::FontId::proportional(16.0),
+            ui.visuals().weak_text_color(),
+        );
+        return;
+    };
+    if rect.width() < 2.0 || rect.height() < 2.0 {
+        return;
+    }
+    let aspect = rect.width() / rect.height();
+    let bounds = doc.cloud.bounds();
+    if doc.needs_fit {
+        if let Some(b) = bounds {
+            doc.camera.fit(b.min, b.max, aspect);
+        }
+        doc.needs_fit = false;
+    }
+    camera_input(ui, &response, rect, &mut doc.camera, bounds);
+
+    let view = &mut bench.view;
+    picking(ui, &response, rect, view);
+
+    let lines = overlay_lines(view, doc, &bench.settings);
+    let ppp = ui.ctx().pixels_per_point();
+    let size_px = [
+        (rect.width() * ppp).round() as u32,
+        (rect.height() * ppp).round() as u32,
+    ];
+    let pick = view
+        .last_hover_px
+        .filter(|_| response.hovered() && !response.dragged())
+        .map(|pos| {
+            let local = (pos - rect.min) * ppp;
+            PickRequest {
+                serial: view.pick_serial,
+                x_px: local.x.max(0.0) as u32,
+                y_px: local.y.max(0.0) as u32,
+            }
+        });
+    let request = FrameRequest {
+        view_proj: doc.camera.view_projection(aspect),
+        size_px,
+        point_size_px: bench.settings.point_size_px * ppp,
+        background: theme::BACKGROUND,
+        positions: Some(doc.positions.clone()),
+        colours: doc.colours.as_ref().map(|(c, _)| c.clone()),
+        lines: Some(lines),
+        pick,
+        pick_slot: view.pick_slot.clone(),
+    };
+    ui.painter().add(egui_wgpu::Callback::new_paint_callback(
+        rect,
+        ViewportCallback(request),
+    ));
+    axis_triad(ui, rect, &doc.camera);
+    // After the callback, so that the buttons paint over the scene.
+    toolbar(ui, rect, &mut doc.camera, bounds);
+}
+
+fn camera_input(
+    ui: &egui::Ui,
+    response: &egui::Response,
+    rect: egui::Rect,
+    camera: &mut OrbitCamera,
+    bounds: Option<tactile_core::Aabb>,
+) {
+    let delta = response.drag_delta();
+    let delta = Vec2::new(delta.x, delta.y);
+    let shift = ui.input(|i| i.modifiers.shift);
+    if response.dragged_by(egui::PointerButton::Primary) && !shift {
+        camera.orbit(delta);
+    } else if response.dragged_by(egui::PointerButton::Secondary)
+        || response.dragged_by(egui::PointerButton::Middle)
+        || (response.dragged_by(egui::PointerButton::Primary) && shift)
+    {
+        camera.pan(delta, rect.height());
+    }
+    if response.hovered() {
+        let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+        if scroll != 0.0
+            && let Some(pos) = response.hover_pos()
+        {
+            let ndc = Vec2::new(
+                (pos.x - rect.min.x) / rect.width() * 2.0 - 1.0,
+                1.0 - (pos.y - rect.min.y) / rect.height() * 2.0,
+            );
+            camera.zoom_to((-scroll * 0.002).exp(), ndc, rect.width() / rect.height());
+        }
+    }
+    let typing = ui.ctx().memory(|m| m.focused().is_some());
+    if !typing
+        && ui.input(|i| i.key_pressed(egui::Key::F))
+        && let Some(b) = bounds
+    {
+        camera.fit(b.min, b.max, rect.width() / rect.height());
+    }
+}
+
+fn toolbar(
+    ui: &mut egui::Ui,
+    rect: egui::Rect,
+    camera: &mut OrbitCamera,
+    bounds: Option<tactile_core::Aabb>,
+) {
+    let bar = egui::Rect::from_min_size(rect.min + egui::vec2(8.0, 8.0), egui::vec2(260.0, 24.0));
+    ui.scope_builder(egui::UiBuilder::new().max_rect(bar), |ui| {
+        ui.horizontal(|ui| {
+            if ui.button("Fit (F)").clicked()
+                && let Some(b) = bounds
+            {
+                camera.fit(b.min, b.max, rect.width() / rect.height());
+            }
+            for (label, view) in [
+                ("Front", StandardView::Front),
+                ("Top", StandardView::Top),
+                ("Side", StandardView::Side),
+            ] {
+                if ui.button(label).clicked() {
+                    camera.set_view(view);
+                }
+            }
+        });
+    });
+}
+
+fn picking(ui: &egui::Ui, response: &egui::Response, rect: egui::Rect, view: &mut ViewState) {
+    if let Some(pos) = response.hover_pos() {
+        if !response.dragged() && view.last_hover_px != Some(pos) && rect.contains(pos) {
+            view.last_hover_px = Some(pos);
+            view.pick_serial += 1;
+        }
+    } else {
+        view.last_hover_px = None;
+        view.hovered = None;
+    }
+    let latest = view.pick_slot.lock().ok().and_then(|s| s.latest);
+    if let Some(result) = latest {
+        if response.hover_pos().is_some() {
+            view.hovered = result.index;
+        }
+        if result.serial < view.pick_serial {
+            ui.ctx().request_repaint();
+        }
+    } else if view.pick_serial > 0 {
+        ui.ctx().request_repaint();
+    }
+    if response.clicked() {
+        view.selected = view.hovered;
+    }
+}
+
+fn overlay_lines(view: &mut ViewState, doc: &Document, settings: &Settings) -> LineSet {
+    let shown = view.shown_point();
+    let key = {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        doc.id.hash(&mut h);
+        doc.computed_generation.hash(&mut h);
+        settings.show_grid.hash(&mut h);
+        settings.show_normals.hash(&mut h);
+        shown.hash(&mut h);
+        h.finish()
+    };
+    if let Some((k, set)) = &view.lines
+        && *k == key
+    {
+        return set.clone();
+    }
+    let mut out: Vec<LineVertex> = Vec::new();
+    if settings.show_grid
+        && let Some(b) = doc.cloud.bounds()
+    {
+        grid(&mut out, b);
+    }
+    if let Some(computed) = &doc.computed {
+        if settings.show_normals {
+            let f = &computed.features;
+            let step = f.len().div_ceil(MAX_GLYPHS).max(1);
+            let length = (computed.key.radius_m * 0.5) as f32;
+            for j in (0..f.len()).step_by(step) {
+                if f.degenerate[j] {
+                    continue;
+                }
+                let i = computed.kept_indices.as_ref().map_or(j, |k| k[j] as usize);
+                let p = Vec3::from(doc.cloud.positions()[i]);
+                let n = Vec3::from(f.normals[j]);
+                lines::push_segment(
+                    &mut out,
+                    p.to_array(),
+                    (p + n * length).to_array(),
+                    theme::NORMALS,
+                );
+            }
+        }
+        if let Some(i) = shown
+            && let Some(p) = doc.cloud.positions().get(i as usize)
+        {
+            lines::push_sphere(&mut out, *p, computed.key.radius_m as f32, theme::SPHERE);
+        }
+    }
+    view.lines_generation += 1;
+    let set = LineSet {
+        generation: view.lines_generation,
+        vertices: out.into(),
+    };
+    view.lines = Some((key, set.clone()));
+    set
+}
+
+/// A ground grid under the cloud (at its lowest Y) and the frame's axes at the origin.
+fn grid(out: &mut Vec<LineVertex>, b: tactile_core::Aabb) {
+    let size = b.size();
+    let span = size[0].max(size[2]).max(1e-3);
+    let step = nice_step(span / 8.0);
+    let x0 = (b.min[0] / step).floor() * step - step;
+    let x1 = (b.max[0] / step).ceil() * step + step;
+    let z0 = (b.min[2] / step).floor() * step - step;
+    let z1 = (b.max[2] / step).ceil() * step + step;
+    let y = b.min[1];
+    let nx = ((x1 - x0) / step).round() as i32;
+    let nz = ((z1 - z0) / step).round() as i32;
+    for k in 0..=nx {
+        let x = x0 + k as f32 * step;
+        lines::push_segment(out, [x, y, z0], [x, y, z1], theme::GRID);
+    }
+    for k in 0..=nz {
+        let z = z0 + k as f32 * step;
+        lines::push_segment(out, [x0, y, z], [x1, y, z], theme::GRID);
+    }
+    let length = step * 2.0;
+    for a in 0..3 {
+        let mut end = [0.0; 3];
+        end[a] = length;
+        lines::push_segment(out, [0.0; 3], end, theme::AXES[a]);
+    }
+}
+
+/// 1, 2 or 5 times a power of ten, at least `x`.
+fn nice_step(x: f32) -> f32 {
+    let p = 10f32.powf(x.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * p)
+        .find(|s| *s >= x)
+        .unwrap_or(10.0 * p)
+}
+
+/// The frame's axes as seen from the camera, in the lower left corner.
+fn axis_triad(ui: &egui::Ui, rect: egui::Rect, camera: &OrbitCamera) {
+    let centre = egui::pos2(rect.min.x + 44.0, rect.max.y - 44.0);
+    let view = camera.view();
+    let painter = ui.painter_at(rect);
+    for (a, name) in ["X", "Y", "Z"].iter().enumerate() {
+        let mut axis = Vec3::ZERO;
+        axis[a] = 1.0;
+        let v = view.transform_vector3(axis);
+        let tip = centre + egui::vec2(v.x, -v.y) * 30.0;
+        let [r, g, b, _] = theme::AXES[a];
+        let colour = egui::Color32::from_rgb(r, g, b);
+        painter.line_segment([centre, tip], egui::Stroke::new(2.0, colour));
+        painter.text(
+            tip,
+            egui::Align2::CENTER_CENTER,
+            *name,
+            egui::FontId::proportional(12.0),
+            colour,
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::nice_step;
+
+    #[test]
+    fn grid_steps_are_round_numbers() {
+        assert_eq!(nice_step(0.03), 0.05);
+        assert_eq!(nice_step(0.011), 0.02);
+        assert!((nice_step(0.1) - 0.1).abs() < 1e-6);
+        assert_eq!(nice_step(3.0), 5.0);
+    }
+}

@@ -1,0 +1,144 @@
+//! What persists between runs: parameters, colour mode, view options and recent files.
+
+use std::path::{Path, PathBuf};
+
+use tactile_core::preprocess::CropBox;
+use tactile_core::texture::{FeatureParams, Thresholds, UpAxis};
+
+use crate::colouring::ColourMode;
+
+/// Most recent files remembered.
+pub const MAX_RECENT: usize = 12;
+
+/// A pass-through crop box that can be switched off (bounds are finite, metres).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CropSettings {
+    /// Whether the crop applies.
+    pub enabled: bool,
+    /// Minimum corner.
+    pub min_m: [f32; 3],
+    /// Maximum corner.
+    pub max_m: [f32; 3],
+}
+
+impl Default for CropSettings {
+    fn default() -> Self {
+        CropSettings {
+            enabled: false,
+            min_m: [-1.0; 3],
+            max_m: [1.0; 3],
+        }
+    }
+}
+
+impl CropSettings {
+    /// The box the core applies, if enabled.
+    pub fn crop_box(&self) -> Option<CropBox> {
+        self.enabled.then_some(CropBox {
+            min: self.min_m,
+            max: self.max_m,
+        })
+    }
+}
+
+/// Everything the user set that should survive a restart.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct Settings {
+    /// Neighbourhood radius, metres.
+    pub radius_m: f64,
+    /// KD-tree leaf size.
+    pub leaf_size: usize,
+    /// Up axis for abs_ny.
+    pub up: UpAxis,
+    /// Normal threshold (0..1).
+    pub normal_threshold: f64,
+    /// Variance threshold (>= 0).
+    pub variance_threshold: f64,
+    /// Pass-through crop.
+    pub crop: CropSettings,
+    /// Colour mode of the viewport.
+    pub colour_mode: ColourMode,
+    /// Splat diameter, logical pixels.
+    pub point_size_px: f32,
+    /// Draw normal glyphs for a subsample of points.
+    pub show_normals: bool,
+    /// Draw the ground grid and axes.
+    pub show_grid: bool,
+    /// Show points outside the crop box, dimmed.
+    pub show_excluded: bool,
+    /// Recently opened files, newest first.
+    pub recent_files: Vec<PathBuf>,
+}
+
+impl Default for Settings {
+    /// The paper's parameters (Table 3) and the paper's colours.
+    fn default() -> Self {
+        let f = FeatureParams::default();
+        let t = Thresholds::default();
+        Settings {
+            radius_m: f.radius_m,
+            leaf_size: f.leaf_size,
+            up: f.up,
+            normal_threshold: t.normal,
+            variance_threshold: t.variance,
+            crop: CropSettings::default(),
+            colour_mode: ColourMode::Paper,
+            point_size_px: 3.0,
+            show_normals: false,
+            show_grid: true,
+            show_excluded: true,
+            recent_files: Vec::new(),
+        }
+    }
+}
+
+impl Settings {
+    /// Parameters of the neighbourhood computation.
+    pub fn feature_params(&self) -> FeatureParams {
+        FeatureParams {
+            radius_m: self.radius_m,
+            leaf_size: self.leaf_size,
+            up: self.up,
+        }
+    }
+
+    /// The two thresholds.
+    pub fn thresholds(&self) -> Thresholds {
+        Thresholds {
+            normal: self.normal_threshold,
+            variance: self.variance_threshold,
+        }
+    }
+
+    /// Puts `path` first in the recent list.
+    pub fn remember(&mut self, path: &Path) {
+        let path = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+        self.recent_files.retain(|p| p != &path);
+        self.recent_files.insert(0, path);
+        self.recent_files.truncate(MAX_RECENT);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recent_files_are_unique_newest_first_and_bounded() {
+        let mut s = Settings::default();
+        for k in 0..20 {
+            s.remember(Path::new(&format!("/nonexistent/{k}.pcd")));
+        }
+        s.remember(Path::new("/nonexistent/5.pcd"));
+        assert_eq!(s.recent_files.len(), MAX_RECENT);
+        assert_eq!(s.recent_files[0], Path::new("/nonexistent/5.pcd"));
+        assert_eq!(
+            s.recent_files
+                .iter()
+                .filter(|p| p.ends_with("5.pcd"))
+                .count(),
+            1
+        );
+    }
+}

@@ -1,0 +1,125 @@
+// Viewport shaders: round point splats, lines, and the composite of the offscreen image into egui's pass.
+
+struct Frame {
+    view_proj: mat4x4<f32>,
+    viewport_px: vec2<f32>,
+    point_size_px: f32,
+    _pad: f32,
+};
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+
+struct PointOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) colour: vec4<f32>,
+    @location(1) corner: vec2<f32>,
+    @location(2) @interpolate(flat) id: u32,
+};
+
+struct Targets {
+    @location(0) colour: vec4<f32>,
+    @location(1) id: u32,
+};
+
+@vertex
+fn vs_points(
+    @builtin(vertex_index) vertex: u32,
+    @builtin(instance_index) instance: u32,
+    @location(0) position: vec3<f32>,
+    @location(1) colour: vec4<f32>,
+) -> PointOut {
+    var corners = array<vec2<f32>, 6>(
+        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, -1.0), vec2<f32>(1.0, 1.0),
+        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
+    );
+    let corner = corners[vertex];
+    var out: PointOut;
+    var clip = frame.view_proj * vec4<f32>(position, 1.0);
+    // A splat of point_size_px pixels across, whatever the depth.
+    let offset = corner * frame.point_size_px / frame.viewport_px * clip.w;
+    clip = vec4<f32>(clip.xy + offset, clip.zw);
+    if colour.a == 0.0 {
+        // Hidden points fall outside the clip volume.
+        clip = vec4<f32>(2.0, 2.0, 2.0, 1.0);
+    }
+    out.clip = clip;
+    out.colour = colour;
+    out.corner = corner;
+    out.id = instance + 1u;
+    return out;
+}
+
+@fragment
+fn fs_points(in: PointOut) -> Targets {
+    let r2 = dot(in.corner, in.corner);
+    if r2 > 1.0 {
+        discard;
+    }
+    var out: Targets;
+    // A slight darkening towards the rim reads as a little sphere.
+    out.colour = vec4<f32>(in.colour.rgb * (1.0 - 0.25 * r2), 1.0);
+    out.id = in.id;
+    return out;
+}
+
+struct LineOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) colour: vec4<f32>,
+};
+
+@vertex
+fn vs_lines(@location(0) position: vec3<f32>, @location(1) colour: vec4<f32>) -> LineOut {
+    var out: LineOut;
+    out.clip = frame.view_proj * vec4<f32>(position, 1.0);
+    out.colour = colour;
+    return out;
+}
+
+@fragment
+fn fs_lines(in: LineOut) -> Targets {
+    var out: Targets;
+    out.colour = in.colour;
+    out.id = 0u;
+    return out;
+}
+
+// Composite: a full-viewport triangle that copies the offscreen image pixel for pixel.
+@group(0) @binding(0) var image: texture_2d<f32>;
+
+struct CompositeOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) uv: vec2<f32>,
+};
+
+@vertex
+fn vs_composite(@builtin(vertex_index) vertex: u32) -> CompositeOut {
+    let uv = vec2<f32>(f32((vertex << 1u) & 2u), f32(vertex & 2u));
+    var out: CompositeOut;
+    out.clip = vec4<f32>(uv.x * 2.0 - 1.0, 1.0 - uv.y * 2.0, 0.0, 1.0);
+    out.uv = uv;
+    return out;
+}
+
+fn load_pixel(uv: vec2<f32>) -> vec4<f32> {
+    let size = vec2<f32>(textureDimensions(image));
+    let px = vec2<i32>(clamp(uv * size, vec2<f32>(0.0), size - vec2<f32>(1.0)));
+    return textureLoad(image, px, 0);
+}
+
+@fragment
+fn fs_composite_gamma(in: CompositeOut) -> @location(0) vec4<f32> {
+    return load_pixel(in.uv);
+}
+
+fn linear_from_gamma(c: vec3<f32>) -> vec3<f32> {
+    let cutoff = c < vec3<f32>(0.04045);
+    let lower = c / vec3<f32>(12.92);
+    let higher = pow((c + vec3<f32>(0.055)) / vec3<f32>(1.055), vec3<f32>(2.4));
+    return select(higher, lower, cutoff);
+}
+
+@fragment
+fn fs_composite_linear(in: CompositeOut) -> @location(0) vec4<f32> {
+    let c = load_pixel(in.uv);
+    return vec4<f32>(linear_from_gamma(c.rgb), c.a);
+}

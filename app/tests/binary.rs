@@ -1,0 +1,172 @@
+//! The real `tactile-workbench` binary: headless `--screenshot` and a window under Xvfb.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_tactile-workbench");
+
+/// Pixels whose colour is close to `rgb`.
+fn count_near(image: &image::RgbaImage, rgb: [u8; 3], tolerance: i32) -> usize {
+    image
+        .pixels()
+        .filter(|p| (0..3).all(|k| (i32::from(p.0[k]) - i32::from(rgb[k])).abs() <= tolerance))
+        .count()
+}
+
+fn private_runtime_dir(dir: &Path) -> std::path::PathBuf {
+    let runtime = dir.join("xdg-runtime");
+    std::fs::create_dir_all(&runtime).unwrap();
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&runtime, std::fs::Permissions::from_mode(0o700)).unwrap();
+    }
+    runtime
+}
+
+#[test]
+fn headless_screenshot_of_the_demo_shows_the_papers_colours() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demo.png");
+    let status = Command::new(BIN)
+        .args(["--screenshot", out.to_str().unwrap(), "--size", "900x560"])
+        .env("XDG_RUNTIME_DIR", private_runtime_dir(dir.path()))
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let image = image::open(&out).unwrap().to_rgba8();
+    assert_eq!(image.dimensions(), (900, 560));
+    // The paper's green for non-texture points, and texture points between blue and cyan.
+    let green = count_near(&image, [0, 170, 0], 40);
+    let blue_cyan = image
+        .pixels()
+        .filter(|p| p.0[0] < 40 && p.0[2] > 180)
+        .count();
+    assert!(green > 5_000, "green pixels: {green}");
+    assert!(blue_cyan > 300, "blue–cyan pixels: {blue_cyan}");
+}
+
+#[test]
+fn headless_screenshot_of_a_corrupt_file_fails_with_its_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("half.ply");
+    std::fs::write(&bad, b"ply\nformat binary_little_endian 1.0\nelement vertex 100\nproperty float x\nproperty float y\nproperty float z\nend_header\n\0\0").unwrap();
+    let out = dir.path().join("never.png");
+    let output = Command::new(BIN)
+        .args(["--screenshot", out.to_str().unwrap(), bad.to_str().unwrap()])
+        .env("XDG_RUNTIME_DIR", private_runtime_dir(dir.path()))
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("half.ply"), "{stderr}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn bad_parameters_are_refused_not_clamped() {
+    let output = Command::new(BIN)
+        .args(["--screenshot", "x.png", "--normal-threshold", "1.5"])
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("normal threshold"), "{stderr}");
+}
+
+struct Xvfb(std::process::Child);
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+#[test]
+fn the_window_opens_under_xvfb_renders_and_saves_a_screenshot() {
+    let Ok(xvfb) = which("Xvfb") else {
+        if std::env::var_os("CI").is_some() {
+            panic!("Xvfb is missing in CI: .ci/run should have installed it");
+        }
+        eprintln!("skipped: Xvfb is not installed (CI installs it)");
+        return;
+    };
+    let display = 60 + std::process::id() % 200;
+    let server = Xvfb(
+        Command::new(xvfb)
+            .args([
+                format!(":{display}").as_str(),
+                "-screen",
+                "0",
+                "1280x800x24",
+                "-nolisten",
+                "tcp",
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let socket = format!("/tmp/.X11-unix/X{display}");
+    let started = Instant::now();
+    while !Path::new(&socket).exists() {
+        assert!(
+            started.elapsed() < Duration::from_secs(20),
+            "Xvfb did not start"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("window.png");
+    let mut child = Command::new(BIN)
+        .args([
+            "--fresh",
+            "--window-screenshot-and-exit",
+            out.to_str().unwrap(),
+        ])
+        .env("DISPLAY", format!(":{display}"))
+        .env_remove("WAYLAND_DISPLAY")
+        .env("XDG_RUNTIME_DIR", private_runtime_dir(dir.path()))
+        // Keep the test's saved settings away from the user's.
+        .env("XDG_DATA_HOME", dir.path().join("data"))
+        .env("HOME", dir.path())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if started.elapsed() > Duration::from_secs(240) {
+            let _ = child.kill();
+            panic!("the window did not produce its screenshot within 240 s");
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    drop(server);
+    assert!(status.success(), "{status}");
+    let image = image::open(&out).unwrap().to_rgba8();
+    assert!(
+        image.width() >= 800 && image.height() >= 500,
+        "{:?}",
+        image.dimensions()
+    );
+    let green = count_near(&image, [0, 170, 0], 40);
+    assert!(
+        green > 5_000,
+        "the window's screenshot shows the cloud: {green} green pixels"
+    );
+}
+
+fn which(name: &str) -> Result<std::path::PathBuf, ()> {
+    let path = std::env::var_os("PATH").ok_or(())?;
+    std::env::split_paths(&path)
+        .map(|d| d.join(name))
+        .find(|p| p.is_file())
+        .ok_or(())
+}

@@ -1,0 +1,368 @@
+//! egui_kittest tests of the whole workbench, rendered headless with wgpu (lavapipe in CI).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::time::Duration;
+
+use egui::accesskit::Role;
+use egui_kittest::kittest::{NodeT, Queryable, by};
+use egui_kittest::{Harness, SnapshotOptions};
+use tactile_core::texture::{FeatureParams, Thresholds, classify, compute_features};
+use tactile_workbench::Workbench;
+use tactile_workbench::settings::Settings;
+use tactile_workbench::viewport::ViewportRenderer;
+
+const SIZE: egui::Vec2 = egui::vec2(1280.0, 800.0);
+
+struct Setup {
+    harness: Harness<'static, Workbench>,
+    render_state: eframe::egui_wgpu::RenderState,
+}
+
+fn harness_with(open: impl FnOnce(&mut Workbench), render_every_step: bool) -> Setup {
+    let render_state = egui_kittest::wgpu::create_render_state(
+        egui_kittest::wgpu::default_wgpu_setup(),
+        eframe::egui_wgpu::RendererOptions::PREDICTABLE,
+    );
+    tactile_workbench::viewport::install(&render_state);
+    let mut bench = Workbench::new(Settings::default(), "test adapter".to_owned());
+    open(&mut bench);
+    let harness = Harness::builder()
+        .with_size(SIZE)
+        .with_render_cursor(false)
+        .with_render_every_step(render_every_step)
+        .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(
+            render_state.clone(),
+        ))
+        .build_ui_state(|ui, bench: &mut Workbench| bench.ui(ui), bench);
+    let mut setup = Setup {
+        harness,
+        render_state,
+    };
+    settle(&mut setup.harness);
+    setup
+}
+
+fn demo_harness() -> Setup {
+    harness_with(Workbench::open_demo, false)
+}
+
+/// Lets background jobs finish and the UI catch up.
+fn settle(harness: &mut Harness<'static, Workbench>) {
+    for _ in 0..3 {
+        harness.step();
+        assert!(
+            harness.state_mut().wait_for_jobs(Duration::from_secs(120)),
+            "jobs did not finish"
+        );
+    }
+    harness.run_steps(3);
+}
+
+/// Presses at `from`, moves to `to` and releases there, a frame for each.
+fn drag(h: &mut Harness<'static, Workbench>, from: egui::Pos2, to: egui::Pos2) {
+    h.drag_at(from);
+    h.step();
+    h.drop_at(to);
+    h.step();
+}
+
+fn core_texture_count(normal: f64, variance: f64) -> usize {
+    let cloud = tactile_core::demo::demo_cloud();
+    let features = compute_features(&cloud, &FeatureParams::default(), Default::default()).unwrap();
+    classify(&features, &Thresholds { normal, variance })
+        .unwrap()
+        .texture_count
+}
+
+fn texture_count(bench: &Workbench) -> usize {
+    bench
+        .active_document()
+        .and_then(|d| d.labels.as_ref())
+        .map(|l| l.texture_count)
+        .expect("labels")
+}
+
+#[test]
+fn the_demo_opens_processed_with_the_paper_defaults() {
+    let setup = demo_harness();
+    let bench = setup.harness.state();
+    assert_eq!(bench.documents.len(), 1);
+    assert_eq!(texture_count(bench), core_texture_count(0.15, 0.002));
+    assert!(bench.errors.is_empty(), "{:?}", bench.errors);
+    // The counts are on screen.
+    let shown = format!("{} texture", texture_count(bench));
+    setup.harness.get(by().label_contains(&shown));
+}
+
+#[test]
+fn moving_the_normal_threshold_slider_reclassifies_in_the_same_frame() {
+    let mut setup = demo_harness();
+    let h = &mut setup.harness;
+    let before = texture_count(h.state());
+    h.get(by().role(Role::Slider).label("Normal threshold"))
+        .set_value_accesskit(0.6);
+    h.step();
+    let bench = h.state();
+    assert_eq!(bench.settings.normal_threshold, 0.6);
+    // Same frame: no background job was needed.
+    assert!(!bench.busy());
+    let after = texture_count(bench);
+    assert_eq!(after, core_texture_count(0.6, 0.002));
+    assert_ne!(after, before);
+
+    // A real mouse drag on the slider moves it too, and the count follows the core.
+    let rect = h
+        .get(by().role(Role::Slider).label("Normal threshold"))
+        .rect();
+    drag(
+        h,
+        rect.left_center() + egui::vec2(rect.width() * 0.6, 0.0),
+        rect.left_center() + egui::vec2(rect.width() * 0.3, 0.0),
+    );
+    let t = h.state().settings.normal_threshold;
+    assert!((0.2..0.4).contains(&t), "threshold after the drag: {t}");
+    assert_eq!(texture_count(h.state()), core_texture_count(t, 0.002));
+}
+
+#[test]
+fn dragging_in_a_histogram_moves_the_threshold_and_its_slider() {
+    let mut setup = demo_harness();
+    let h = &mut setup.harness;
+    let label = h
+        .get_by_label("abs_ny (drag to set the normal threshold)")
+        .rect();
+    // The plot sits right under its caption; drag across its middle.
+    let y = label.max.y + 50.0;
+    drag(
+        h,
+        egui::pos2(label.min.x + 150.0, y),
+        egui::pos2(label.min.x + 200.0, y),
+    );
+    h.step();
+    let t = h.state().settings.normal_threshold;
+    assert!(
+        t > 0.3 && t < 1.0,
+        "threshold after dragging the histogram: {t}"
+    );
+    let slider = h.get(by().role(Role::Slider).label("Normal threshold"));
+    let shown = slider
+        .accesskit_node()
+        .numeric_value()
+        .expect("slider value");
+    assert!(
+        (shown - t).abs() < 1e-6,
+        "slider shows {shown}, threshold is {t}"
+    );
+    assert_eq!(texture_count(h.state()), core_texture_count(t, 0.002));
+
+    // The variance histogram drives the variance threshold on a log axis.
+    let label = h
+        .get_by_label("log10 variance (drag to set the variance threshold)")
+        .rect();
+    let y = label.max.y + 50.0;
+    drag(
+        h,
+        egui::pos2(label.min.x + 60.0, y),
+        egui::pos2(label.min.x + 70.0, y),
+    );
+    let v = h.state().settings.variance_threshold;
+    assert!(
+        v > 0.0 && v < 0.002,
+        "variance threshold after the drag: {v}"
+    );
+}
+
+#[test]
+fn a_radius_change_recomputes_in_the_background_and_keeps_the_old_result_visible() {
+    let mut setup = demo_harness();
+    let h = &mut setup.harness;
+    let old_count = texture_count(h.state());
+    h.state_mut().settings.radius_m = 0.03;
+    h.step();
+    {
+        let bench = h.state();
+        let doc = bench.active_document().unwrap();
+        assert!(doc.job.is_some(), "a background job runs");
+        assert_eq!(
+            doc.computed.as_ref().unwrap().key.radius_m,
+            0.05,
+            "old result still shown"
+        );
+        assert_eq!(texture_count(bench), old_count);
+    }
+    // A newer change supersedes the running job.
+    h.state_mut().settings.radius_m = 0.02;
+    h.step();
+    settle(h);
+    let bench = h.state();
+    let doc = bench.active_document().unwrap();
+    assert_eq!(doc.computed.as_ref().unwrap().key.radius_m, 0.02);
+    let cloud = tactile_core::demo::demo_cloud();
+    let params = FeatureParams {
+        radius_m: 0.02,
+        ..FeatureParams::default()
+    };
+    let f = compute_features(&cloud, &params, Default::default()).unwrap();
+    assert_eq!(
+        texture_count(bench),
+        classify(&f, &Thresholds::default()).unwrap().texture_count
+    );
+    assert!(bench.errors.is_empty(), "{:?}", bench.errors);
+}
+
+#[test]
+fn a_cloud_opens_by_typing_its_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("typed.ply");
+    tactile_core::io::save(&tactile_core::demo::demo_cloud(), &path).unwrap();
+    let mut setup = demo_harness();
+    let h = &mut setup.harness;
+    let field = h.get(by().role(Role::TextInput).label("Open:"));
+    field.focus();
+    field.type_text(path.to_str().unwrap());
+    h.step();
+    h.key_press(egui::Key::Enter);
+    h.step();
+    settle(h);
+    let bench = h.state();
+    assert!(bench.errors.is_empty(), "{:?}", bench.errors);
+    assert_eq!(bench.documents.len(), 2);
+    let doc = bench.active_document().unwrap();
+    assert_eq!(doc.name, "typed.ply");
+    assert_eq!(texture_count(bench), core_texture_count(0.15, 0.002));
+    assert_eq!(
+        bench
+            .settings
+            .recent_files
+            .first()
+            .and_then(|p| p.file_name())
+            .unwrap(),
+        "typed.ply"
+    );
+}
+
+#[test]
+fn a_corrupt_file_shows_an_error_naming_it_and_the_app_keeps_working() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("broken.pcd");
+    std::fs::write(&bad, b"# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1000\nHEIGHT 1\nPOINTS 1000\nDATA binary\n\x01\x02").unwrap();
+    let mut setup = demo_harness();
+    let h = &mut setup.harness;
+    h.state_mut().open_path(&bad);
+    settle(h);
+    let bench = h.state();
+    assert_eq!(bench.errors.len(), 1);
+    assert!(
+        bench.errors[0].source.contains("broken.pcd"),
+        "{:?}",
+        bench.errors[0]
+    );
+    assert!(
+        bench.errors[0].message.contains("truncated"),
+        "{:?}",
+        bench.errors[0]
+    );
+    h.get_by_label_contains("broken.pcd");
+    // The demo is still there and still responds.
+    h.get(by().role(Role::Slider).label("Normal threshold"))
+        .set_value_accesskit(0.5);
+    h.step();
+    assert_eq!(texture_count(h.state()), core_texture_count(0.5, 0.002));
+    // Dismiss.
+    h.get_by_label("Dismiss").click();
+    h.step();
+    h.step();
+    assert!(h.state().errors.is_empty());
+}
+
+#[test]
+fn hovering_a_point_picks_it_and_shows_its_features() {
+    let mut setup = harness_with(Workbench::open_demo, true);
+    let h = &mut setup.harness;
+    let view = h.state().view.view_rect.expect("the view was laid out");
+    // Hover the centre of the cloud's bounding box: the cup stands there.
+    let pos = view.center() + egui::vec2(0.0, 40.0);
+    h.hover_at(pos);
+    for _ in 0..6 {
+        h.step();
+    }
+    let bench = h.state();
+    let picked = bench.view.hovered.expect("a point under the cursor");
+    let doc = bench.active_document().unwrap();
+    let p = doc.cloud.positions()[picked as usize];
+    let projected = doc
+        .camera
+        .project(
+            glam::Vec3::from(p),
+            glam::Vec2::new(view.width(), view.height()),
+        )
+        .unwrap();
+    let d = (egui::pos2(projected.x, projected.y) + view.min.to_vec2() - pos).length();
+    assert!(d <= 8.0, "picked point projects {d} px from the cursor");
+    h.get_by_label(&picked.to_string());
+    h.get_by_label("neighbours");
+    // Clicking pins it: moving away keeps it shown.
+    h.get(by().role(Role::Slider).label("Normal threshold")); // the panel is alive
+    h.drag_at(pos);
+    h.step();
+    h.drop_at(pos);
+    for _ in 0..3 {
+        h.step();
+    }
+    assert_eq!(h.state().view.selected, Some(picked));
+    h.hover_at(view.min + egui::vec2(5.0, view.height() - 5.0));
+    for _ in 0..4 {
+        h.step();
+    }
+    assert_eq!(h.state().view.shown_point(), Some(picked));
+    h.get_by_label(&format!("{picked} (pinned)"));
+}
+
+#[test]
+fn idle_frames_upload_nothing_and_a_threshold_change_uploads_colours_only() {
+    let mut setup = harness_with(Workbench::open_demo, true);
+    let counters = |rs: &eframe::egui_wgpu::RenderState| {
+        let renderer = rs.renderer.read();
+        let v = renderer
+            .callback_resources
+            .get::<ViewportRenderer>()
+            .unwrap();
+        (v.position_uploads, v.colour_uploads)
+    };
+    let (p0, c0) = counters(&setup.render_state);
+    assert_eq!(p0, 1, "positions uploaded once");
+    setup.harness.run_steps(5);
+    assert_eq!(
+        counters(&setup.render_state),
+        (p0, c0),
+        "idle frames upload nothing"
+    );
+    setup.harness.state_mut().settings.normal_threshold = 0.7;
+    setup.harness.run_steps(2);
+    let (p1, c1) = counters(&setup.render_state);
+    assert_eq!(p1, p0, "a recolour does not re-upload positions");
+    assert_eq!(c1, c0 + 1, "exactly one colour upload");
+}
+
+#[test]
+fn main_view_snapshot_matches_and_fails_when_the_points_vanish() {
+    let mut setup = demo_harness();
+    let h = &mut setup.harness;
+    // Compute times in the status bar change from run to run.
+    h.mask(egui::Rect::from_min_max(
+        egui::pos2(0.0, SIZE.y - 30.0),
+        egui::pos2(SIZE.x, SIZE.y),
+    ));
+    let options = SnapshotOptions::new().threshold(1.0).max_failed_pixels(400);
+    h.snapshot_options("main_view", &options);
+    if std::env::var_os("UPDATE_SNAPSHOTS").is_some() {
+        return;
+    }
+    h.state_mut().settings.point_size_px = 0.0;
+    h.run_steps(2);
+    let result = h.try_snapshot_options("main_view", &options);
+    assert!(
+        result.is_err(),
+        "the snapshot must fail when the points vanish"
+    );
+}

@@ -1,0 +1,264 @@
+//! The RH8D's eight actuators (Dynamixel bus IDs 31–38) and how they map onto the URDF's eight
+//! independent joints; values in radians, degrees or position ticks.
+//!
+//! | bus ID | actuator | URDF joint (suffix; `r_`/`l_` prefix) |
+//! |---|---|---|
+//! | 31 | wrist_rotation | `wrist_rotation_joint` |
+//! | 32 | wrist_adduction | `wrist_adduction_joint` |
+//! | 33 | wrist_flexion | `wrist_flexion_joint` |
+//! | 34 | thumb_adduction | `thumb_adduction_joint` |
+//! | 35 | thumb_flexion | `thumb_proximal_joint` (medial and distal mimic it) |
+//! | 36 | index_flexion | `index_proximal_joint` |
+//! | 37 | middle_flexion | `middle_proximal_joint` |
+//! | 38 | ring_little_flexion | `ring_proximal_joint` (the little finger mimics it) |
+//!
+//! Ticks (0–4095 by default, configurable per actuator) map linearly onto the joint's limits:
+//! the low tick is the lower limit, the high tick the upper one.
+
+use super::kinematics::JointValues;
+use super::model::RobotModel;
+
+/// Units of actuator values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ActuatorUnits {
+    /// Radians: the joint value itself.
+    Rad,
+    /// Degrees.
+    Deg,
+    /// Dynamixel position ticks, mapped linearly onto the joint's limits.
+    Ticks,
+}
+
+impl std::str::FromStr for ActuatorUnits {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "rad" => Ok(ActuatorUnits::Rad),
+            "deg" => Ok(ActuatorUnits::Deg),
+            "ticks" => Ok(ActuatorUnits::Ticks),
+            other => Err(format!("unknown units '{other}': use rad, deg or ticks")),
+        }
+    }
+}
+
+/// The five fingers, thumb first.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Finger {
+    /// Thumb.
+    Thumb,
+    /// Index finger.
+    Index,
+    /// Middle finger.
+    Middle,
+    /// Ring finger.
+    Ring,
+    /// Little finger.
+    Little,
+}
+
+/// All fingers, thumb first.
+pub const FINGERS: [Finger; 5] = [
+    Finger::Thumb,
+    Finger::Index,
+    Finger::Middle,
+    Finger::Ring,
+    Finger::Little,
+];
+
+impl Finger {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Finger::Thumb => "thumb",
+            Finger::Index => "index",
+            Finger::Middle => "middle",
+            Finger::Ring => "ring",
+            Finger::Little => "little",
+        }
+    }
+
+    /// The fingertip link of this finger in `model` (`…<finger>_fingertip`).
+    pub fn fingertip_link(self, model: &RobotModel) -> Option<usize> {
+        let suffix = format!("{}_fingertip", self.name());
+        model.links.iter().position(|l| l.name.ends_with(&suffix))
+    }
+}
+
+/// Actuator names, in bus-ID order (31 first).
+pub const ACTUATOR_NAMES: [&str; 8] = [
+    "wrist_rotation",
+    "wrist_adduction",
+    "wrist_flexion",
+    "thumb_adduction",
+    "thumb_flexion",
+    "index_flexion",
+    "middle_flexion",
+    "ring_little_flexion",
+];
+
+/// Bus ID of the first actuator.
+pub const FIRST_BUS_ID: u8 = 31;
+
+const JOINT_SUFFIXES: [&str; 8] = [
+    "wrist_rotation_joint",
+    "wrist_adduction_joint",
+    "wrist_flexion_joint",
+    "thumb_adduction_joint",
+    "thumb_proximal_joint",
+    "index_proximal_joint",
+    "middle_proximal_joint",
+    "ring_proximal_joint",
+];
+
+/// One actuator bound to its joint.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Actuator {
+    /// Dynamixel bus ID (31–38).
+    pub bus_id: u8,
+    /// Name, e.g. `index_flexion`.
+    pub name: &'static str,
+    /// Index of the joint it drives.
+    pub joint: usize,
+    /// Joint limits (radians).
+    pub limits: (f64, f64),
+    /// Ticks at the lower and upper limit.
+    pub ticks: (f64, f64),
+}
+
+/// The eight actuators of an RH8D model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActuatorMap {
+    /// In bus-ID order.
+    pub actuators: Vec<Actuator>,
+}
+
+impl ActuatorMap {
+    /// Binds the eight actuators to `model`'s joints (by name suffix, either hand).
+    pub fn for_model(model: &RobotModel) -> Result<ActuatorMap, String> {
+        let mut actuators = Vec::with_capacity(8);
+        for (k, suffix) in JOINT_SUFFIXES.iter().enumerate() {
+            let matches: Vec<usize> = (0..model.joints.len())
+                .filter(|&j| model.joints[j].name.ends_with(suffix))
+                .collect();
+            let joint = match matches.as_slice() {
+                [j] => *j,
+                [] => return Err(format!("not an RH8D model: no joint named '…{suffix}'")),
+                _ => {
+                    return Err(format!(
+                        "ambiguous RH8D model: several joints end in '{suffix}'"
+                    ));
+                }
+            };
+            if !model.joints[joint].is_independent() {
+                return Err(format!(
+                    "joint '{}' should be independent (it is fixed or a mimic)",
+                    model.joints[joint].name
+                ));
+            }
+            let limits = model.joints[joint]
+                .limits
+                .unwrap_or((-std::f64::consts::PI, std::f64::consts::PI));
+            actuators.push(Actuator {
+                bus_id: FIRST_BUS_ID + k as u8,
+                name: ACTUATOR_NAMES[k],
+                joint,
+                limits,
+                ticks: (0.0, 4095.0),
+            });
+        }
+        Ok(ActuatorMap { actuators })
+    }
+
+    /// The actuator with this name or bus ID (`"index_flexion"` or `"36"`).
+    pub fn find(&self, key: &str) -> Option<usize> {
+        self.actuators
+            .iter()
+            .position(|a| a.name == key || key.parse::<u8>().is_ok_and(|id| id == a.bus_id))
+    }
+
+    /// Converts a value of actuator `k` to its joint value in radians; errors when the value is
+    /// not finite or out of range.
+    pub fn to_joint(&self, k: usize, value: f64, units: ActuatorUnits) -> Result<f64, String> {
+        let a = &self.actuators[k];
+        if !value.is_finite() {
+            return Err(format!(
+                "{} (bus {}): value {value} is not finite",
+                a.name, a.bus_id
+            ));
+        }
+        let (lo, hi) = a.limits;
+        let q = match units {
+            ActuatorUnits::Rad => value,
+            ActuatorUnits::Deg => value.to_radians(),
+            ActuatorUnits::Ticks => {
+                let (t0, t1) = a.ticks;
+                let (tmin, tmax) = (t0.min(t1), t0.max(t1));
+                if !(tmin..=tmax).contains(&value) {
+                    return Err(format!(
+                        "{} (bus {}): {value} ticks is outside {tmin}..{tmax}",
+                        a.name, a.bus_id
+                    ));
+                }
+                lo + (value - t0) / (t1 - t0) * (hi - lo)
+            }
+        };
+        if !(lo - 1e-9..=hi + 1e-9).contains(&q) {
+            return Err(format!(
+                "{} (bus {}): {q:.6} rad is outside the joint's limits [{lo:.6}, {hi:.6}]",
+                a.name, a.bus_id
+            ));
+        }
+        Ok(q.clamp(lo, hi))
+    }
+
+    /// The nearest value of actuator `k` within its joint's limits, in the same units.
+    pub fn clamp(&self, k: usize, value: f64, units: ActuatorUnits) -> f64 {
+        let a = &self.actuators[k];
+        let (lo, hi) = a.limits;
+        let q = match units {
+            ActuatorUnits::Rad => value,
+            ActuatorUnits::Deg => value.to_radians(),
+            ActuatorUnits::Ticks => lo + (value - a.ticks.0) / (a.ticks.1 - a.ticks.0) * (hi - lo),
+        };
+        self.from_joint(k, q.clamp(lo, hi), units)
+    }
+
+    /// Converts a joint value (radians) back to actuator units.
+    pub fn from_joint(&self, k: usize, q: f64, units: ActuatorUnits) -> f64 {
+        let a = &self.actuators[k];
+        match units {
+            ActuatorUnits::Rad => q,
+            ActuatorUnits::Deg => q.to_degrees(),
+            ActuatorUnits::Ticks => {
+                let (lo, hi) = a.limits;
+                a.ticks.0 + (q - lo) / (hi - lo) * (a.ticks.1 - a.ticks.0)
+            }
+        }
+    }
+
+    /// Joint values from the eight actuator values.
+    pub fn joint_values(
+        &self,
+        model: &RobotModel,
+        values: &[f64],
+        units: ActuatorUnits,
+    ) -> Result<JointValues, String> {
+        if values.len() != self.actuators.len() {
+            return Err(format!(
+                "{} actuator values given, the RH8D has {}",
+                values.len(),
+                self.actuators.len()
+            ));
+        }
+        let mut out = JointValues::zero();
+        for (k, &v) in values.iter().enumerate() {
+            let q = self.to_joint(k, v, units)?;
+            out.set(model, &model.joints[self.actuators[k].joint].name, q)?;
+        }
+        Ok(out)
+    }
+}

@@ -1,0 +1,12 @@
+//! The RH8D hand (and any URDF robot): model, forward kinematics, actuators.
+
+pub mod actuators;
+pub mod kinematics;
+pub mod model;
+pub mod pose;
+pub mod recording;
+
+pub use actuators::{ActuatorMap, ActuatorUnits, FINGERS, Finger};
+pub use kinematics::{JointValues, forward};
+pub use model::{JointKind, RobotModel, SearchPath};
+pub use pose::Pose;

@@ -1,0 +1,155 @@
+//! Grasp recordings: CSV and JSON round trips, sidecar metadata, and every validation error.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::Path;
+
+use tactile_core::hand::recording::{HandSide, OutOfRange, Recording};
+use tactile_core::hand::{ActuatorUnits, Finger, RobotModel, SearchPath};
+
+const HEADER: &str = "# tactile-recording: 1\n# units: rad\n# hand: right\n# cloud: demo scene\n# fingers: 3\n# T_cloud_wrist: 0.1 0.5 -0.2 0 0 0.7071067811865476 0.7071067811865476\n";
+const COLUMNS: &str = "time_s,wrist_rotation,wrist_adduction,wrist_flexion,thumb_adduction,thumb_flexion,index_flexion,middle_flexion,ring_little_flexion";
+
+fn csv(rows: &str) -> String {
+    format!("{HEADER}{COLUMNS}\n{rows}")
+}
+
+fn parse(text: &str) -> Result<Recording, String> {
+    Recording::parse_csv(text, "grasp.csv", None).map_err(|e| e.to_string())
+}
+
+fn model() -> RobotModel {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/rh8d/rh8d_right.urdf");
+    RobotModel::load(&path, &SearchPath::default()).unwrap()
+}
+
+#[test]
+fn csv_and_json_round_trip_with_measured_fingertips() {
+    let text = format!(
+        "{HEADER}{COLUMNS},thumb_x,thumb_y,thumb_z\n0,0,0,0,0,0,0,0,0,0.08,-0.05,0.23\n0.5,0,0,0,0.2,0.3,0.8,0.8,0.8,0.07,-0.04,0.24\n"
+    );
+    let r = parse(&text).unwrap();
+    assert_eq!(r.metadata.hand, HandSide::Right);
+    assert_eq!(r.metadata.fingers, 3);
+    assert_eq!(r.metadata.cloud, "demo scene");
+    assert_eq!(r.samples.len(), 2);
+    assert_eq!(r.samples[1].measured[&Finger::Thumb], [0.07, -0.04, 0.24]);
+    assert_eq!(parse(&r.to_csv()).unwrap(), r);
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["g.csv", "g.json"] {
+        let path = dir.path().join(name);
+        r.save(&path).unwrap();
+        assert_eq!(Recording::load(&path).unwrap(), r, "{name}");
+    }
+    // Interpolation between samples.
+    let mid = r.actuators_at(0.25);
+    assert!((mid[5] - 0.4).abs() < 1e-12);
+    assert_eq!(r.actuators_at(9.0), r.samples[1].actuators);
+}
+
+#[test]
+fn bus_ids_name_columns_and_a_json_sidecar_holds_the_metadata() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("ids.csv");
+    std::fs::write(
+        &path,
+        "time_s,31,32,33,34,35,36,37,38\n0,0,0,0,0,0,0,0,0\n1,0,0,0,0,0,45,45,45\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("ids.json"),
+        r#"{"version":1,"units":"deg","hand":"left","cloud":"cup_1.pcd","fingers":4,"T_cloud_wrist":{"xyz":[0,0,0],"quat_xyzw":[0,0,0,1]}}"#,
+    )
+    .unwrap();
+    let r = Recording::load(&path).unwrap();
+    assert_eq!(r.metadata.units, ActuatorUnits::Deg);
+    assert_eq!(r.metadata.hand, HandSide::Left);
+    assert_eq!(r.samples[1].actuators[5], 45.0);
+}
+
+#[test]
+fn every_validation_error_names_the_place() {
+    let z = "0,0,0,0,0,0,0,0";
+    let cases = [
+        (
+            csv(&format!("0,{z}\n0,{z}\n")),
+            "sample 2: time 0 s does not increase",
+        ),
+        (csv(&format!("1,{z}\n0.5,{z}\n")), "does not increase"),
+        (
+            format!("{HEADER}{COLUMNS},pinky_x\n0,{z},1\n"),
+            "line 7, column 10: unknown column 'pinky_x'",
+        ),
+        (
+            csv(&format!("0,{z}\n1,0,0,,0,0,0,0,0\n")),
+            "line 9, column 4: missing value",
+        ),
+        (
+            csv(&format!("0,{z}\n1,0,0,nan,0,0,0,0,0\n")),
+            "line 9, column 4: NaN is not a finite number",
+        ),
+        (
+            csv(&format!("0,{z}\n1,0,0,abc,0,0,0,0,0\n")),
+            "line 9, column 4: 'abc' is not a number",
+        ),
+        (csv("0,0,0\n"), "line 8: 3 values, the header has 9 columns"),
+        (
+            format!("{HEADER}time_s,31,32\n0,0,0\n"),
+            "no column for actuator wrist_flexion (bus 33)",
+        ),
+        (
+            format!("{HEADER}{COLUMNS},index_x,index_y\n0,{z},0,0\n"),
+            "needs all of index_x, index_y, index_z",
+        ),
+        (format!("{HEADER}{COLUMNS},31\n0,{z},0\n"), "appears twice"),
+        (csv(""), "no samples"),
+        (
+            format!("{COLUMNS}\n0,{z}\n"),
+            "'tactile-recording' is missing",
+        ),
+        (
+            HEADER.replace("units: rad", "units: furlongs") + COLUMNS,
+            "unknown units 'furlongs'",
+        ),
+        (
+            HEADER.replace("fingers: 3", "fingers: 7") + COLUMNS,
+            "'fingers' must be 2, 3, 4 or 5",
+        ),
+        (
+            HEADER.replace("tactile-recording: 1", "tactile-recording: 9") + COLUMNS,
+            "version 9 is newer",
+        ),
+        (
+            HEADER.replace("0.7071067811865476 0.7071067811865476", "1 1") + COLUMNS,
+            "norm 1.4142",
+        ),
+    ];
+    for (text, expected) in cases {
+        let err = parse(&text).expect_err(expected);
+        assert!(
+            err.starts_with("grasp.csv: ") && err.contains(expected),
+            "{err}\n(expected '{expected}')"
+        );
+    }
+}
+
+#[test]
+fn out_of_range_values_are_errors_or_clamped_with_a_warning() {
+    let model = model();
+    let text = csv("0,0,0,0,0,0,0,0,0\n1,0,0,0,0,0,2.5,0,0\n");
+    let mut r = parse(&text).unwrap();
+    let err = r
+        .clone()
+        .check_limits(&model, OutOfRange::Error, "grasp.csv")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("sample 2 (t = 1 s)") && err.contains("index_flexion"),
+        "{err}"
+    );
+    let warnings = r
+        .check_limits(&model, OutOfRange::Clamp, "grasp.csv")
+        .unwrap();
+    assert_eq!(warnings.len(), 1);
+    assert!(warnings[0].contains("clamped to 1.57"), "{}", warnings[0]);
+    assert_eq!(r.samples[1].actuators[5], 1.57);
+}

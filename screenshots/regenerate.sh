@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Regenerates every image in screenshots/ with the app's headless renderer (no window, no X
+# server; Mesa's lavapipe is enough). Run from anywhere: bash screenshots/regenerate.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release -p tactile-workbench
+bin=target/release/tactile-workbench
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
+out=screenshots
+
+# The embedded demo scene with the paper's defaults and colours (what `cargo run --release` opens).
+"$bin" --screenshot "$out/demo-paper.png"
+# abs_ny colormap with normal glyphs and a pinned point: the inspector and its r-sphere.
+"$bin" --screenshot "$out/demo-abs-ny-picked.png" --colour-mode abs-ny --show-normals --select-point 31000
+# Grey variance on a log colormap.
+"$bin" --screenshot "$out/demo-variance.png" --colour-mode variance
+
+# A real RealSense cloud from the paper's dataset, with the paper's parameters for it.
+seed=../shared/data/seed-clouds
+if [ -f "$seed/cup_1.pcd" ]; then
+  "$bin" --screenshot "$out/cup_1-paper.png" "$seed/cup_1.pcd" --radius 0.05 --normal-threshold 0.15 --variance-threshold 0.002
+else
+  echo "note: $seed is absent; cup_1-paper.png left as it is"
+fi
+ls -l "$out"/*.png
