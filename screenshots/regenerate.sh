@@ -11,7 +11,7 @@ out=screenshots
 # The embedded demo scene with the paper's defaults and colours (what `cargo run --release` opens).
 "$bin" --screenshot "$out/demo-paper.png"
 # abs_ny colormap with normal glyphs and a pinned point: the inspector and its r-sphere.
-"$bin" --screenshot "$out/demo-abs-ny-picked.png" --colour-mode abs-ny --show-normals --select-point 31000
+"$bin" --screenshot "$out/demo-abs-ny-picked.png" --colour-mode abs-ny --show-normals --select-point 2627
 # Grey variance on a log colormap.
 "$bin" --screenshot "$out/demo-variance.png" --colour-mode variance
 

@@ -11,7 +11,7 @@ pub const AXES: [[u8; 4]; 3] = [[225, 70, 70, 255], [90, 200, 90, 255], [80, 130
 /// The neighbourhood sphere of the picked point.
 pub const SPHERE: [u8; 4] = [255, 210, 60, 255];
 /// Normal glyphs.
-pub const NORMALS: [u8; 4] = [230, 230, 240, 255];
+pub const NORMALS: [u8; 4] = [150, 155, 170, 255];
 /// The paper's colours: texture points go from blue (dark) to cyan (bright) by grey value.
 pub const TEXTURE_DARK: [u8; 3] = [0, 0, 255];
 /// Bright end of the texture shading.

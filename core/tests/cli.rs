@@ -379,3 +379,93 @@ fn fk_prints_links_and_fingertips_in_the_wrist_frame() {
     let err = fails(&["fk", "--urdf", "/nonexistent/hand.urdf"]);
     assert!(err.contains("/nonexistent/hand.urdf"), "{err}");
 }
+
+#[test]
+fn contacts_of_the_sample_grasps_on_the_demo_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = dir.path().join("demo.ply");
+    ok(&["demo", "--out", s(&demo)]);
+    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/recordings");
+    let tactile_dir = dir.path().join("tactile");
+    let out: serde_json::Value = serde_json::from_str(&ok(&[
+        "contacts",
+        "--cloud",
+        s(&demo),
+        "--recording",
+        s(&assets.join("demo_3_fingers.csv")),
+        "--json",
+        "--tactile-dir",
+        s(&tactile_dir),
+    ]))
+    .unwrap();
+    let contacts = out["contacts"].as_array().unwrap();
+    let fingers: Vec<&str> = contacts
+        .iter()
+        .map(|c| c["finger"].as_str().unwrap())
+        .collect();
+    assert!(
+        fingers.contains(&"index") && fingers.contains(&"middle"),
+        "{fingers:?}"
+    );
+    for c in contacts {
+        assert!(c["distance_m"].as_f64().unwrap() <= 0.001);
+        // The fingertips land on the lid (y ≈ 0.45) of the demo cup.
+        let y = c["point_cloud"][1].as_f64().unwrap();
+        assert!((0.44..0.47).contains(&y), "{c}");
+        let f = c["finger"].as_str().unwrap();
+        assert!(
+            tactile_dir.join(format!("{f}.png")).is_file()
+                && tactile_dir.join(format!("{f}.json")).is_file()
+        );
+    }
+    assert!(
+        out["localization"].is_null(),
+        "the sample grasps carry no measurements"
+    );
+
+    // Auto-grasp writes a recording that `contacts` then reads.
+    let rec = dir.path().join("g.json");
+    ok(&[
+        "grasp",
+        "--cloud",
+        s(&demo),
+        "--wrist=-0.235,0.49,0,0,0.7071067811865476,0,0.7071067811865476",
+        "--fingers",
+        "thumb,index",
+        "--out",
+        s(&rec),
+    ]);
+    let again: serde_json::Value = serde_json::from_str(&ok(&[
+        "contacts",
+        "--cloud",
+        s(&demo),
+        "--recording",
+        s(&rec),
+        "--json",
+    ]))
+    .unwrap();
+    assert!(!again["contacts"].as_array().unwrap().is_empty());
+
+    // An out-of-range value is refused with its place, or clamped on request.
+    let bad = dir.path().join("bad.csv");
+    let text = std::fs::read_to_string(assets.join("demo_2_fingers.csv"))
+        .unwrap()
+        .replacen("\n0,0,0,0,0,-0.05,", "\n0,0,0,0,0,-0.5,", 1);
+    std::fs::write(&bad, text).unwrap();
+    let err = fails(&["contacts", "--cloud", s(&demo), "--recording", s(&bad)]);
+    assert!(
+        err.contains("bad.csv") && err.contains("sample 1") && err.contains("thumb_flexion"),
+        "{err}"
+    );
+    let out = tactile(&[
+        "contacts",
+        "--cloud",
+        s(&demo),
+        "--recording",
+        s(&bad),
+        "--clamp",
+        "--json",
+    ]);
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("clamped to -0.05"));
+}

@@ -15,7 +15,7 @@ use crate::viewport::{
 };
 
 /// Most normal glyphs drawn (a regular subsample of the kept points).
-const MAX_GLYPHS: usize = 20_000;
+const MAX_GLYPHS: usize = 5_000;
 
 /// Transient state of the view (not persisted).
 #[derive(Default)]

@@ -10,6 +10,8 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use tactile_core::io;
+
+mod hand_cli;
 use tactile_core::preprocess::{self, CropBox, OutlierParams, PlaneParams};
 use tactile_core::texture::{self, Control, FeatureParams, Thresholds, UpAxis, export};
 
@@ -94,6 +96,75 @@ enum Command {
     /// Write the embedded demo scene (a lidded cup on a table)
     Demo {
         /// Output file (.pcd or .ply)
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Fingertip contacts of a grasp recording against a cloud, with the pseudo-tactile readout
+    Contacts {
+        /// The object's cloud (PCD or PLY), in the frame T_cloud_wrist refers to
+        #[arg(long)]
+        cloud: PathBuf,
+        /// The grasp recording (CSV or JSON)
+        #[arg(long)]
+        recording: PathBuf,
+        /// The hand model; by default the bundled RH8D for the recording's hand
+        #[arg(long)]
+        urdf: Option<PathBuf>,
+        /// Contact tolerance, metres
+        #[arg(long, default_value_t = 0.001)]
+        tolerance: f64,
+        /// Radius of the contact patch, metres
+        #[arg(long, default_value_t = 0.005)]
+        patch_radius: f64,
+        /// Texture extraction radius, metres
+        #[arg(long, default_value_t = 0.05)]
+        radius: f64,
+        /// Normal threshold
+        #[arg(long, default_value_t = 0.15)]
+        normal_threshold: f64,
+        /// Variance threshold
+        #[arg(long, default_value_t = 0.002)]
+        variance_threshold: f64,
+        /// Clamp out-of-range actuator values (with a warning) instead of refusing the recording
+        #[arg(long)]
+        clamp: bool,
+        /// Write each contact's tactile image here (PNG and JSON)
+        #[arg(long)]
+        tactile_dir: Option<PathBuf>,
+        /// Print JSON (the only output format)
+        #[arg(long)]
+        json: bool,
+    },
+    /// Auto-grasp: close the chosen fingers from a hand pose until each touches the cloud
+    Grasp {
+        /// The object's cloud
+        #[arg(long)]
+        cloud: PathBuf,
+        /// right or left
+        #[arg(long, default_value = "right")]
+        hand: String,
+        /// The hand model; by default the bundled RH8D for --hand
+        #[arg(long)]
+        urdf: Option<PathBuf>,
+        /// T_cloud_wrist: x,y,z,qx,qy,qz,qw
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        wrist: Vec<f64>,
+        /// Fingers to close, e.g. thumb,index,middle
+        #[arg(long, value_delimiter = ',', default_value = "thumb,index")]
+        fingers: Vec<String>,
+        /// Starting actuator values in radians (bus 31..38); default all at their lower limit except the wrist at 0
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        start: Option<Vec<f64>>,
+        /// Contact tolerance, metres
+        #[arg(long, default_value_t = 0.001)]
+        tolerance: f64,
+        /// Samples in the written recording
+        #[arg(long, default_value_t = 50)]
+        samples: usize,
+        /// Duration of the written recording, seconds
+        #[arg(long, default_value_t = 2.0)]
+        duration: f64,
+        /// Output recording (.csv or .json)
         #[arg(long)]
         out: PathBuf,
     },
@@ -448,6 +519,55 @@ fn run(cli: Cli) -> Result<()> {
             units,
             json: _,
         } => fk(&urdf, &joints, actuators.as_deref(), units),
+        Command::Contacts {
+            cloud,
+            recording,
+            urdf,
+            tolerance,
+            patch_radius,
+            radius,
+            normal_threshold,
+            variance_threshold,
+            clamp,
+            tactile_dir,
+            json: _,
+        } => hand_cli::contacts(hand_cli::ContactsArgs {
+            cloud: &cloud,
+            recording: &recording,
+            urdf: urdf.as_deref(),
+            tolerance,
+            patch_radius,
+            radius,
+            thresholds: Thresholds {
+                normal: normal_threshold,
+                variance: variance_threshold,
+            },
+            clamp,
+            tactile_dir: tactile_dir.as_deref(),
+        }),
+        Command::Grasp {
+            cloud,
+            hand,
+            urdf,
+            wrist,
+            fingers,
+            start,
+            tolerance,
+            samples,
+            duration,
+            out,
+        } => hand_cli::grasp(hand_cli::GraspArgs {
+            cloud: &cloud,
+            hand: &hand,
+            urdf: urdf.as_deref(),
+            wrist: &wrist,
+            fingers: &fingers,
+            start: start.as_deref(),
+            tolerance,
+            samples,
+            duration,
+            out: &out,
+        }),
         Command::Demo { out } => {
             let cloud = tactile_core::demo::demo_cloud();
             io::save(&cloud, &out)?;

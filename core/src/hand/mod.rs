@@ -1,6 +1,8 @@
 //! The RH8D hand (and any URDF robot): model, forward kinematics, actuators.
 
 pub mod actuators;
+pub mod bundled;
+pub mod contacts;
 pub mod kinematics;
 pub mod model;
 pub mod pose;

@@ -1,0 +1,234 @@
+//! The hand subcommands of `tactile`: contacts and auto-grasp.
+
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+use tactile_core::hand::contacts::{self, ContactParams, Object};
+use tactile_core::hand::recording::{HandSide, Metadata, OutOfRange, Recording, WristPose};
+use tactile_core::hand::{ActuatorMap, FINGERS, Finger, RobotModel, SearchPath};
+use tactile_core::texture::{self, Control, FeatureParams, Neighbourhoods, Thresholds};
+
+/// The given URDF, or the bundled RH8D for `hand`; also returns a name for reports.
+fn load_model(urdf: Option<&Path>, hand: HandSide) -> Result<(RobotModel, String)> {
+    let Some(path) = urdf else {
+        let model = tactile_core::hand::bundled::rh8d(hand)?;
+        return Ok((model, format!("bundled {:?} RH8D", hand).to_lowercase()));
+    };
+    let model = RobotModel::load(path, &SearchPath::default())?;
+    if let Some(w) = model.mesh_warning() {
+        eprintln!("tactile: {}: {w}", path.display());
+    }
+    Ok((model, path.display().to_string()))
+}
+
+/// Arguments of `tactile contacts`.
+pub struct ContactsArgs<'a> {
+    pub cloud: &'a Path,
+    pub recording: &'a Path,
+    pub urdf: Option<&'a Path>,
+    pub tolerance: f64,
+    pub patch_radius: f64,
+    pub radius: f64,
+    pub thresholds: Thresholds,
+    pub clamp: bool,
+    pub tactile_dir: Option<&'a Path>,
+}
+
+fn check_length(name: &str, v: f64) -> Result<()> {
+    if !(v.is_finite() && v > 0.0 && v < 1.0) {
+        bail!("--{name} must be a positive number of metres below 1, got {v}");
+    }
+    Ok(())
+}
+
+pub fn contacts(a: ContactsArgs<'_>) -> Result<()> {
+    check_length("tolerance", a.tolerance)?;
+    check_length("patch-radius", a.patch_radius)?;
+    let mut recording = Recording::load(a.recording)?;
+    let (model, urdf) = load_model(a.urdf, recording.metadata.hand)?;
+    let policy = if a.clamp {
+        OutOfRange::Clamp
+    } else {
+        OutOfRange::Error
+    };
+    for w in recording.check_limits(&model, policy, &a.recording.display().to_string())? {
+        eprintln!("tactile: {}: {w}", a.recording.display());
+    }
+    let cloud = tactile_core::io::load(a.cloud)?;
+    let params = FeatureParams {
+        radius_m: a.radius,
+        ..FeatureParams::default()
+    };
+    let features = texture::compute_features(&cloud, &params, Control::default())?;
+    let labels = texture::classify(&features, &a.thresholds).ok();
+    let search = Neighbourhoods::build(cloud.positions(), params.leaf_size)?;
+    let object = Object {
+        cloud: &cloud,
+        search: &search,
+        features: Some(&features),
+        labels: labels.as_ref(),
+    };
+    let cp = ContactParams {
+        tolerance_m: a.tolerance,
+        patch_radius_m: a.patch_radius,
+        ..ContactParams::default()
+    };
+    let found = contacts::find_contacts(&model, &recording, &object, &cp)
+        .map_err(|m| anyhow::anyhow!("{}: {m}", a.recording.display()))?;
+    if let Some(dir) = a.tactile_dir {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        for c in &found {
+            let stem = dir.join(c.finger.name());
+            let png = c.readout.image.to_png(8).map_err(anyhow::Error::msg)?;
+            tactile_core::io::atomic::write(&stem.with_extension("png"), &png)?;
+            let json = serde_json::to_vec_pretty(
+                &serde_json::json!({ "finger": c.finger, "time_s": c.time_s, "readout": c.readout }),
+            )?;
+            tactile_core::io::atomic::write(&stem.with_extension("json"), &json)?;
+        }
+    }
+    let localization = contacts::localization(&model, &recording).map_err(anyhow::Error::msg)?;
+    let out: Vec<serde_json::Value> = found
+        .iter()
+        .map(|c| {
+            serde_json::json!({
+                "finger": c.finger,
+                "first_contact_s": c.time_s,
+                "point_index": c.point_index,
+                "point_cloud": c.point_cloud,
+                "point_wrist": c.point_wrist,
+                "distance_m": c.distance_m,
+                "patch_points": c.readout.patch_points,
+                "texture_fraction": c.readout.texture_fraction,
+                "mean_abs_ny": c.readout.mean_abs_ny,
+                "mean_variance": c.readout.mean_variance,
+            })
+        })
+        .collect();
+    let untouched: Vec<&str> = FINGERS
+        .iter()
+        .filter(|f| f.fingertip_link(&model).is_some() && !found.iter().any(|c| c.finger == **f))
+        .map(|f| f.name())
+        .collect();
+    let json = serde_json::json!({
+        "cloud": a.cloud.display().to_string(),
+        "recording": a.recording.display().to_string(),
+        "urdf": urdf,
+        "tolerance_m": a.tolerance,
+        "contacts": out,
+        "no_contact": untouched,
+        "localization": localization.map(|l| serde_json::json!({
+            "finger_count": l.finger_count,
+            "errors_m": l.errors_m.iter().map(|(f, e)| (f.name().to_owned(), serde_json::json!(e))).collect::<serde_json::Map<_, _>>(),
+            "rmse_m": l.rmse_m,
+        })),
+    });
+    println!("{}", serde_json::to_string_pretty(&json)?);
+    Ok(())
+}
+
+/// Arguments of `tactile grasp`.
+pub struct GraspArgs<'a> {
+    pub cloud: &'a Path,
+    pub hand: &'a str,
+    pub urdf: Option<&'a Path>,
+    pub wrist: &'a [f64],
+    pub fingers: &'a [String],
+    pub start: Option<&'a [f64]>,
+    pub tolerance: f64,
+    pub samples: usize,
+    pub duration: f64,
+    pub out: &'a Path,
+}
+
+pub fn grasp(a: GraspArgs<'_>) -> Result<()> {
+    check_length("tolerance", a.tolerance)?;
+    let hand = match a.hand {
+        "right" => HandSide::Right,
+        "left" => HandSide::Left,
+        other => bail!("--hand must be right or left, got '{other}'"),
+    };
+    let wrist = match a.wrist {
+        [x, y, z, qx, qy, qz, qw] => {
+            let n = (qx * qx + qy * qy + qz * qz + qw * qw).sqrt();
+            if !(n - 1.0).abs().lt(&1e-3) {
+                bail!("--wrist quaternion has norm {n:.4}, not 1");
+            }
+            WristPose {
+                xyz: [*x, *y, *z],
+                quat_xyzw: [qx / n, qy / n, qz / n, qw / n],
+            }
+        }
+        [] => WristPose::default(),
+        other => bail!(
+            "--wrist needs 7 numbers x,y,z,qx,qy,qz,qw, got {}",
+            other.len()
+        ),
+    };
+    let fingers: Vec<Finger> = a
+        .fingers
+        .iter()
+        .map(|name| {
+            FINGERS
+                .iter()
+                .copied()
+                .find(|f| f.name() == name)
+                .with_context(|| format!("unknown finger '{name}'"))
+        })
+        .collect::<Result<_>>()?;
+    if !(2..=5).contains(&fingers.len()) {
+        bail!("a grasp closes 2 to 5 fingers, got {}", fingers.len());
+    }
+    let (model, _) = load_model(a.urdf, hand)?;
+    let map = ActuatorMap::for_model(&model).map_err(anyhow::Error::msg)?;
+    let start: [f64; 8] = match a.start {
+        Some(s) if s.len() == 8 => std::array::from_fn(|k| s[k]),
+        Some(s) => bail!("--start needs 8 values, got {}", s.len()),
+        None => std::array::from_fn(|k| {
+            if k < 3 {
+                0.0
+            } else {
+                map.actuators[k].limits.0
+            }
+        }),
+    };
+    for (k, v) in start.iter().enumerate() {
+        map.to_joint(k, *v, tactile_core::hand::ActuatorUnits::Rad)
+            .map_err(anyhow::Error::msg)?;
+    }
+    let cloud = tactile_core::io::load(a.cloud)?;
+    let search = Neighbourhoods::build(cloud.positions(), 32)?;
+    let object = Object {
+        cloud: &cloud,
+        search: &search,
+        features: None,
+        labels: None,
+    };
+    let metadata = Metadata {
+        version: tactile_core::hand::recording::FORMAT_VERSION,
+        units: tactile_core::hand::ActuatorUnits::Rad,
+        hand,
+        cloud: a
+            .cloud
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        fingers: fingers.len() as u8,
+        t_cloud_wrist: wrist,
+    };
+    let cp = ContactParams {
+        tolerance_m: a.tolerance,
+        ..ContactParams::default()
+    };
+    let recording = contacts::auto_grasp(
+        &model, &object, metadata, start, &fingers, &cp, a.samples, a.duration,
+    )
+    .map_err(anyhow::Error::msg)?;
+    recording.save(a.out)?;
+    println!(
+        "wrote {} samples to {}",
+        recording.samples.len(),
+        a.out.display()
+    );
+    Ok(())
+}

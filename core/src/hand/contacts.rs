@@ -1,0 +1,563 @@
+//! Fingertip contacts against a measured cloud, auto-grasp, and the pseudo-tactile readout.
+//!
+//! A fingertip's pad is the first sphere among its fingertip link's collision elements (a
+//! [`DEFAULT_PAD_RADIUS_M`] sphere at the link origin when there is none). A finger touches the
+//! object when the gap between the pad's surface and the nearest cloud point is at most the
+//! tolerance; the contact point is that nearest point.
+
+use super::actuators::{ActuatorMap, ActuatorUnits, FINGERS, Finger};
+use super::kinematics::forward;
+use super::model::{RobotModel, Shape};
+use super::pose::Pose;
+use super::recording::{Metadata, Recording, Sample, WristPose};
+use crate::PointCloud;
+use crate::texture::{Classification, Features, Neighbourhoods};
+
+/// Radius of the pad sphere used when a fingertip link has no collision sphere.
+pub const DEFAULT_PAD_RADIUS_M: f64 = 0.008;
+
+/// A fingertip pad: a sphere fixed in a link.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pad {
+    /// Which finger.
+    pub finger: Finger,
+    /// The fingertip link.
+    pub link: usize,
+    /// Centre in the link frame.
+    pub centre_link: [f64; 3],
+    /// Radius.
+    pub radius_m: f64,
+}
+
+/// The pads of every finger the model has.
+pub fn pads(model: &RobotModel) -> Vec<Pad> {
+    FINGERS
+        .iter()
+        .filter_map(|&finger| {
+            let link = finger.fingertip_link(model)?;
+            let sphere = model.links[link]
+                .collisions
+                .iter()
+                .find_map(|g| match g.shape {
+                    Shape::Sphere { radius_m } => Some((g.origin.translation, radius_m)),
+                    _ => None,
+                });
+            let (centre_link, radius_m) = sphere.unwrap_or(([0.0; 3], DEFAULT_PAD_RADIUS_M));
+            Some(Pad {
+                finger,
+                link,
+                centre_link,
+                radius_m,
+            })
+        })
+        .collect()
+}
+
+/// Parameters of the contact search and the readout.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactParams {
+    /// A pad within this gap of the cloud touches it.
+    pub tolerance_m: f64,
+    /// Radius of the contact patch for the readout.
+    pub patch_radius_m: f64,
+    /// Cells per side of the tactile image.
+    pub image_cells: usize,
+    /// Side of the tactile image, metres.
+    pub image_side_m: f64,
+}
+
+impl Default for ContactParams {
+    /// 1 mm tolerance, 5 mm patch, 32 × 32 cells over 20 mm.
+    fn default() -> Self {
+        ContactParams {
+            tolerance_m: 0.001,
+            patch_radius_m: 0.005,
+            image_cells: 32,
+            image_side_m: 0.02,
+        }
+    }
+}
+
+/// The object: its cloud, a search structure and, optionally, texture results for the readout.
+pub struct Object<'a> {
+    /// The cloud, cloud frame.
+    pub cloud: &'a PointCloud,
+    /// Neighbourhood search over its points.
+    pub search: &'a Neighbourhoods<'a>,
+    /// Per-point features, if computed.
+    pub features: Option<&'a Features>,
+    /// Texture labels, if classified.
+    pub labels: Option<&'a Classification>,
+}
+
+impl Object<'_> {
+    /// Nearest cloud point to `p` (cloud frame) and its distance.
+    fn nearest(&self, p: [f64; 3]) -> Option<(usize, f64)> {
+        let q = p.map(|c| c as f32);
+        self.search.nearest(q, 1).first().map(|&(i, _)| {
+            let c = self.cloud.positions()[i];
+            let d = (0..3)
+                .map(|k| (f64::from(c[k]) - p[k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            (i, d)
+        })
+    }
+}
+
+/// The tactile image of a contact: the patch seen from the finger, on the tangent plane.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct TactileImage {
+    /// Cells per side.
+    pub cells: usize,
+    /// Side length, metres.
+    pub side_m: f64,
+    /// Height along the surface normal (towards the finger) per cell, row major, metres; NaN where
+    /// no point falls.
+    #[serde(serialize_with = "nan_as_null")]
+    pub height_m: Vec<f64>,
+    /// Whether any texture point falls in the cell.
+    pub texture: Vec<bool>,
+}
+
+fn nan_as_null<S: serde::Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+    use serde::ser::SerializeSeq;
+    let mut seq = s.serialize_seq(Some(v.len()))?;
+    for x in v {
+        if x.is_finite() {
+            seq.serialize_element(x)?
+        } else {
+            seq.serialize_element(&Option::<f64>::None)?
+        }
+    }
+    seq.end()
+}
+
+/// Pseudo-tactile information at a contact.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Readout {
+    /// Points in the patch.
+    pub patch_points: usize,
+    /// Fraction of them that are texture points (None without labels).
+    pub texture_fraction: Option<f64>,
+    /// Mean abs_ny over the patch (None without features).
+    pub mean_abs_ny: Option<f64>,
+    /// Mean grey variance over the patch (None without features).
+    pub mean_variance: Option<f64>,
+    /// Unit surface normal used for the image, cloud frame, pointing towards the finger.
+    pub normal: [f64; 3],
+    /// The tactile image.
+    pub image: TactileImage,
+}
+
+/// One finger's first contact.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Contact {
+    /// Which finger.
+    pub finger: Finger,
+    /// Time of first contact, seconds.
+    pub time_s: f64,
+    /// Index of the contact point in the cloud.
+    pub point_index: usize,
+    /// Contact point, cloud frame.
+    pub point_cloud: [f64; 3],
+    /// Contact point, wrist frame.
+    pub point_wrist: [f64; 3],
+    /// Gap between the pad's surface and the point (negative: the pad penetrates).
+    pub distance_m: f64,
+    /// Pseudo-tactile readout.
+    pub readout: Readout,
+}
+
+/// Pad centres of every pad in the wrist frame for these actuator values.
+fn pad_centres(
+    model: &RobotModel,
+    map: &ActuatorMap,
+    pads: &[Pad],
+    actuators: &[f64; 8],
+    units: ActuatorUnits,
+) -> Result<Vec<[f64; 3]>, String> {
+    let values = map.joint_values(model, actuators, units)?;
+    let poses = forward(model, &values);
+    Ok(pads
+        .iter()
+        .map(|p| poses[p.link].transform_point(p.centre_link))
+        .collect())
+}
+
+fn wrist_pose(w: &WristPose) -> Pose {
+    Pose::from_quat_xyzw(w.quat_xyzw, w.xyz)
+}
+
+/// Finds each finger's first contact along a recording. Between samples the actuators are
+/// interpolated in steps small enough that no pad moves more than the tolerance.
+pub fn find_contacts(
+    model: &RobotModel,
+    recording: &Recording,
+    object: &Object<'_>,
+    params: &ContactParams,
+) -> Result<Vec<Contact>, String> {
+    let map = ActuatorMap::for_model(model)?;
+    let pads = pads(model);
+    let units = recording.metadata.units;
+    let t_cloud_wrist = wrist_pose(&recording.metadata.t_cloud_wrist);
+    let mut found: Vec<Option<Contact>> = vec![None; pads.len()];
+    let mut previous: Option<Vec<[f64; 3]>> = None;
+    let samples = &recording.samples;
+    for (i, sample) in samples.iter().enumerate() {
+        let centres = pad_centres(model, &map, &pads, &sample.actuators, units)?;
+        // Sub-steps from the previous sample so that pads move at most the tolerance per step.
+        let steps = match (&previous, i) {
+            (Some(prev), i) if i > 0 => {
+                let moved = prev
+                    .iter()
+                    .zip(&centres)
+                    .map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt())
+                    .fold(0.0, f64::max);
+                ((moved / params.tolerance_m.max(1e-6)).ceil() as usize).clamp(1, 10_000)
+            }
+            _ => 1,
+        };
+        for s in 1..=steps {
+            let (time_s, centres_now) = if steps == 1 || i == 0 {
+                (sample.time_s, centres.clone())
+            } else {
+                let f = s as f64 / steps as f64;
+                let a = &samples[i - 1];
+                let acts: [f64; 8] = std::array::from_fn(|k| {
+                    a.actuators[k] + (sample.actuators[k] - a.actuators[k]) * f
+                });
+                (
+                    a.time_s + (sample.time_s - a.time_s) * f,
+                    pad_centres(model, &map, &pads, &acts, units)?,
+                )
+            };
+            for (k, pad) in pads.iter().enumerate() {
+                if found[k].is_some() {
+                    continue;
+                }
+                let c_cloud = t_cloud_wrist.transform_point(centres_now[k]);
+                let Some((index, d)) = object.nearest(c_cloud) else {
+                    return Err("the cloud is empty".to_owned());
+                };
+                let gap = d - pad.radius_m;
+                if gap <= params.tolerance_m {
+                    let p = object.cloud.positions()[index].map(f64::from);
+                    found[k] = Some(Contact {
+                        finger: pad.finger,
+                        time_s,
+                        point_index: index,
+                        point_cloud: p,
+                        point_wrist: t_cloud_wrist.inverse().transform_point(p),
+                        distance_m: gap,
+                        readout: readout(object, index, c_cloud, params),
+                    });
+                }
+            }
+        }
+        previous = Some(centres);
+    }
+    Ok(found.into_iter().flatten().collect())
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn normalise(a: [f64; 3]) -> Option<[f64; 3]> {
+    let n = dot(a, a).sqrt();
+    (n > 1e-12).then(|| a.map(|c| c / n))
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// The readout at cloud point `index`, seen from a pad centred at `pad_cloud`.
+pub fn readout(
+    object: &Object<'_>,
+    index: usize,
+    pad_cloud: [f64; 3],
+    params: &ContactParams,
+) -> Readout {
+    let positions = object.cloud.positions();
+    let p = positions[index].map(f64::from);
+    let towards_pad = normalise(sub(pad_cloud, p)).unwrap_or([0.0, 1.0, 0.0]);
+    let normal = object
+        .features
+        .filter(|f| !f.degenerate[index])
+        .map(|f| f.normals[index].map(f64::from))
+        .and_then(normalise)
+        .map_or(towards_pad, |n| {
+            if dot(n, towards_pad) < 0.0 {
+                n.map(|c| -c)
+            } else {
+                n
+            }
+        });
+    let mut patch = 0usize;
+    let (mut texture, mut abs_ny, mut variance) = (0usize, 0.0, 0.0);
+    let q = positions[index];
+    object
+        .search
+        .for_each_within(q, params.patch_radius_m, |j, _| {
+            patch += 1;
+            if let Some(l) = object.labels {
+                texture += usize::from(l.texture[j]);
+            }
+            if let Some(f) = object.features {
+                abs_ny += f64::from(f.abs_ny[j]);
+                variance += f64::from(f.variance[j]);
+            }
+        });
+    let n = patch.max(1) as f64;
+    // Tangent basis: any unit vector orthogonal to the normal, then their cross product.
+    let helper = if normal[0].abs() < 0.9 {
+        [1.0, 0.0, 0.0]
+    } else {
+        [0.0, 0.0, 1.0]
+    };
+    let u = normalise(cross(helper, normal)).unwrap_or([1.0, 0.0, 0.0]);
+    let v = cross(normal, u);
+    let cells = params.image_cells.max(1);
+    let half = params.image_side_m / 2.0;
+    let cell = params.image_side_m / cells as f64;
+    let mut height_m = vec![f64::NAN; cells * cells];
+    let mut tex = vec![false; cells * cells];
+    object
+        .search
+        .for_each_within(q, half * std::f64::consts::SQRT_2, |j, _| {
+            let d = sub(positions[j].map(f64::from), p);
+            let (a, b, h) = (dot(d, u), dot(d, v), dot(d, normal));
+            let (ca, cb) = (((a + half) / cell).floor(), ((b + half) / cell).floor());
+            if ca < 0.0 || cb < 0.0 || ca >= cells as f64 || cb >= cells as f64 {
+                return;
+            }
+            let at = cb as usize * cells + ca as usize;
+            if height_m[at].is_nan() || h > height_m[at] {
+                height_m[at] = h;
+            }
+            if object.labels.is_some_and(|l| l.texture[j]) {
+                tex[at] = true;
+            }
+        });
+    Readout {
+        patch_points: patch,
+        texture_fraction: object.labels.map(|_| texture as f64 / n),
+        mean_abs_ny: object.features.map(|_| abs_ny / n),
+        mean_variance: object.features.map(|_| variance / n),
+        normal,
+        image: TactileImage {
+            cells,
+            side_m: params.image_side_m,
+            height_m,
+            texture: tex,
+        },
+    }
+}
+
+/// Closes the chosen fingers from `start` (actuator values in radians) until each touches the
+/// object, and returns the motion as a recording of `samples` steps over `duration_s`. Ring and
+/// little share an actuator: it stops when the first of the chosen two touches.
+#[allow(clippy::too_many_arguments)]
+pub fn auto_grasp(
+    model: &RobotModel,
+    object: &Object<'_>,
+    metadata: Metadata,
+    start: [f64; 8],
+    fingers: &[Finger],
+    params: &ContactParams,
+    samples: usize,
+    duration_s: f64,
+) -> Result<Recording, String> {
+    let map = ActuatorMap::for_model(model)?;
+    let all_pads = pads(model);
+    let t_cloud_wrist = wrist_pose(&metadata.t_cloud_wrist);
+    let actuator_of = |f: Finger| match f {
+        Finger::Thumb => 4,
+        Finger::Index => 5,
+        Finger::Middle => 6,
+        Finger::Ring | Finger::Little => 7,
+    };
+    let mut stop = start;
+    let mut closing: Vec<usize> = fingers.iter().map(|&f| actuator_of(f)).collect();
+    closing.sort_unstable();
+    closing.dedup();
+    for &k in &closing {
+        let (lo, hi) = map.actuators[k].limits;
+        let driven: Vec<&Pad> = all_pads
+            .iter()
+            .filter(|p| fingers.contains(&p.finger) && actuator_of(p.finger) == k)
+            .collect();
+        // The smallest gap of the fingers this actuator drives, at actuator value q.
+        let gap = |q: f64| -> Result<f64, String> {
+            let mut acts = start;
+            acts[k] = q;
+            let values = map.joint_values(model, &acts, ActuatorUnits::Rad)?;
+            let poses = forward(model, &values);
+            let mut best = f64::INFINITY;
+            for pad in &driven {
+                let c =
+                    t_cloud_wrist.transform_point(poses[pad.link].transform_point(pad.centre_link));
+                if let Some((_, d)) = object.nearest(c) {
+                    best = best.min(d - pad.radius_m);
+                }
+            }
+            Ok(best)
+        };
+        let from = start[k].clamp(lo, hi);
+        if gap(from)? <= params.tolerance_m {
+            stop[k] = from;
+            continue;
+        }
+        // March in steps of at most 1/200 of the range, then bisect to within the tolerance.
+        let steps = 200;
+        let mut a = from;
+        let mut hit = None;
+        for s in 1..=steps {
+            let q = from + (hi - from) * s as f64 / steps as f64;
+            if gap(q)? <= params.tolerance_m {
+                hit = Some(q);
+                break;
+            }
+            a = q;
+        }
+        let Some(mut b) = hit else {
+            stop[k] = hi;
+            continue;
+        };
+        for _ in 0..60 {
+            let m = (a + b) / 2.0;
+            let g = gap(m)?;
+            if g <= params.tolerance_m {
+                b = m;
+                if g >= 0.0 {
+                    break;
+                }
+            } else {
+                a = m;
+            }
+        }
+        stop[k] = b;
+    }
+    let samples = samples.max(2);
+    let out = (0..samples)
+        .map(|i| {
+            let f = i as f64 / (samples - 1) as f64;
+            let actuators = std::array::from_fn(|k| start[k] + (stop[k] - start[k]) * f);
+            Sample {
+                time_s: duration_s * f,
+                actuators,
+                measured: Default::default(),
+            }
+        })
+        .collect();
+    Ok(Recording {
+        metadata: Metadata {
+            units: ActuatorUnits::Rad,
+            ..metadata
+        },
+        samples: out,
+    })
+}
+
+impl TactileImage {
+    /// An RGB picture, `scale` pixels per cell: grey by height (dark low, bright high), texture
+    /// cells tinted blue, empty cells black.
+    pub fn to_rgb(&self, scale: usize) -> (Vec<u8>, usize) {
+        let finite = self.height_m.iter().copied().filter(|h| h.is_finite());
+        let lo = finite.clone().fold(f64::INFINITY, f64::min);
+        let hi = finite.fold(f64::NEG_INFINITY, f64::max);
+        let span = (hi - lo).max(1e-6);
+        let side = self.cells * scale;
+        let mut rgb = vec![0u8; side * side * 3];
+        for y in 0..side {
+            for x in 0..side {
+                let at = (y / scale) * self.cells + x / scale;
+                let h = self.height_m[at];
+                if !h.is_finite() {
+                    continue;
+                }
+                let g = 40.0 + 215.0 * (h - lo) / span;
+                let px = if self.texture[at] {
+                    [g * 0.35, g * 0.75, g.max(140.0)]
+                } else {
+                    [g, g, g]
+                };
+                // Image rows go from +v (top) to −v, so that the picture is seen from the finger.
+                let o = ((side - 1 - y) * side + x) * 3;
+                for c in 0..3 {
+                    rgb[o + c] = px[c].round().clamp(0.0, 255.0) as u8;
+                }
+            }
+        }
+        (rgb, side)
+    }
+
+    /// Encodes [`TactileImage::to_rgb`] as PNG.
+    pub fn to_png(&self, scale: usize) -> Result<Vec<u8>, String> {
+        let (rgb, side) = self.to_rgb(scale);
+        let mut bytes = Vec::new();
+        {
+            let mut encoder = png::Encoder::new(&mut bytes, side as u32, side as u32);
+            encoder.set_color(png::ColorType::Rgb);
+            encoder.set_depth(png::BitDepth::Eight);
+            let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
+            writer.write_image_data(&rgb).map_err(|e| e.to_string())?;
+        }
+        Ok(bytes)
+    }
+}
+
+/// Measured against computed fingertip positions at a recording's last sample that carries
+/// measurements (the grasp), wrist frame.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Localization {
+    /// The recording's finger count.
+    pub finger_count: u8,
+    /// Per finger: (finger, error in metres).
+    pub errors_m: Vec<(Finger, f64)>,
+    /// Root mean square of the errors.
+    pub rmse_m: f64,
+}
+
+/// Localization error of a recording with measured fingertips, or `None` without them.
+pub fn localization(
+    model: &RobotModel,
+    recording: &Recording,
+) -> Result<Option<Localization>, String> {
+    let Some(sample) = recording
+        .samples
+        .iter()
+        .rev()
+        .find(|s| !s.measured.is_empty())
+    else {
+        return Ok(None);
+    };
+    let map = ActuatorMap::for_model(model)?;
+    let values = map.joint_values(model, &sample.actuators, recording.metadata.units)?;
+    let poses = forward(model, &values);
+    let mut errors_m = Vec::new();
+    for (&finger, measured) in &sample.measured {
+        let Some(link) = finger.fingertip_link(model) else {
+            continue;
+        };
+        let d = sub(poses[link].translation, *measured);
+        errors_m.push((finger, dot(d, d).sqrt()));
+    }
+    let rmse_m =
+        (errors_m.iter().map(|(_, e)| e * e).sum::<f64>() / errors_m.len().max(1) as f64).sqrt();
+    Ok(Some(Localization {
+        finger_count: recording.metadata.fingers,
+        errors_m,
+        rmse_m,
+    }))
+}

@@ -1,0 +1,313 @@
+//! Contacts, auto-grasp and the tactile readout on synthetic geometry with known answers.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::Path;
+
+use tactile_core::PointCloud;
+use tactile_core::hand::contacts::{self, ContactParams, Object};
+use tactile_core::hand::recording::{HandSide, Metadata, Recording, Sample, WristPose};
+use tactile_core::hand::{ActuatorMap, ActuatorUnits, Finger, RobotModel, SearchPath, forward};
+use tactile_core::texture::{
+    Control, FeatureParams, Neighbourhoods, Thresholds, classify, compute_features,
+};
+
+fn right_hand() -> RobotModel {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/rh8d/rh8d_right.urdf");
+    RobotModel::load(&path, &SearchPath::default()).unwrap()
+}
+
+fn metadata(fingers: u8) -> Metadata {
+    Metadata {
+        version: 1,
+        units: ActuatorUnits::Rad,
+        hand: HandSide::Right,
+        cloud: "synthetic".to_owned(),
+        fingers,
+        t_cloud_wrist: WristPose::default(),
+    }
+}
+
+/// Points on a sphere, about `spacing_m` apart (Fibonacci lattice).
+fn sphere(centre: [f64; 3], radius_m: f64, spacing_m: f64) -> PointCloud {
+    let n = (4.0 * std::f64::consts::PI * radius_m * radius_m / (spacing_m * spacing_m)) as usize;
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let points = (0..n)
+        .map(|i| {
+            let y = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+            let r = (1.0 - y * y).sqrt();
+            let t = golden * i as f64;
+            [
+                centre[0] + radius_m * r * t.cos(),
+                centre[1] + radius_m * y,
+                centre[2] + radius_m * r * t.sin(),
+            ]
+            .map(|c| c as f32)
+        })
+        .collect();
+    PointCloud::from_positions(points, Default::default()).unwrap()
+}
+
+fn index_pad(model: &RobotModel) -> contacts::Pad {
+    contacts::pads(model)
+        .into_iter()
+        .find(|p| p.finger == Finger::Index)
+        .unwrap()
+}
+
+/// Actuators with every finger open and the index at `q`.
+fn index_at(map: &ActuatorMap, q: f64) -> [f64; 8] {
+    std::array::from_fn(|k| {
+        if k == 5 {
+            q
+        } else if k < 3 {
+            0.0
+        } else {
+            map.actuators[k].limits.0
+        }
+    })
+}
+
+#[test]
+fn the_index_pad_touches_a_sphere_placed_where_it_will_be() {
+    let model = right_hand();
+    let map = ActuatorMap::for_model(&model).unwrap();
+    let pad = index_pad(&model);
+    assert_eq!(
+        pad.radius_m, 0.0075,
+        "the bundled fingertips carry a pad sphere"
+    );
+    let centre_at = |q: f64| {
+        let v = map
+            .joint_values(&model, &index_at(&map, q), ActuatorUnits::Rad)
+            .unwrap();
+        forward(&model, &v)[pad.link].transform_point(pad.centre_link)
+    };
+    // Put a sphere of radius 2 cm where the pad will arrive at q* = 0.9, ahead of its motion.
+    let q_star = 0.9;
+    let (a, b) = (centre_at(q_star - 1e-4), centre_at(q_star + 1e-4));
+    let dir: Vec<f64> = (0..3).map(|k| b[k] - a[k]).collect();
+    let norm = dir.iter().map(|d| d * d).sum::<f64>().sqrt();
+    let c = centre_at(q_star);
+    let radius = 0.02;
+    let centre: [f64; 3] = std::array::from_fn(|k| c[k] + dir[k] / norm * (radius + pad.radius_m));
+    let cloud = sphere(centre, radius, 0.0005);
+    let search = Neighbourhoods::build(cloud.positions(), 32).unwrap();
+    let object = Object {
+        cloud: &cloud,
+        search: &search,
+        features: None,
+        labels: None,
+    };
+    let params = ContactParams::default();
+
+    // Auto-grasp closes the index until it touches: it stops within the tolerance.
+    let start = index_at(&map, -0.05);
+    let grasp = contacts::auto_grasp(
+        &model,
+        &object,
+        metadata(2),
+        start,
+        &[Finger::Index],
+        &params,
+        40,
+        2.0,
+    )
+    .unwrap();
+    let q_stop = grasp.samples.last().unwrap().actuators[5];
+    assert!(
+        (q_stop - q_star).abs() < 0.05,
+        "stopped at {q_stop}, expected about {q_star}"
+    );
+    let p = centre_at(q_stop);
+    let gap = (0..3)
+        .map(|k| (p[k] - centre[k]).powi(2))
+        .sum::<f64>()
+        .sqrt()
+        - radius
+        - pad.radius_m;
+    assert!(
+        (-1e-4..=params.tolerance_m + 1e-4).contains(&gap),
+        "gap at the stop {gap}"
+    );
+
+    // Replaying it finds the contact, on the sphere, at the end, in both frames.
+    let found = contacts::find_contacts(&model, &grasp, &object, &params).unwrap();
+    assert_eq!(found.len(), 1, "{found:?}");
+    let contact = &found[0];
+    assert_eq!(contact.finger, Finger::Index);
+    assert!(contact.distance_m <= params.tolerance_m);
+    let on_sphere = (0..3)
+        .map(|k| (contact.point_cloud[k] - centre[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!((on_sphere - radius).abs() < 1e-5);
+    assert_eq!(
+        contact.point_wrist, contact.point_cloud,
+        "identity T_cloud_wrist"
+    );
+    assert!(
+        contact.time_s > 1.5 && contact.time_s <= 2.0,
+        "first contact at {}",
+        contact.time_s
+    );
+
+    // A hand pose moved away by 10 cm never touches.
+    let mut far = grasp.clone();
+    far.metadata.t_cloud_wrist.xyz = [0.1, 0.0, 0.0];
+    assert!(
+        contacts::find_contacts(&model, &far, &object, &params)
+            .unwrap()
+            .is_empty()
+    );
+}
+
+#[test]
+fn first_contact_is_found_between_samples() {
+    // Two samples only: fully open, then fully closed; the contact happens in between.
+    let model = right_hand();
+    let map = ActuatorMap::for_model(&model).unwrap();
+    let pad = index_pad(&model);
+    let v = map
+        .joint_values(&model, &index_at(&map, 0.6), ActuatorUnits::Rad)
+        .unwrap();
+    let c = forward(&model, &v)[pad.link].transform_point(pad.centre_link);
+    let cloud = sphere(c, pad.radius_m + 0.0005, 0.0004);
+    let search = Neighbourhoods::build(cloud.positions(), 32).unwrap();
+    let object = Object {
+        cloud: &cloud,
+        search: &search,
+        features: None,
+        labels: None,
+    };
+    let recording = Recording {
+        metadata: metadata(2),
+        samples: vec![
+            Sample {
+                time_s: 0.0,
+                actuators: index_at(&map, -0.05),
+                measured: Default::default(),
+            },
+            Sample {
+                time_s: 1.0,
+                actuators: index_at(&map, 1.57),
+                measured: Default::default(),
+            },
+        ],
+    };
+    let found =
+        contacts::find_contacts(&model, &recording, &object, &ContactParams::default()).unwrap();
+    assert_eq!(found.len(), 1);
+    // q = 0.6 is reached at t = (0.6 + 0.05) / 1.62 ≈ 0.40 s; contact comes a little before.
+    assert!(
+        found[0].time_s > 0.2 && found[0].time_s < 0.45,
+        "{}",
+        found[0].time_s
+    );
+}
+
+#[test]
+fn the_tactile_image_of_a_ridge_shows_the_ridge() {
+    // A plane y = 0 with a 2 mm ridge along z at |x| < 2 mm, a grid every 0.5 mm, ridge brighter.
+    let mut points = Vec::new();
+    let mut rgb = Vec::new();
+    for i in -40..=40 {
+        for j in -40..=40 {
+            let (x, z) = (f64::from(i) * 0.0005, f64::from(j) * 0.0005);
+            let ridge = x.abs() < 0.002;
+            points.push([x as f32, if ridge { 0.002 } else { 0.0 }, z as f32]);
+            rgb.push(if ridge { [230, 230, 230] } else { [40, 40, 40] });
+        }
+    }
+    let cloud = PointCloud::from_rgb(points, rgb, Default::default()).unwrap();
+    let features = compute_features(
+        &cloud,
+        &FeatureParams {
+            radius_m: 0.003,
+            ..Default::default()
+        },
+        Control::default(),
+    )
+    .unwrap();
+    let labels = classify(
+        &features,
+        &Thresholds {
+            normal: 0.5,
+            variance: 0.01,
+        },
+    )
+    .unwrap();
+    let search = Neighbourhoods::build(cloud.positions(), 32).unwrap();
+    let object = Object {
+        cloud: &cloud,
+        search: &search,
+        features: Some(&features),
+        labels: Some(&labels),
+    };
+    // A flat-plane point as the contact, so that the normal is the plane's (+y, towards the pad).
+    let contact = cloud
+        .positions()
+        .iter()
+        .position(|p| p[0] == 0.005 && p[2] == 0.0)
+        .unwrap();
+    let r = contacts::readout(
+        &object,
+        contact,
+        [0.005, 0.01, 0.0],
+        &ContactParams::default(),
+    );
+    assert!(r.normal[1] > 0.99, "normal towards the pad: {:?}", r.normal);
+    let img = &r.image;
+    assert_eq!((img.cells, img.height_m.len()), (32, 1024));
+    // Cells higher than 1 mm form a band: few distinct columns (or rows), spanning the other axis.
+    let high: Vec<(usize, usize)> = (0..1024)
+        .filter(|&k| img.height_m[k] > 0.001)
+        .map(|k| (k % 32, k / 32))
+        .collect();
+    assert!(!high.is_empty(), "the ridge is visible");
+    let distinct = |f: &dyn Fn(&(usize, usize)) -> usize| {
+        let mut v: Vec<usize> = high.iter().map(f).collect();
+        v.sort_unstable();
+        v.dedup();
+        v.len()
+    };
+    let (cols, rows) = (distinct(&|c| c.0), distinct(&|c| c.1));
+    assert!(
+        (cols <= 8 && rows >= 25) || (rows <= 8 && cols >= 25),
+        "ridge band: {cols} columns, {rows} rows"
+    );
+    // The ridge's edges are texture points and show in the mask; the PNG encodes.
+    assert!(img.texture.iter().any(|&t| t));
+    assert!(r.texture_fraction.is_some() && r.mean_abs_ny.unwrap() > 0.5);
+    let png = img.to_png(4).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+}
+
+#[test]
+fn localization_error_against_measured_fingertips() {
+    let model = right_hand();
+    let map = ActuatorMap::for_model(&model).unwrap();
+    let acts = index_at(&map, 0.5);
+    let v = map.joint_values(&model, &acts, ActuatorUnits::Rad).unwrap();
+    let poses = forward(&model, &v);
+    let tip = |f: Finger| poses[f.fingertip_link(&model).unwrap()].translation;
+    let mut measured = std::collections::BTreeMap::new();
+    let t = tip(Finger::Thumb);
+    measured.insert(Finger::Thumb, [t[0] + 0.003, t[1], t[2]]);
+    let i = tip(Finger::Index);
+    measured.insert(Finger::Index, [i[0], i[1] - 0.004, i[2]]);
+    let recording = Recording {
+        metadata: metadata(2),
+        samples: vec![Sample {
+            time_s: 0.0,
+            actuators: acts,
+            measured,
+        }],
+    };
+    let l = contacts::localization(&model, &recording).unwrap().unwrap();
+    assert_eq!(l.finger_count, 2);
+    let err = |f: Finger| l.errors_m.iter().find(|(g, _)| *g == f).unwrap().1;
+    assert!(
+        (err(Finger::Thumb) - 0.003).abs() < 1e-12 && (err(Finger::Index) - 0.004).abs() < 1e-12
+    );
+    assert!((l.rmse_m - ((0.003f64.powi(2) + 0.004f64.powi(2)) / 2.0).sqrt()).abs() < 1e-12);
+}
