@@ -15,6 +15,9 @@ out=screenshots
 # Grey variance on a log colormap.
 "$bin" --screenshot "$out/demo-variance.png" --colour-mode variance
 
+# The right RH8D replaying the 5-finger sample grasp on the lid: contacts and tactile readouts.
+"$bin" --screenshot "$out/demo-hand-grasp.png" --recording assets/recordings/demo_5_fingers.csv --fit-hand
+
 # A real RealSense cloud from the paper's dataset, with the paper's parameters for it.
 seed=../shared/data/seed-clouds
 if [ -f "$seed/cup_1.pcd" ]; then

@@ -57,6 +57,10 @@ pub struct Workbench {
     pub dialog: Option<Receiver<Vec<PathBuf>>>,
     /// Screenshot saves reporting back.
     pub screenshot_results: Vec<Receiver<Result<PathBuf, String>>>,
+    /// The hand: model, recording playback, contacts (`None` if the bundled model failed).
+    pub hand: Option<crate::hand_view::HandState>,
+    /// A recording to open at the start of the next frame.
+    pub pending_recording: Option<PathBuf>,
     ctx: Option<egui::Context>,
     next_generation: u64,
 }
@@ -77,8 +81,21 @@ impl Workbench {
             view: panels::view::ViewState::default(),
             dialog: None,
             screenshot_results: Vec::new(),
+            hand: crate::hand_view::HandState::new().ok(),
+            pending_recording: None,
             ctx: None,
             next_generation: 1,
+        }
+    }
+
+    /// Opens a grasp recording for the hand; problems are reported like any load failure.
+    pub fn open_recording(&mut self, path: &Path) {
+        let result = match self.hand.as_mut() {
+            Some(hand) => hand.open_recording(path.to_path_buf()),
+            None => Err("the hand model is not available".to_owned()),
+        };
+        if let Err(message) = result {
+            self.report(path.display().to_string(), message);
         }
     }
 
@@ -150,9 +167,31 @@ impl Workbench {
         Ok(())
     }
 
+    /// Frames the hand (and what it touches) in the active view.
+    pub fn fit_to_hand(&mut self) {
+        let Some(hand) = self.hand.as_ref() else {
+            return;
+        };
+        let poses = hand.link_poses();
+        let mut min = [f32::INFINITY; 3];
+        let mut max = [f32::NEG_INFINITY; 3];
+        for p in &poses {
+            for k in 0..3 {
+                min[k] = min[k].min(p.translation[k] as f32 - 0.03);
+                max[k] = max[k].max(p.translation[k] as f32 + 0.03);
+            }
+        }
+        if let Some(doc) = self.active.and_then(|i| self.documents.get_mut(i)) {
+            doc.camera.fit(min, max, 1.6);
+            doc.needs_fit = false;
+        }
+    }
+
     /// Whether any load or computation is running.
     pub fn busy(&self) -> bool {
-        !self.loads.is_empty() || self.documents.iter().any(|d| d.job.is_some())
+        !self.loads.is_empty()
+            || self.documents.iter().any(|d| d.job.is_some())
+            || self.hand.as_ref().is_some_and(|h| h.contacts_job.is_some())
     }
 
     /// Runs the job bookkeeping until nothing is pending (headless rendering and tests).
@@ -225,6 +264,13 @@ impl Workbench {
             }
         }
         self.update_active_computation();
+        let waker = self.waker();
+        if let (Some(hand), Some(doc)) = (
+            self.hand.as_mut(),
+            self.active.and_then(|i| self.documents.get(i)),
+        ) {
+            hand.update_contacts(&doc.cloud, doc.id, waker);
+        }
     }
 
     fn desired_key(&self) -> ComputeKey {
@@ -357,11 +403,22 @@ impl Workbench {
         self.take_dropped_files(ui);
         self.take_dialog_result();
         self.take_screenshot_results();
+        if let Some(path) = self.pending_recording.take() {
+            self.open_recording(&path);
+        }
+        let dt_s = f64::from(ui.input(|i| i.stable_dt)).min(0.1);
+        if let Some(hand) = self.hand.as_mut() {
+            hand.advance(dt_s);
+            if hand.playing {
+                ui.ctx().request_repaint();
+            }
+        }
         self.process_jobs();
         self.update_colours();
 
         panels::menu::show(ui, self);
         panels::status::show(ui, self);
+        panels::hand::show(ui, self);
         panels::params::show(ui, self);
         panels::inspector::show(ui, self);
         egui::CentralPanel::default()
@@ -389,7 +446,14 @@ impl Workbench {
                 .collect()
         });
         for path in dropped {
-            self.open_path(&path);
+            let recording = path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("csv") || e.eq_ignore_ascii_case("json"));
+            if recording {
+                self.open_recording(&path);
+            } else {
+                self.open_path(&path);
+            }
         }
     }
 

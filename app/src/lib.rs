@@ -8,6 +8,7 @@
 pub mod app;
 pub mod colouring;
 pub mod document;
+pub mod hand_view;
 pub mod histogram;
 pub mod jobs;
 pub mod panels;

@@ -41,6 +41,15 @@ struct Args {
     /// Pin this point (index in the cloud) in the inspector, with its neighbourhood sphere.
     #[arg(long, value_name = "INDEX")]
     select_point: Option<u32>,
+    /// A grasp recording (CSV or JSON) to replay with the hand.
+    #[arg(long, value_name = "R")]
+    recording: Option<PathBuf>,
+    /// Playback time to show, seconds (headless default: the end of the recording).
+    #[arg(long, value_name = "SECONDS")]
+    time: Option<f64>,
+    /// Frame the hand instead of the whole cloud.
+    #[arg(long)]
+    fit_hand: bool,
     /// Render one frame offscreen (no window, no X server) to this PNG and exit.
     #[arg(long, value_name = "OUT.png")]
     screenshot: Option<PathBuf>,
@@ -128,6 +137,32 @@ impl Args {
         for file in &self.files {
             bench.open_path(file);
         }
+        if let Some(r) = &self.recording {
+            bench.open_recording(r);
+        }
+    }
+
+    /// Sets the playback time; headless frames show the end of the grasp unless told otherwise.
+    fn seek(&self, bench: &mut Workbench, headless: bool) -> anyhow::Result<()> {
+        let Some(hand) = bench.hand.as_mut().filter(|h| h.recording.is_some()) else {
+            return Ok(());
+        };
+        let end = hand.duration_s();
+        match self.time {
+            Some(t) if !(t.is_finite() && (0.0..=end).contains(&t)) => {
+                bail!("--time {t} is outside the recording (0..{end} s)")
+            }
+            Some(t) => hand.time_s = t,
+            None if headless => hand.time_s = end,
+            None => {}
+        }
+        if headless {
+            hand.playing = false;
+        }
+        if self.fit_hand {
+            bench.fit_to_hand();
+        }
+        Ok(())
     }
 }
 
@@ -144,9 +179,12 @@ fn headless(args: &Args, out: &std::path::Path) -> anyhow::Result<()> {
         args.size,
         args.scale,
         Duration::from_secs(600),
-        |bench| match args.select_point {
-            Some(i) => bench.select_point(i).map_err(anyhow::Error::msg),
-            None => Ok(()),
+        |bench| {
+            args.seek(bench, true)?;
+            match args.select_point {
+                Some(i) => bench.select_point(i).map_err(anyhow::Error::msg),
+                None => Ok(()),
+            }
         },
     )?;
     if let Some(error) = bench.errors.first() {
@@ -226,6 +264,7 @@ fn window(args: Args) -> anyhow::Result<()> {
             args.apply(&mut settings)?;
             let mut bench = Workbench::new(settings, adapter);
             args.open(&mut bench);
+            args.seek(&mut bench, false)?;
             let screenshot_and_exit = args.window_screenshot_and_exit.clone();
             Ok(Box::new(WindowApp {
                 bench,

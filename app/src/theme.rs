@@ -70,3 +70,18 @@ pub fn colormap(t: f32) -> [u8; 3] {
     let i = (x.floor() as usize).min(COLORMAP.len() - 2);
     mix(COLORMAP[i], COLORMAP[i + 1], x - i as f32)
 }
+
+/// The hand's links.
+pub const HAND: [u8; 4] = [196, 190, 182, 255];
+/// The fingertip pads.
+pub const HAND_PAD: [u8; 4] = [232, 150, 80, 255];
+/// Links whose meshes are missing.
+pub const HAND_PLACEHOLDER: [u8; 4] = [200, 80, 200, 255];
+/// Contact markers per finger: thumb, index, middle, ring, little.
+pub const FINGERS: [[u8; 4]; 5] = [
+    [255, 90, 90, 255],
+    [255, 200, 60, 255],
+    [120, 230, 120, 255],
+    [90, 200, 255, 255],
+    [220, 130, 255, 255],
+];

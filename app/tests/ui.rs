@@ -366,3 +366,70 @@ fn main_view_snapshot_matches_and_fails_when_the_points_vanish() {
         "the snapshot must fail when the points vanish"
     );
 }
+
+#[test]
+fn scrubbing_the_timeline_moves_the_fingertips_and_contacts_appear() {
+    let recording = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../assets/recordings/demo_5_fingers.csv");
+    let mut setup = harness_with(
+        |bench| {
+            bench.open_demo();
+            bench.open_recording(&recording);
+        },
+        false,
+    );
+    let h = &mut setup.harness;
+    assert!(h.state().errors.is_empty(), "{:?}", h.state().errors);
+    let tips =
+        |h: &Harness<'static, Workbench>| h.state().hand.as_ref().unwrap().fingertips_cloud();
+    let slider = h.get(by().role(Role::Slider).label("Time (s)"));
+    slider.set_value_accesskit(0.0);
+    h.step();
+    let open = tips(h);
+    assert_eq!(h.state().hand.as_ref().unwrap().time_s, 0.0);
+    h.get(by().role(Role::Slider).label("Time (s)"))
+        .set_value_accesskit(2.0);
+    h.step();
+    let closed = tips(h);
+    assert_eq!(open.len(), 5);
+    let moved: Vec<f64> = open
+        .iter()
+        .zip(&closed)
+        .map(|((_, a), (_, b))| (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt())
+        .collect();
+    assert!(
+        moved.iter().filter(|d| **d > 0.005).count() >= 4,
+        "fingertips moved {moved:?}"
+    );
+    // The contacts were found in the background and their readouts are shown.
+    settle(h);
+    let hand = h.state().hand.as_ref().unwrap();
+    assert!(hand.contacts.len() >= 3, "{} contacts", hand.contacts.len());
+    h.get_by_label("index at 2.00 s");
+    // Scrubbing pauses playback.
+    assert!(!h.state().hand.as_ref().unwrap().playing);
+}
+
+#[test]
+fn a_bad_recording_is_reported_and_the_hand_keeps_its_state() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(
+        &bad,
+        "# tactile-recording: 1\n# units: rad\n# hand: right\n# fingers: 2\ntime_s,31\n0,0\n",
+    )
+    .unwrap();
+    let mut setup = demo_harness();
+    let h = &mut setup.harness;
+    h.state_mut().open_recording(&bad);
+    h.step();
+    let bench = h.state();
+    assert_eq!(bench.errors.len(), 1);
+    assert!(
+        bench.errors[0].source.contains("bad.csv")
+            && bench.errors[0].message.contains("wrist_adduction"),
+        "{:?}",
+        bench.errors
+    );
+    assert!(bench.hand.as_ref().unwrap().recording.is_none());
+}

@@ -92,12 +92,7 @@ fn the_index_pad_touches_a_sphere_placed_where_it_will_be() {
     let centre: [f64; 3] = std::array::from_fn(|k| c[k] + dir[k] / norm * (radius + pad.radius_m));
     let cloud = sphere(centre, radius, 0.0005);
     let search = Neighbourhoods::build(cloud.positions(), 32).unwrap();
-    let object = Object {
-        cloud: &cloud,
-        search: &search,
-        features: None,
-        labels: None,
-    };
+    let object = Object::geometric(&cloud, &search);
     let params = ContactParams::default();
 
     // Auto-grasp closes the index until it touches: it stops within the tolerance.
@@ -173,12 +168,7 @@ fn first_contact_is_found_between_samples() {
     let c = forward(&model, &v)[pad.link].transform_point(pad.centre_link);
     let cloud = sphere(c, pad.radius_m + 0.0005, 0.0004);
     let search = Neighbourhoods::build(cloud.positions(), 32).unwrap();
-    let object = Object {
-        cloud: &cloud,
-        search: &search,
-        features: None,
-        labels: None,
-    };
+    let object = Object::geometric(&cloud, &search);
     let recording = Recording {
         metadata: metadata(2),
         samples: vec![

@@ -6,7 +6,16 @@ use crate::theme;
 
 /// Shows the right panel.
 pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
-    egui::Panel::right("inspector").default_size(250.0).resizable(true).show(ui, |ui| {
+    egui::Panel::right("inspector")
+        .default_size(250.0)
+        .resizable(true)
+        .show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| contents(ui, bench));
+        });
+}
+
+fn contents(ui: &mut egui::Ui, bench: &mut Workbench) {
+    {
         let label = ui.heading("Colours");
         egui::ComboBox::from_id_salt("colour mode")
             .selected_text(bench.settings.colour_mode.label())
@@ -18,7 +27,10 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
             })
             .response
             .labelled_by(label.id);
-        let features = bench.active_document().and_then(|d| d.computed.as_ref()).map(|c| &c.features);
+        let features = bench
+            .active_document()
+            .and_then(|d| d.computed.as_ref())
+            .map(|c| &c.features);
         for entry in colouring::legend(bench.settings.colour_mode, features) {
             ui.horizontal(|ui| {
                 swatch(ui, &entry.colours);
@@ -34,9 +46,10 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
         ui.separator();
         ui.heading("Point");
         point(ui, bench);
+        super::hand::readouts(ui, bench);
         ui.separator();
         ui.weak("Left drag orbits, right/middle or shift drag pans, wheel zooms to the cursor, F fits, click picks");
-    });
+    }
 }
 
 fn swatch(ui: &mut egui::Ui, colours: &[[u8; 3]]) {

@@ -1,6 +1,7 @@
 //! One file per panel; panels format and edit state, they do not compute.
 
 pub mod errors;
+pub mod hand;
 pub mod histograms;
 pub mod inspector;
 pub mod menu;

@@ -85,7 +85,30 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
     let view = &mut bench.view;
     picking(ui, &response, rect, view);
 
-    let lines = overlay_lines(view, doc, &bench.settings);
+    let mut lines = overlay_lines(view, doc, &bench.settings);
+    let mut meshes = None;
+    let mut markers = Vec::new();
+    if let Some(hand) = bench.hand.as_mut().filter(|h| h.visible) {
+        meshes = Some(hand.mesh());
+        for c in hand
+            .contacts
+            .iter()
+            .filter(|c| c.contact.time_s <= hand.time_s + 1e-9)
+        {
+            markers.push((c.contact.finger, c.contact.point_cloud.map(|v| v as f32)));
+        }
+        if !markers.is_empty() {
+            let mut vertices = lines.vertices.to_vec();
+            for (finger, p) in &markers {
+                let colour = theme::FINGERS[super::hand::finger_index(*finger)];
+                lines::push_sphere(&mut vertices, *p, 0.004, colour);
+            }
+            lines = LineSet {
+                generation: lines.generation ^ (1 << 63) ^ markers.len() as u64,
+                vertices: vertices.into(),
+            };
+        }
+    }
     let ppp = ui.ctx().pixels_per_point();
     let size_px = [
         (rect.width() * ppp).round() as u32,
@@ -110,6 +133,7 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
         positions: Some(doc.positions.clone()),
         colours: doc.colours.as_ref().map(|(c, _)| c.clone()),
         lines: Some(lines),
+        meshes,
         pick,
         pick_slot: view.pick_slot.clone(),
     };
@@ -118,6 +142,22 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
         ViewportCallback(request),
     ));
     axis_triad(ui, rect, &doc.camera);
+    for (finger, p) in &markers {
+        if let Some(px) = doc
+            .camera
+            .project(Vec3::from(*p), glam::Vec2::new(rect.width(), rect.height()))
+        {
+            let at = rect.min + egui::vec2(px.x, px.y) + egui::vec2(8.0, -8.0);
+            let [r, g, b, _] = theme::FINGERS[super::hand::finger_index(*finger)];
+            ui.painter_at(rect).text(
+                at,
+                egui::Align2::LEFT_BOTTOM,
+                finger.name(),
+                egui::FontId::proportional(13.0),
+                egui::Color32::from_rgb(r, g, b),
+            );
+        }
+    }
     // After the callback, so that the buttons paint over the scene.
     toolbar(ui, rect, &mut doc.camera, bounds);
 }
@@ -339,9 +379,18 @@ mod tests {
 
     #[test]
     fn grid_steps_are_round_numbers() {
-        assert_eq!(nice_step(0.03), 0.05);
-        assert_eq!(nice_step(0.011), 0.02);
-        assert!((nice_step(0.1) - 0.1).abs() < 1e-6);
-        assert_eq!(nice_step(3.0), 5.0);
+        for (x, step) in [
+            (0.03, 0.05),
+            (0.011, 0.02),
+            (0.1, 0.1),
+            (3.0, 5.0),
+            (0.0004, 0.0005),
+        ] {
+            let got = nice_step(x);
+            assert!(
+                (got - step).abs() < step * 1e-5,
+                "{x} → {got}, expected {step}"
+            );
+        }
     }
 }

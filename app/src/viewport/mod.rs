@@ -8,6 +8,7 @@
 
 mod camera;
 pub mod lines;
+mod meshes;
 mod picking;
 mod points;
 mod renderer;
@@ -18,6 +19,7 @@ use eframe::egui_wgpu;
 
 pub use camera::{OrbitCamera, StandardView};
 pub use lines::{LineSet, LineVertex};
+pub use meshes::{MeshSet, MeshVertex};
 pub use picking::{PickRequest, PickResult, PickSlot};
 pub use renderer::ViewportRenderer;
 
@@ -56,6 +58,8 @@ pub struct FrameRequest {
     pub colours: Option<ColoursHandle>,
     /// Grid, axes, glyphs and markers.
     pub lines: Option<LineSet>,
+    /// Lit triangles (the hand).
+    pub meshes: Option<MeshSet>,
     /// Pick the point under this pixel.
     pub pick: Option<PickRequest>,
     /// Where pick results are delivered.

@@ -7,6 +7,7 @@ use eframe::wgpu;
 
 use super::FrameRequest;
 use super::lines;
+use super::meshes;
 use super::picking::Picker;
 use super::points::{self, GpuBuffer};
 
@@ -36,6 +37,7 @@ struct Targets {
 pub struct ViewportRenderer {
     points_pipeline: wgpu::RenderPipeline,
     lines_pipeline: wgpu::RenderPipeline,
+    meshes_pipeline: wgpu::RenderPipeline,
     composite_pipeline: wgpu::RenderPipeline,
     composite_layout: wgpu::BindGroupLayout,
     uniform: wgpu::Buffer,
@@ -43,6 +45,7 @@ pub struct ViewportRenderer {
     positions: GpuBuffer,
     colours: GpuBuffer,
     lines: GpuBuffer,
+    meshes: GpuBuffer,
     targets: Option<Targets>,
     picker: Picker,
     /// Number of position uploads so far (tests check that idle frames upload nothing).
@@ -118,6 +121,7 @@ impl ViewportRenderer {
             stencil: wgpu::StencilState::default(),
             bias: wgpu::DepthBiasState::default(),
         });
+        let depth_for_meshes = depth.clone();
         let point_layouts = points::vertex_layouts();
         let points_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("viewport points"),
@@ -161,6 +165,27 @@ impl ViewportRenderer {
             fragment: Some(wgpu::FragmentState {
                 module: &module,
                 entry_point: Some("fs_lines"),
+                targets: &line_targets,
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let meshes_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("viewport meshes"),
+            layout: Some(&scene_layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_mesh"),
+                buffers: &[Some(meshes::vertex_layout())],
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: depth_for_meshes,
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_mesh"),
                 targets: &line_targets,
                 compilation_options: wgpu::PipelineCompilationOptions::default(),
             }),
@@ -219,6 +244,7 @@ impl ViewportRenderer {
         ViewportRenderer {
             points_pipeline,
             lines_pipeline,
+            meshes_pipeline,
             composite_pipeline,
             composite_layout,
             uniform,
@@ -226,6 +252,7 @@ impl ViewportRenderer {
             positions: GpuBuffer::new("viewport positions", vertex),
             colours: GpuBuffer::new("viewport colours", vertex),
             lines: GpuBuffer::new("viewport lines", vertex),
+            meshes: GpuBuffer::new("viewport meshes", vertex),
             targets: None,
             picker: Picker::new(device),
             position_uploads: 0,
@@ -343,6 +370,18 @@ impl ViewportRenderer {
             );
             line_count = self.lines.len;
         }
+        let mut mesh_count = 0;
+        if let Some(m) = &frame.meshes {
+            let len = m.vertices.len() as u32;
+            self.meshes.upload(
+                device,
+                queue,
+                m.generation,
+                bytemuck::cast_slice(&m.vertices),
+                len,
+            );
+            mesh_count = self.meshes.len;
+        }
         let uniform = FrameUniform {
             view_proj: frame.view_proj.to_cols_array_2d(),
             viewport_px: [size[0] as f32, size[1] as f32],
@@ -393,6 +432,15 @@ impl ViewportRenderer {
                 pass.set_pipeline(&self.lines_pipeline);
                 pass.set_vertex_buffer(0, buffer.slice(..));
                 pass.draw(0..line_count, 0..1);
+            }
+            // The hand before the points, so that points behind it fail the depth test and stay
+            // out of the id target.
+            if mesh_count > 0
+                && let Some(buffer) = self.meshes.buffer()
+            {
+                pass.set_pipeline(&self.meshes_pipeline);
+                pass.set_vertex_buffer(0, buffer.slice(..));
+                pass.draw(0..mesh_count, 0..1);
             }
             if point_count > 0
                 && let (Some(pos), Some(col)) = (self.positions.buffer(), self.colours.buffer())

@@ -123,3 +123,33 @@ fn fs_composite_linear(in: CompositeOut) -> @location(0) vec4<f32> {
     let c = load_pixel(in.uv);
     return vec4<f32>(linear_from_gamma(c.rgb), c.a);
 }
+
+// Meshes: a fixed light plus ambient, both faces lit.
+struct MeshOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) colour: vec4<f32>,
+    @location(1) normal: vec3<f32>,
+};
+
+@vertex
+fn vs_mesh(
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) colour: vec4<f32>,
+) -> MeshOut {
+    var out: MeshOut;
+    out.clip = frame.view_proj * vec4<f32>(position, 1.0);
+    out.colour = colour;
+    out.normal = normal;
+    return out;
+}
+
+@fragment
+fn fs_mesh(in: MeshOut) -> Targets {
+    let light = normalize(vec3<f32>(0.35, 1.0, 0.55));
+    let lit = 0.35 + 0.65 * abs(dot(normalize(in.normal), light));
+    var out: Targets;
+    out.colour = vec4<f32>(in.colour.rgb * lit, 1.0);
+    out.id = 0u;
+    return out;
+}

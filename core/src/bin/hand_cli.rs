@@ -198,12 +198,7 @@ pub fn grasp(a: GraspArgs<'_>) -> Result<()> {
     }
     let cloud = tactile_core::io::load(a.cloud)?;
     let search = Neighbourhoods::build(cloud.positions(), 32)?;
-    let object = Object {
-        cloud: &cloud,
-        search: &search,
-        features: None,
-        labels: None,
-    };
+    let object = Object::geometric(&cloud, &search);
     let metadata = Metadata {
         version: tactile_core::hand::recording::FORMAT_VERSION,
         units: tactile_core::hand::ActuatorUnits::Rad,

@@ -90,7 +90,17 @@ pub struct Object<'a> {
     pub labels: Option<&'a Classification>,
 }
 
-impl Object<'_> {
+impl<'a> Object<'a> {
+    /// An object known by its geometry only (no texture results: readouts without them).
+    pub fn geometric(cloud: &'a PointCloud, search: &'a Neighbourhoods<'a>) -> Self {
+        Object {
+            cloud,
+            search,
+            features: None,
+            labels: None,
+        }
+    }
+
     /// Nearest cloud point to `p` (cloud frame) and its distance.
     fn nearest(&self, p: [f64; 3]) -> Option<(usize, f64)> {
         let q = p.map(|c| c as f32);
@@ -281,6 +291,11 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     ]
 }
 
+/// Half the diagonal of the tactile image: every point the readout can use lies this close.
+pub fn readout_reach_m(params: &ContactParams) -> f64 {
+    (params.image_side_m / 2.0 * std::f64::consts::SQRT_2).max(params.patch_radius_m)
+}
+
 /// The readout at cloud point `index`, seen from a pad centred at `pad_cloud`.
 pub fn readout(
     object: &Object<'_>,
@@ -288,11 +303,38 @@ pub fn readout(
     pad_cloud: [f64; 3],
     params: &ContactParams,
 ) -> Readout {
-    let positions = object.cloud.positions();
+    let q = object.cloud.positions()[index];
+    let mut near = Vec::new();
+    object
+        .search
+        .for_each_within(q, readout_reach_m(params), |j, _| near.push(j));
+    readout_from(
+        object.cloud,
+        object.features,
+        object.labels,
+        index,
+        pad_cloud,
+        params,
+        &near,
+    )
+}
+
+/// The readout from an explicit list of nearby points (at least those within
+/// [`readout_reach_m`] of the contact), for callers that keep the neighbours and re-read the
+/// features and labels as they change.
+pub fn readout_from(
+    cloud: &PointCloud,
+    features: Option<&Features>,
+    labels: Option<&Classification>,
+    index: usize,
+    pad_cloud: [f64; 3],
+    params: &ContactParams,
+    near: &[usize],
+) -> Readout {
+    let positions = cloud.positions();
     let p = positions[index].map(f64::from);
     let towards_pad = normalise(sub(pad_cloud, p)).unwrap_or([0.0, 1.0, 0.0]);
-    let normal = object
-        .features
+    let normal = features
         .filter(|f| !f.degenerate[index])
         .map(|f| f.normals[index].map(f64::from))
         .and_then(normalise)
@@ -303,22 +345,6 @@ pub fn readout(
                 n
             }
         });
-    let mut patch = 0usize;
-    let (mut texture, mut abs_ny, mut variance) = (0usize, 0.0, 0.0);
-    let q = positions[index];
-    object
-        .search
-        .for_each_within(q, params.patch_radius_m, |j, _| {
-            patch += 1;
-            if let Some(l) = object.labels {
-                texture += usize::from(l.texture[j]);
-            }
-            if let Some(f) = object.features {
-                abs_ny += f64::from(f.abs_ny[j]);
-                variance += f64::from(f.variance[j]);
-            }
-        });
-    let n = patch.max(1) as f64;
     // Tangent basis: any unit vector orthogonal to the normal, then their cross product.
     let helper = if normal[0].abs() < 0.9 {
         [1.0, 0.0, 0.0]
@@ -332,28 +358,38 @@ pub fn readout(
     let cell = params.image_side_m / cells as f64;
     let mut height_m = vec![f64::NAN; cells * cells];
     let mut tex = vec![false; cells * cells];
-    object
-        .search
-        .for_each_within(q, half * std::f64::consts::SQRT_2, |j, _| {
-            let d = sub(positions[j].map(f64::from), p);
-            let (a, b, h) = (dot(d, u), dot(d, v), dot(d, normal));
-            let (ca, cb) = (((a + half) / cell).floor(), ((b + half) / cell).floor());
-            if ca < 0.0 || cb < 0.0 || ca >= cells as f64 || cb >= cells as f64 {
-                return;
+    let (mut patch, mut texture, mut abs_ny, mut variance) = (0usize, 0usize, 0.0, 0.0);
+    for &j in near {
+        let d = sub(positions[j].map(f64::from), p);
+        if dot(d, d).sqrt() <= params.patch_radius_m {
+            patch += 1;
+            if let Some(l) = labels {
+                texture += usize::from(l.texture[j]);
             }
-            let at = cb as usize * cells + ca as usize;
-            if height_m[at].is_nan() || h > height_m[at] {
-                height_m[at] = h;
+            if let Some(f) = features {
+                abs_ny += f64::from(f.abs_ny[j]);
+                variance += f64::from(f.variance[j]);
             }
-            if object.labels.is_some_and(|l| l.texture[j]) {
-                tex[at] = true;
-            }
-        });
+        }
+        let (a, b, h) = (dot(d, u), dot(d, v), dot(d, normal));
+        let (ca, cb) = (((a + half) / cell).floor(), ((b + half) / cell).floor());
+        if ca < 0.0 || cb < 0.0 || ca >= cells as f64 || cb >= cells as f64 {
+            continue;
+        }
+        let at = cb as usize * cells + ca as usize;
+        if height_m[at].is_nan() || h > height_m[at] {
+            height_m[at] = h;
+        }
+        if labels.is_some_and(|l| l.texture[j]) {
+            tex[at] = true;
+        }
+    }
+    let n = patch.max(1) as f64;
     Readout {
         patch_points: patch,
-        texture_fraction: object.labels.map(|_| texture as f64 / n),
-        mean_abs_ny: object.features.map(|_| abs_ny / n),
-        mean_variance: object.features.map(|_| variance / n),
+        texture_fraction: labels.map(|_| texture as f64 / n),
+        mean_abs_ny: features.map(|_| abs_ny / n),
+        mean_variance: features.map(|_| variance / n),
         normal,
         image: TactileImage {
             cells,

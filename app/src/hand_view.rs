@@ -1,0 +1,483 @@
+//! The hand in the workbench: model, recording playback, manual actuators, the triangles the
+//! viewport draws, and contacts computed in the background.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use glam::{Mat3, Vec3};
+use tactile_core::PointCloud;
+use tactile_core::hand::contacts::{self, Contact, ContactParams, Object, Readout};
+use tactile_core::hand::model::{Geometry, Shape};
+use tactile_core::hand::recording::{HandSide, Recording, WristPose};
+use tactile_core::hand::{ActuatorMap, ActuatorUnits, FINGERS, Finger, Pose, RobotModel, forward};
+use tactile_core::texture::{Classification, Features, Neighbourhoods};
+
+use crate::jobs::Job;
+use crate::theme;
+use crate::viewport::{MeshSet, MeshVertex};
+
+/// A contact found along the recording, with the points around it for the readout.
+pub struct FoundContact {
+    /// The contact (its readout is geometric only; see [`HandState::readouts`]).
+    pub contact: Contact,
+    /// Pad centre at first contact, cloud frame.
+    pub pad_cloud: [f64; 3],
+    /// Cloud indices within reach of the readout.
+    pub near: Vec<usize>,
+}
+
+/// The hand's state in the workbench.
+pub struct HandState {
+    /// The model drawn.
+    pub model: RobotModel,
+    /// Its actuators.
+    pub map: ActuatorMap,
+    /// The recording being played, and where it came from.
+    pub recording: Option<(PathBuf, Recording)>,
+    /// Playback time, seconds.
+    pub time_s: f64,
+    /// Playing or paused.
+    pub playing: bool,
+    /// Playback speed factor.
+    pub speed: f64,
+    /// Start again at the end.
+    pub looping: bool,
+    /// Actuator values (radians) when no recording plays.
+    pub manual: [f64; 8],
+    /// Wrist pose in the cloud frame when no recording gives one.
+    pub manual_wrist: WristPose,
+    /// Draw the hand.
+    pub visible: bool,
+    /// Contacts of the current recording against the active cloud.
+    pub contacts: Vec<FoundContact>,
+    /// The contact search in flight and the (recording, cloud) it is for.
+    pub contacts_job: Option<(Job<Vec<FoundContact>>, u64)>,
+    contacts_for: Option<u64>,
+    mesh: Option<(u64, MeshSet)>,
+    mesh_generation: u64,
+    /// Text of the recording path field.
+    pub path_entry: String,
+    /// Changes whenever the recording does.
+    pub recording_generation: u64,
+}
+
+impl HandState {
+    /// The bundled right hand, open, at the origin.
+    pub fn new() -> Result<Self, String> {
+        let model =
+            tactile_core::hand::bundled::rh8d(HandSide::Right).map_err(|e| e.to_string())?;
+        let map = ActuatorMap::for_model(&model)?;
+        let manual = std::array::from_fn(|k| {
+            if k < 3 {
+                0.0
+            } else {
+                map.actuators[k].limits.0
+            }
+        });
+        Ok(HandState {
+            model,
+            map,
+            recording: None,
+            time_s: 0.0,
+            playing: false,
+            speed: 1.0,
+            looping: true,
+            manual,
+            manual_wrist: WristPose::default(),
+            // Shown once a recording is opened, or by ticking "Hand" for manual posing.
+            visible: false,
+            contacts: Vec::new(),
+            contacts_job: None,
+            contacts_for: None,
+            mesh: None,
+            mesh_generation: 0,
+            path_entry: String::new(),
+            recording_generation: 0,
+        })
+    }
+
+    /// Loads a recording, checks it against the model (out-of-range values are errors) and
+    /// switches to the matching hand.
+    pub fn open_recording(&mut self, path: PathBuf) -> Result<(), String> {
+        let mut recording = Recording::load(&path).map_err(|e| e.to_string())?;
+        let model = tactile_core::hand::bundled::rh8d(recording.metadata.hand)
+            .map_err(|e| e.to_string())?;
+        recording
+            .check_limits(
+                &model,
+                tactile_core::hand::recording::OutOfRange::Error,
+                &path.display().to_string(),
+            )
+            .map_err(|e| e.to_string())?;
+        self.map = ActuatorMap::for_model(&model)?;
+        self.model = model;
+        self.recording = Some((path, recording));
+        self.time_s = 0.0;
+        self.playing = true;
+        self.visible = true;
+        self.recording_generation += 1;
+        self.contacts.clear();
+        self.contacts_for = None;
+        Ok(())
+    }
+
+    /// Length of the recording, seconds (0 without one).
+    pub fn duration_s(&self) -> f64 {
+        self.recording
+            .as_ref()
+            .and_then(|(_, r)| r.samples.last())
+            .map_or(0.0, |s| s.time_s)
+    }
+
+    /// Advances playback by `dt_s` of wall time.
+    pub fn advance(&mut self, dt_s: f64) {
+        if !self.playing || self.recording.is_none() {
+            return;
+        }
+        let end = self.duration_s();
+        self.time_s += dt_s * self.speed;
+        if self.time_s > end {
+            if self.looping && end > 0.0 {
+                self.time_s %= end;
+            } else {
+                self.time_s = end;
+                self.playing = false;
+            }
+        }
+    }
+
+    /// Actuator values now, in radians.
+    pub fn actuators_rad(&self) -> [f64; 8] {
+        match &self.recording {
+            Some((_, r)) => {
+                let raw = r.actuators_at(self.time_s);
+                std::array::from_fn(|k| {
+                    let q = self.map.clamp(k, raw[k], r.metadata.units);
+                    match r.metadata.units {
+                        ActuatorUnits::Rad => q,
+                        ActuatorUnits::Deg => q.to_radians(),
+                        ActuatorUnits::Ticks => {
+                            self.map.to_joint(k, q, ActuatorUnits::Ticks).unwrap_or(0.0)
+                        }
+                    }
+                })
+            }
+            None => self.manual,
+        }
+    }
+
+    /// `T_cloud_wrist` now.
+    pub fn wrist(&self) -> Pose {
+        let w = self
+            .recording
+            .as_ref()
+            .map_or(self.manual_wrist, |(_, r)| r.metadata.t_cloud_wrist);
+        Pose::from_quat_xyzw(w.quat_xyzw, w.xyz)
+    }
+
+    /// Link poses in the cloud frame now.
+    pub fn link_poses(&self) -> Vec<Pose> {
+        let wrist = self.wrist();
+        let values = self
+            .map
+            .joint_values(&self.model, &self.actuators_rad(), ActuatorUnits::Rad)
+            .unwrap_or_default();
+        forward(&self.model, &values)
+            .into_iter()
+            .map(|p| wrist * p)
+            .collect()
+    }
+
+    /// Fingertip positions in the cloud frame now.
+    pub fn fingertips_cloud(&self) -> Vec<(Finger, [f64; 3])> {
+        let poses = self.link_poses();
+        FINGERS
+            .iter()
+            .filter_map(|&f| {
+                f.fingertip_link(&self.model)
+                    .map(|l| (f, poses[l].translation))
+            })
+            .collect()
+    }
+
+    /// The triangles of the hand now (rebuilt only when the pose changes; a few thousand vertices).
+    pub fn mesh(&mut self) -> MeshSet {
+        let acts = self.actuators_rad();
+        let wrist = self.wrist();
+        let key = {
+            use std::hash::{Hash, Hasher};
+            let mut h = std::collections::hash_map::DefaultHasher::new();
+            for a in acts {
+                a.to_bits().hash(&mut h);
+            }
+            for r in wrist.rotation.iter().flatten().chain(&wrist.translation) {
+                r.to_bits().hash(&mut h);
+            }
+            self.recording_generation.hash(&mut h);
+            h.finish()
+        };
+        if let Some((k, set)) = &self.mesh
+            && *k == key
+        {
+            return set.clone();
+        }
+        let poses = self.link_poses();
+        let mut out = Vec::new();
+        for (link, pose) in self.model.links.iter().zip(&poses) {
+            let colour = if link.name.ends_with("fingertip") {
+                theme::HAND_PAD
+            } else {
+                theme::HAND
+            };
+            let geometry: &[Geometry] = if link
+                .visuals
+                .iter()
+                .any(|g| !matches!(g.shape, Shape::Mesh { .. }))
+            {
+                &link.visuals
+            } else {
+                &link.collisions
+            };
+            let mut drawn = false;
+            for g in geometry {
+                drawn |= tessellate(&mut out, *pose * g.origin, &g.shape, colour);
+            }
+            // Links whose meshes are missing and that have no primitives: a small placeholder.
+            if !drawn
+                && link
+                    .visuals
+                    .iter()
+                    .chain(&link.collisions)
+                    .any(|g| matches!(g.shape, Shape::Mesh { .. }))
+            {
+                tessellate(
+                    &mut out,
+                    *pose,
+                    &Shape::Sphere { radius_m: 0.004 },
+                    theme::HAND_PLACEHOLDER,
+                );
+            }
+        }
+        self.mesh_generation += 1;
+        let set = MeshSet {
+            generation: self.mesh_generation,
+            vertices: out.into(),
+        };
+        self.mesh = Some((key, set.clone()));
+        set
+    }
+
+    /// Starts the contact search when the recording or the cloud changed.
+    pub fn update_contacts(
+        &mut self,
+        cloud: &Arc<PointCloud>,
+        cloud_id: u64,
+        waker: impl FnOnce() + Send + 'static,
+    ) {
+        let Some((_, recording)) = &self.recording else {
+            return;
+        };
+        let key = cloud_id.wrapping_mul(1_000_003) ^ self.recording_generation;
+        if let Some((job, k)) = &self.contacts_job {
+            if *k != key {
+                job.cancel();
+                self.contacts_job = None;
+            } else if let Some(outcome) = job.poll() {
+                self.contacts_job = None;
+                self.contacts_for = Some(key);
+                self.contacts = match outcome {
+                    crate::jobs::JobOutcome::Done(found) => found,
+                    _ => Vec::new(),
+                };
+                return;
+            } else {
+                return;
+            }
+        }
+        if self.contacts_for == Some(key) {
+            return;
+        }
+        let (cloud, model, recording) = (cloud.clone(), self.model.clone(), recording.clone());
+        let job = Job::spawn(
+            "finding contacts",
+            move |_| {
+                let search =
+                    Neighbourhoods::build(cloud.positions(), 32).map_err(|e| e.to_string())?;
+                let object = Object::geometric(&cloud, &search);
+                let params = ContactParams::default();
+                let found = contacts::find_contacts(&model, &recording, &object, &params)?;
+                let reach = contacts::readout_reach_m(&params);
+                let wrist = Pose::from_quat_xyzw(
+                    recording.metadata.t_cloud_wrist.quat_xyzw,
+                    recording.metadata.t_cloud_wrist.xyz,
+                );
+                let map = ActuatorMap::for_model(&model)?;
+                let pads = contacts::pads(&model);
+                Ok(found
+                    .into_iter()
+                    .map(|contact| {
+                        let mut near = Vec::new();
+                        search.for_each_within(
+                            cloud.positions()[contact.point_index],
+                            reach,
+                            |j, _| near.push(j),
+                        );
+                        let acts = recording.actuators_at(contact.time_s);
+                        let pad_cloud = pads
+                            .iter()
+                            .find(|p| p.finger == contact.finger)
+                            .and_then(|p| {
+                                let v = map
+                                    .joint_values(&model, &acts, recording.metadata.units)
+                                    .ok()?;
+                                Some(wrist.transform_point(
+                                    forward(&model, &v)[p.link].transform_point(p.centre_link),
+                                ))
+                            })
+                            .unwrap_or(contact.point_cloud);
+                        FoundContact {
+                            contact,
+                            pad_cloud,
+                            near,
+                        }
+                    })
+                    .collect())
+            },
+            waker,
+        );
+        self.contacts_job = Some((job, key));
+    }
+
+    /// Readouts of the contacts with the current features and labels (cheap: the patches are small).
+    pub fn readouts(
+        &self,
+        cloud: &PointCloud,
+        features: Option<&Features>,
+        labels: Option<&Classification>,
+    ) -> Vec<(Finger, f64, Readout)> {
+        let params = ContactParams::default();
+        self.contacts
+            .iter()
+            .map(|c| {
+                let r = contacts::readout_from(
+                    cloud,
+                    features,
+                    labels,
+                    c.contact.point_index,
+                    c.pad_cloud,
+                    &params,
+                    &c.near,
+                );
+                (c.contact.finger, c.contact.time_s, r)
+            })
+            .collect()
+    }
+}
+
+/// Segments around a circle.
+const SEG: usize = 16;
+
+fn ring(k: usize) -> (f32, f32) {
+    let a = k as f32 / SEG as f32 * std::f32::consts::TAU;
+    (a.cos(), a.sin())
+}
+
+/// Triangles of a sphere, as (position, normal) triples in the shape's frame.
+fn sphere(local: &mut Vec<(Vec3, Vec3)>, centre: Vec3, radius: f32) {
+    let rows = 8;
+    let at = |i: usize, k: usize| {
+        let phi = i as f32 / rows as f32 * std::f32::consts::PI;
+        let (c, s) = ring(k);
+        let n = Vec3::new(phi.sin() * c, phi.cos(), phi.sin() * s);
+        (centre + n * radius, n)
+    };
+    for i in 0..rows {
+        for k in 0..SEG {
+            local.extend([
+                at(i, k),
+                at(i + 1, k),
+                at(i + 1, k + 1),
+                at(i, k),
+                at(i + 1, k + 1),
+                at(i, k + 1),
+            ]);
+        }
+    }
+}
+
+/// Appends the triangles of a primitive at `pose`; false for meshes (not loaded).
+fn tessellate(out: &mut Vec<MeshVertex>, pose: Pose, shape: &Shape, colour: [u8; 4]) -> bool {
+    let mut local: Vec<(Vec3, Vec3)> = Vec::new();
+    match *shape {
+        Shape::Sphere { radius_m } => sphere(&mut local, Vec3::ZERO, radius_m as f32),
+        Shape::Box { size_m } => {
+            let h = Vec3::new(size_m[0] as f32, size_m[1] as f32, size_m[2] as f32) / 2.0;
+            for axis in 0..3 {
+                for sign in [-1.0f32, 1.0] {
+                    let mut n = Vec3::ZERO;
+                    n[axis] = sign;
+                    let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+                    let corner = |a: f32, b: f32| {
+                        let mut p = n * h;
+                        p[u] = a * h[u];
+                        p[v] = b * h[v];
+                        (p, n)
+                    };
+                    local.extend([
+                        corner(-1.0, -1.0),
+                        corner(1.0, -1.0),
+                        corner(1.0, 1.0),
+                        corner(-1.0, -1.0),
+                        corner(1.0, 1.0),
+                        corner(-1.0, 1.0),
+                    ]);
+                }
+            }
+        }
+        Shape::Cylinder { radius_m, length_m } | Shape::Capsule { radius_m, length_m } => {
+            let (rad, half) = (radius_m as f32, length_m as f32 / 2.0);
+            for k in 0..SEG {
+                let ((c0, s0), (c1, s1)) = (ring(k), ring(k + 1));
+                let (n0, n1) = (Vec3::new(c0, s0, 0.0), Vec3::new(c1, s1, 0.0));
+                let p = |n: Vec3, z: f32| (n * rad + Vec3::Z * z, n);
+                local.extend([
+                    p(n0, -half),
+                    p(n1, -half),
+                    p(n1, half),
+                    p(n0, -half),
+                    p(n1, half),
+                    p(n0, half),
+                ]);
+                for (z, nz) in [(half, Vec3::Z), (-half, -Vec3::Z)] {
+                    local.extend([
+                        (Vec3::Z * z, nz),
+                        (n0 * rad + Vec3::Z * z, nz),
+                        (n1 * rad + Vec3::Z * z, nz),
+                    ]);
+                }
+            }
+            if matches!(shape, Shape::Capsule { .. }) {
+                sphere(&mut local, Vec3::Z * half, rad);
+                sphere(&mut local, -Vec3::Z * half, rad);
+            }
+        }
+        Shape::Mesh { .. } => return false,
+    }
+    let r = pose.rotation;
+    let rot = Mat3::from_cols(
+        Vec3::new(r[0][0] as f32, r[1][0] as f32, r[2][0] as f32),
+        Vec3::new(r[0][1] as f32, r[1][1] as f32, r[2][1] as f32),
+        Vec3::new(r[0][2] as f32, r[1][2] as f32, r[2][2] as f32),
+    );
+    let t = Vec3::new(
+        pose.translation[0] as f32,
+        pose.translation[1] as f32,
+        pose.translation[2] as f32,
+    );
+    out.extend(local.into_iter().map(|(p, n)| MeshVertex {
+        position: (rot * p + t).to_array(),
+        normal: (rot * n).to_array(),
+        colour,
+    }));
+    true
+}

@@ -1,0 +1,269 @@
+//! The hand panel: recording, timeline (play, pause, scrub, speed, loop), actuator curves,
+//! manual actuators and the wrist pose; and the contacts' pseudo-tactile readout.
+
+use std::path::PathBuf;
+
+use egui_plot::{Line, Plot, PlotPoints, VLine};
+use tactile_core::hand::actuators::ACTUATOR_NAMES;
+use tactile_core::hand::{ActuatorUnits, Finger};
+
+use crate::app::Workbench;
+use crate::theme;
+
+/// Shows the bottom hand panel.
+pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
+    let mut frame_hand = false;
+    egui::Panel::bottom("hand")
+        .resizable(true)
+        .default_size(150.0)
+        .show(ui, |ui| {
+            let Some(hand) = bench.hand.as_mut() else {
+                ui.label("The hand model could not be loaded");
+                return;
+            };
+            ui.horizontal(|ui| {
+                ui.checkbox(&mut hand.visible, "Hand");
+                let label = ui.label("Recording:");
+                let response = ui
+                    .add(
+                        egui::TextEdit::singleline(&mut hand.path_entry)
+                            .hint_text("a .csv or .json grasp recording, Enter")
+                            .desired_width(260.0),
+                    )
+                    .labelled_by(label.id);
+                let enter = response.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+                if enter || ui.button("Open recording").clicked() {
+                    let path = PathBuf::from(hand.path_entry.trim());
+                    bench.pending_recording = Some(path);
+                }
+                if let Some((path, r)) = &hand.recording {
+                    ui.weak(format!(
+                        "{} · {} hand · {} fingers · {} samples",
+                        path.file_name()
+                            .map(|n| n.to_string_lossy().into_owned())
+                            .unwrap_or_default(),
+                        if r.metadata.hand == tactile_core::hand::recording::HandSide::Right {
+                            "right"
+                        } else {
+                            "left"
+                        },
+                        r.metadata.fingers,
+                        r.samples.len()
+                    ));
+                }
+            });
+            let Some(hand) = bench.hand.as_mut() else {
+                return;
+            };
+            if hand.recording.is_some() {
+                ui.horizontal(|ui| {
+                    if ui
+                        .button(if hand.playing { "Pause" } else { "Play" })
+                        .clicked()
+                    {
+                        hand.playing = !hand.playing;
+                        if hand.playing && hand.time_s >= hand.duration_s() {
+                            hand.time_s = 0.0;
+                        }
+                    }
+                    let end = hand.duration_s();
+                    let label = ui.label("Time (s)");
+                    let scrub = ui
+                        .add(egui::Slider::new(&mut hand.time_s, 0.0..=end).max_decimals(3))
+                        .labelled_by(label.id);
+                    if scrub.dragged() || scrub.changed() {
+                        hand.playing = false;
+                    }
+                    let label = ui.label("Speed");
+                    egui::ComboBox::from_id_salt("speed")
+                        .selected_text(format!("{}×", hand.speed))
+                        .show_ui(ui, |ui| {
+                            for s in [0.1, 0.25, 0.5, 1.0, 2.0, 4.0] {
+                                ui.selectable_value(&mut hand.speed, s, format!("{s}×"));
+                            }
+                        })
+                        .response
+                        .labelled_by(label.id);
+                    ui.checkbox(&mut hand.looping, "Loop");
+                    if ui.button("Frame hand").clicked() {
+                        frame_hand = true;
+                    }
+                    if ui
+                        .button("Manual")
+                        .on_hover_text("Leave the recording and drive the actuators by hand")
+                        .clicked()
+                    {
+                        hand.manual = hand.actuators_rad();
+                        hand.manual_wrist = hand
+                            .recording
+                            .as_ref()
+                            .map(|(_, r)| r.metadata.t_cloud_wrist)
+                            .unwrap_or_default();
+                        hand.recording = None;
+                        hand.contacts.clear();
+                    }
+                });
+                curves(ui, hand);
+            } else {
+                manual(ui, hand);
+            }
+        });
+    if frame_hand {
+        bench.fit_to_hand();
+    }
+}
+
+fn curves(ui: &mut egui::Ui, hand: &crate::hand_view::HandState) {
+    let Some((_, r)) = &hand.recording else {
+        return;
+    };
+    let units = match r.metadata.units {
+        ActuatorUnits::Rad => "rad",
+        ActuatorUnits::Deg => "deg",
+        ActuatorUnits::Ticks => "ticks",
+    };
+    Plot::new("actuator curves")
+        .height(ui.available_height().max(60.0))
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .legend(egui_plot::Legend::default())
+        .y_axis_label(units)
+        .show(ui, |plot_ui| {
+            for (k, name) in ACTUATOR_NAMES.iter().enumerate() {
+                let points: PlotPoints = r
+                    .samples
+                    .iter()
+                    .map(|s| [s.time_s, s.actuators[k]])
+                    .collect();
+                plot_ui.line(Line::new(*name, points));
+            }
+            plot_ui.vline(VLine::new("now", hand.time_s).color(theme::THRESHOLD_LINE));
+        });
+}
+
+fn manual(ui: &mut egui::Ui, hand: &mut crate::hand_view::HandState) {
+    egui::Grid::new("manual actuators")
+        .num_columns(8)
+        .show(ui, |ui| {
+            for k in 0..8 {
+                let (lo, hi) = hand.map.actuators[k].limits;
+                let label = ui.label(format!(
+                    "{} ({})",
+                    ACTUATOR_NAMES[k], hand.map.actuators[k].bus_id
+                ));
+                ui.add(egui::Slider::new(&mut hand.manual[k], lo..=hi).max_decimals(3))
+                    .labelled_by(label.id);
+                if k % 4 == 3 {
+                    ui.end_row();
+                }
+            }
+        });
+    ui.horizontal(|ui| {
+        let w = &mut hand.manual_wrist;
+        let label = ui.label("Wrist in the cloud frame (m)");
+        for c in 0..3 {
+            ui.add(
+                egui::DragValue::new(&mut w.xyz[c])
+                    .speed(0.002)
+                    .max_decimals(4),
+            )
+            .labelled_by(label.id);
+        }
+        let label = ui.label("rpy (rad)");
+        let pose = tactile_core::hand::Pose::from_quat_xyzw(w.quat_xyzw, [0.0; 3]);
+        let mut rpy = rpy_of(&pose);
+        let mut changed = false;
+        for a in &mut rpy {
+            changed |= ui
+                .add(egui::DragValue::new(a).speed(0.01).max_decimals(3))
+                .labelled_by(label.id)
+                .changed();
+        }
+        if changed {
+            w.quat_xyzw = tactile_core::hand::Pose::from_xyz_rpy([0.0; 3], rpy).quat_xyzw();
+        }
+    });
+}
+
+fn rpy_of(p: &tactile_core::hand::Pose) -> [f64; 3] {
+    let r = &p.rotation;
+    [
+        r[2][1].atan2(r[2][2]),
+        (-r[2][0]).clamp(-1.0, 1.0).asin(),
+        r[1][0].atan2(r[0][0]),
+    ]
+}
+
+/// The contacts' readouts, for the right panel.
+pub fn readouts(ui: &mut egui::Ui, bench: &mut Workbench) {
+    let Some(hand) = bench.hand.as_ref() else {
+        return;
+    };
+    if hand.recording.is_none() {
+        return;
+    }
+    ui.separator();
+    ui.heading("Contacts");
+    if hand.contacts_job.is_some() {
+        ui.horizontal(|ui| {
+            ui.spinner();
+            ui.label("finding contacts…");
+        });
+        return;
+    }
+    let Some(doc) = bench.active.and_then(|i| bench.documents.get(i)) else {
+        return;
+    };
+    if hand.contacts.is_empty() {
+        ui.label("no finger touches the cloud");
+        return;
+    }
+    // Features index the cloud directly only without a crop.
+    let (features, labels) = match &doc.computed {
+        Some(c) if c.kept.is_none() => (Some(&c.features), doc.labels.as_ref()),
+        _ => (None, None),
+    };
+    let readouts = hand.readouts(&doc.cloud, features, labels);
+    for (finger, time_s, r) in readouts {
+        let [cr, cg, cb, _] = theme::FINGERS[finger_index(finger)];
+        ui.colored_label(
+            egui::Color32::from_rgb(cr, cg, cb),
+            format!("{} at {time_s:.2} s", finger.name()),
+        );
+        ui.horizontal(|ui| {
+            let (rgb, side) = r.image.to_rgb(1);
+            let image = egui::ColorImage::from_rgb([side, side], &rgb);
+            let texture = ui.ctx().load_texture(
+                format!("tactile {}", finger.name()),
+                image,
+                egui::TextureOptions::NEAREST,
+            );
+            ui.image((texture.id(), egui::vec2(64.0, 64.0)));
+            ui.vertical(|ui| {
+                let fmt = |v: Option<f64>, digits: usize| {
+                    v.map_or("—".to_owned(), |x| format!("{x:.digits$}"))
+                };
+                ui.label(format!(
+                    "texture {} of {} pts",
+                    fmt(r.texture_fraction, 2),
+                    r.patch_points
+                ));
+                ui.label(format!("abs_ny {}", fmt(r.mean_abs_ny, 3)));
+                ui.label(format!(
+                    "variance {}",
+                    r.mean_variance
+                        .map_or("—".to_owned(), |v| format!("{v:.2e}"))
+                ));
+            });
+        });
+    }
+}
+
+/// Index of a finger in [`theme::FINGERS`].
+pub fn finger_index(f: Finger) -> usize {
+    tactile_core::hand::FINGERS
+        .iter()
+        .position(|g| *g == f)
+        .unwrap_or(0)
+}
