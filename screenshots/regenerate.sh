@@ -18,6 +18,9 @@ out=screenshots
 # The right RH8D replaying the 5-finger sample grasp on the lid: contacts and tactile readouts.
 "$bin" --screenshot "$out/demo-hand-grasp.png" --recording assets/recordings/demo_5_fingers.csv --fit-hand
 
+# The same grasp as an animated replay of the 3D view (and no panels).
+"$bin" --record "$out/demo-hand-replay.gif" --recording assets/recordings/demo_5_fingers.csv --fit-hand --view-only --size 640x400 --record-frames 16
+
 # A real RealSense cloud from the paper's dataset, with the paper's parameters for it.
 seed=../shared/data/seed-clouds
 if [ -f "$seed/cup_1.pcd" ]; then
@@ -25,4 +28,4 @@ if [ -f "$seed/cup_1.pcd" ]; then
 else
   echo "note: $seed is absent; cup_1-paper.png left as it is"
 fi
-ls -l "$out"/*.png
+ls -l "$out"/*.png "$out"/*.gif

@@ -61,6 +61,8 @@ pub struct Workbench {
     pub hand: Option<crate::hand_view::HandState>,
     /// A recording to open at the start of the next frame.
     pub pending_recording: Option<PathBuf>,
+    /// Show the panels; off, only the 3D view is drawn (replays for demos).
+    pub chrome: bool,
     ctx: Option<egui::Context>,
     next_generation: u64,
 }
@@ -83,6 +85,7 @@ impl Workbench {
             screenshot_results: Vec::new(),
             hand: crate::hand_view::HandState::new().ok(),
             pending_recording: None,
+            chrome: true,
             ctx: None,
             next_generation: 1,
         }
@@ -416,11 +419,13 @@ impl Workbench {
         self.process_jobs();
         self.update_colours();
 
-        panels::menu::show(ui, self);
-        panels::status::show(ui, self);
-        panels::hand::show(ui, self);
-        panels::params::show(ui, self);
-        panels::inspector::show(ui, self);
+        if self.chrome {
+            panels::menu::show(ui, self);
+            panels::status::show(ui, self);
+            panels::hand::show(ui, self);
+            panels::params::show(ui, self);
+            panels::inspector::show(ui, self);
+        }
         egui::CentralPanel::default()
             .frame(egui::Frame::NONE)
             .show(ui, |ui| {

@@ -59,6 +59,12 @@ pub struct HandState {
     pub path_entry: String,
     /// Changes whenever the recording does.
     pub recording_generation: u64,
+    /// Poses keyed from the manual sliders, for a new recording.
+    pub keyed: Vec<tactile_core::hand::recording::Sample>,
+    /// Seconds between keyed poses.
+    pub key_interval_s: f64,
+    /// Where "Save keyed recording" writes.
+    pub save_path: String,
 }
 
 impl HandState {
@@ -93,6 +99,9 @@ impl HandState {
             mesh_generation: 0,
             path_entry: String::new(),
             recording_generation: 0,
+            keyed: Vec::new(),
+            key_interval_s: 0.5,
+            save_path: "keyed-grasp.csv".to_owned(),
         })
     }
 
@@ -119,6 +128,44 @@ impl HandState {
         self.contacts.clear();
         self.contacts_for = None;
         Ok(())
+    }
+
+    /// Appends the current manual pose as the next key.
+    pub fn key_pose(&mut self) {
+        let time_s = self
+            .keyed
+            .last()
+            .map_or(0.0, |s| s.time_s + self.key_interval_s.max(0.01));
+        self.keyed.push(tactile_core::hand::recording::Sample {
+            time_s,
+            actuators: self.manual,
+            measured: Default::default(),
+        });
+    }
+
+    /// The keyed poses as a recording (radians, the manual wrist pose, this hand).
+    pub fn keyed_recording(&self, cloud: &str) -> Result<Recording, String> {
+        if self.keyed.len() < 2 {
+            return Err("key at least two poses first".to_owned());
+        }
+        let hand = if self.model.name.contains("left") {
+            HandSide::Left
+        } else {
+            HandSide::Right
+        };
+        let recording = Recording {
+            metadata: tactile_core::hand::recording::Metadata {
+                version: tactile_core::hand::recording::FORMAT_VERSION,
+                units: ActuatorUnits::Rad,
+                hand,
+                cloud: cloud.to_owned(),
+                fingers: 5,
+                t_cloud_wrist: self.manual_wrist,
+            },
+            samples: self.keyed.clone(),
+        };
+        recording.check("keyed poses").map_err(|e| e.to_string())?;
+        Ok(recording)
     }
 
     /// Length of the recording, seconds (0 without one).

@@ -53,6 +53,18 @@ struct Args {
     /// Render one frame offscreen (no window, no X server) to this PNG and exit.
     #[arg(long, value_name = "OUT.png")]
     screenshot: Option<PathBuf>,
+    /// Render a replay of --recording offscreen to this animated GIF and exit.
+    #[arg(long, value_name = "OUT.gif")]
+    record: Option<PathBuf>,
+    /// Also write the replay's frames as PNGs (frame_0000.png, …) into this folder.
+    #[arg(long, value_name = "DIR")]
+    frames_dir: Option<PathBuf>,
+    /// Draw only the 3D view, without panels (for demo images and replays).
+    #[arg(long)]
+    view_only: bool,
+    /// Frames in a replay.
+    #[arg(long, default_value_t = 30)]
+    record_frames: usize,
     /// Size of the headless frame in logical pixels, WxH.
     #[arg(long, default_value = "1400x860", value_parser = parse_size)]
     size: [u32; 2],
@@ -131,6 +143,7 @@ impl Args {
     }
 
     fn open(&self, bench: &mut Workbench) {
+        bench.chrome = !self.view_only;
         if self.files.is_empty() {
             bench.open_demo();
         }
@@ -164,6 +177,57 @@ impl Args {
         }
         Ok(())
     }
+}
+
+fn record(args: &Args, out: &std::path::Path) -> anyhow::Result<()> {
+    if !(2..=1000).contains(&args.record_frames) {
+        bail!(
+            "--record-frames must be 2..1000, got {}",
+            args.record_frames
+        );
+    }
+    let mut settings = Settings::default();
+    args.apply(&mut settings)?;
+    let state = tactile_workbench::screenshot::headless_render_state()?;
+    let adapter = tactile_workbench::screenshot::adapter_description(&state);
+    let mut bench = Workbench::new(settings, adapter);
+    args.open(&mut bench);
+    let frames = tactile_workbench::screenshot::render_replay(
+        &mut bench,
+        &state,
+        args.size,
+        args.scale,
+        Duration::from_secs(600),
+        args.record_frames,
+        |bench| {
+            if args.fit_hand {
+                bench.fit_to_hand();
+            }
+            Ok(())
+        },
+    )?;
+    if let Some(error) = bench.errors.first() {
+        bail!("{}: {}", error.source, error.message);
+    }
+    let size = [
+        (args.size[0] as f32 * args.scale).round() as u32,
+        (args.size[1] as f32 * args.scale).round() as u32,
+    ];
+    let duration_s = bench.hand.as_ref().map_or(1.0, |h| h.duration_s());
+    let delay_ms = ((duration_s * 1000.0) / (frames.len() - 1) as f64)
+        .round()
+        .max(20.0) as u32;
+    if let Some(dir) = &args.frames_dir {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        for (i, rgba) in frames.iter().enumerate() {
+            let path = dir.join(format!("frame_{i:04}.png"));
+            tactile_workbench::screenshot::save_rgba_png(rgba, size, &path)
+                .map_err(anyhow::Error::msg)?;
+        }
+    }
+    tactile_workbench::screenshot::save_gif(&frames, size, delay_ms, out)
+        .map_err(anyhow::Error::msg)?;
+    Ok(())
 }
 
 fn headless(args: &Args, out: &std::path::Path) -> anyhow::Result<()> {
@@ -278,9 +342,13 @@ fn window(args: Args) -> anyhow::Result<()> {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    let result = match args.screenshot.clone() {
-        Some(out) => headless(&args, &out),
-        None => window(args),
+    let result = match (args.record.clone(), args.screenshot.clone()) {
+        (Some(_), Some(_)) => Err(anyhow::anyhow!(
+            "give either --screenshot or --record, not both"
+        )),
+        (Some(out), None) => record(&args, &out),
+        (None, Some(out)) => headless(&args, &out),
+        (None, None) => window(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

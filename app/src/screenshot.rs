@@ -105,6 +105,90 @@ pub fn render_frames(
     last.context("no frame rendered")
 }
 
+/// Renders a replay of the loaded recording: `frames` frames evenly spaced over its duration,
+/// each as RGBA8 at `size` logical pixels.
+pub fn render_replay(
+    bench: &mut Workbench,
+    state: &egui_wgpu::RenderState,
+    size: [u32; 2],
+    pixels_per_point: f32,
+    timeout: Duration,
+    frames: usize,
+    after_load: impl FnOnce(&mut Workbench) -> anyhow::Result<()>,
+) -> anyhow::Result<Vec<Vec<u8>>> {
+    let ctx = egui::Context::default();
+    ctx.set_pixels_per_point(pixels_per_point);
+    let screen =
+        egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(size[0] as f32, size[1] as f32));
+    let size_px = [
+        (size[0] as f32 * pixels_per_point).round() as u32,
+        (size[1] as f32 * pixels_per_point).round() as u32,
+    ];
+    let mut frame_no = 0u32;
+    let mut run = |bench: &mut Workbench| {
+        frame_no += 1;
+        let input = egui::RawInput {
+            screen_rect: Some(screen),
+            time: Some(f64::from(frame_no) / 30.0),
+            ..Default::default()
+        };
+        ctx.run_ui(input, |ui| bench.ui(ui))
+    };
+    let output = run(bench);
+    paint(&ctx, state, output, size_px)?;
+    if !bench.wait_for_jobs(timeout) {
+        bail!(
+            "the computation did not finish within {} s",
+            timeout.as_secs()
+        );
+    }
+    after_load(bench)?;
+    let end = match bench.hand.as_ref().filter(|h| h.recording.is_some()) {
+        Some(hand) => hand.duration_s(),
+        None => bail!("no recording to replay: give one with --recording"),
+    };
+    let frames = frames.max(2);
+    let mut out = Vec::with_capacity(frames);
+    for i in 0..frames {
+        if let Some(hand) = bench.hand.as_mut() {
+            hand.playing = false;
+            hand.time_s = end * i as f64 / (frames - 1) as f64;
+        }
+        // Two passes: the first lays out, the second is what we keep.
+        let output = run(bench);
+        paint(&ctx, state, output, size_px)?;
+        bench.wait_for_jobs(timeout);
+        let output = run(bench);
+        out.push(paint(&ctx, state, output, size_px)?);
+    }
+    Ok(out)
+}
+
+/// Writes frames as an animated GIF (looping), `delay_ms` per frame, atomically.
+pub fn save_gif(
+    frames: &[Vec<u8>],
+    size: [u32; 2],
+    delay_ms: u32,
+    path: &Path,
+) -> Result<(), String> {
+    let mut bytes = Vec::new();
+    {
+        let mut encoder = image::codecs::gif::GifEncoder::new_with_speed(&mut bytes, 10);
+        encoder
+            .set_repeat(image::codecs::gif::Repeat::Infinite)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        for rgba in frames {
+            let buffer = image::RgbaImage::from_raw(size[0], size[1], rgba.clone())
+                .ok_or_else(|| format!("{}: a frame has the wrong size", path.display()))?;
+            let delay = image::Delay::from_numer_denom_ms(delay_ms, 1);
+            encoder
+                .encode_frame(image::Frame::from_parts(buffer, 0, 0, delay))
+                .map_err(|e| format!("{}: cannot encode GIF: {e}", path.display()))?;
+        }
+    }
+    tactile_core::io::atomic::write(path, &bytes).map_err(|e| e.to_string())
+}
+
 fn paint(
     ctx: &egui::Context,
     state: &egui_wgpu::RenderState,

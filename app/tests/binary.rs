@@ -170,3 +170,68 @@ fn which(name: &str) -> Result<std::path::PathBuf, ()> {
         .find(|p| p.is_file())
         .ok_or(())
 }
+
+#[test]
+fn a_replay_records_to_an_animated_gif_and_png_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let gif = dir.path().join("replay.gif");
+    let frames = dir.path().join("frames");
+    let recording =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/recordings/demo_2_fingers.csv");
+    let status = Command::new(BIN)
+        .args([
+            "--record",
+            gif.to_str().unwrap(),
+            "--recording",
+            recording.to_str().unwrap(),
+        ])
+        .args([
+            "--frames-dir",
+            frames.to_str().unwrap(),
+            "--record-frames",
+            "4",
+            "--size",
+            "320x200",
+        ])
+        .args(["--view-only", "--fit-hand"])
+        .env("XDG_RUNTIME_DIR", private_runtime_dir(dir.path()))
+        .env_remove("DISPLAY")
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let bytes = std::fs::read(&gif).unwrap();
+    assert_eq!(&bytes[..6], b"GIF89a");
+    // One graphic control extension per frame.
+    assert_eq!(
+        bytes
+            .windows(3)
+            .filter(|w| *w == [0x21, 0xf9, 0x04])
+            .count(),
+        4
+    );
+    let first = image::open(frames.join("frame_0000.png"))
+        .unwrap()
+        .to_rgba8();
+    let last = image::open(frames.join("frame_0003.png"))
+        .unwrap()
+        .to_rgba8();
+    assert_eq!(first.dimensions(), (320, 200));
+    let changed = first
+        .pixels()
+        .zip(last.pixels())
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(
+        changed > 50,
+        "the fingers move between the first and the last frame ({changed} pixels)"
+    );
+
+    // Without a recording there is nothing to replay.
+    let output = Command::new(BIN)
+        .args(["--record", gif.to_str().unwrap()])
+        .env("XDG_RUNTIME_DIR", private_runtime_dir(dir.path()))
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("no recording"));
+}

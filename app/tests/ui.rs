@@ -433,3 +433,31 @@ fn a_bad_recording_is_reported_and_the_hand_keeps_its_state() {
     );
     assert!(bench.hand.as_ref().unwrap().recording.is_none());
 }
+
+#[test]
+fn manual_poses_key_into_a_new_recording_that_saves_and_replays() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("keyed.csv");
+    let mut setup = demo_harness();
+    let h = &mut setup.harness;
+    h.get_by_label("Key pose").click();
+    h.step();
+    h.get(by().role(Role::Slider).label("index_flexion (36)"))
+        .set_value_accesskit(1.2);
+    h.step();
+    h.get_by_label("Key pose").click();
+    h.step();
+    assert_eq!(h.state().hand.as_ref().unwrap().keyed.len(), 2);
+    h.state_mut().hand.as_mut().unwrap().save_path = out.display().to_string();
+    h.get_by_label("Save keyed recording").click();
+    h.step();
+    h.step();
+    let bench = h.state();
+    assert!(bench.errors.is_empty(), "{:?}", bench.errors);
+    let saved = tactile_core::hand::recording::Recording::load(&out).unwrap();
+    assert_eq!(saved.samples.len(), 2);
+    assert_eq!(saved.samples[1].actuators[5], 1.2);
+    // It is now the recording being played.
+    let hand = bench.hand.as_ref().unwrap();
+    assert_eq!(hand.recording.as_ref().map(|(p, _)| p.clone()), Some(out));
+}

@@ -13,6 +13,7 @@ use crate::theme;
 /// Shows the bottom hand panel.
 pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
     let mut frame_hand = false;
+    let mut save_keyed = false;
     egui::Panel::bottom("hand")
         .resizable(true)
         .default_size(150.0)
@@ -106,10 +107,66 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                 curves(ui, hand);
             } else {
                 manual(ui, hand);
+                ui.horizontal(|ui| {
+                    if ui
+                        .button("Key pose")
+                        .on_hover_text("Append the sliders' pose to a new recording")
+                        .clicked()
+                    {
+                        hand.key_pose();
+                    }
+                    let label = ui.label("every (s)");
+                    ui.add(
+                        egui::DragValue::new(&mut hand.key_interval_s)
+                            .range(0.01..=60.0)
+                            .speed(0.05),
+                    )
+                    .labelled_by(label.id);
+                    ui.label(format!("{} keyed", hand.keyed.len()));
+                    if !hand.keyed.is_empty() && ui.button("Clear keys").clicked() {
+                        hand.keyed.clear();
+                    }
+                    let label = ui.label("Save to");
+                    ui.add(egui::TextEdit::singleline(&mut hand.save_path).desired_width(180.0))
+                        .labelled_by(label.id);
+                    if ui.button("Save keyed recording").clicked() {
+                        save_keyed = true;
+                    }
+                });
             }
         });
     if frame_hand {
         bench.fit_to_hand();
+    }
+    if save_keyed {
+        save_keyed_recording(bench);
+    }
+}
+
+/// Saves the keyed poses (atomically) and opens the result for playback.
+fn save_keyed_recording(bench: &mut Workbench) {
+    let cloud = bench
+        .active_document()
+        .map(|d| d.name.clone())
+        .unwrap_or_default();
+    let Some(hand) = bench.hand.as_ref() else {
+        return;
+    };
+    let path = PathBuf::from(hand.save_path.trim());
+    let result = hand
+        .keyed_recording(&cloud)
+        .and_then(|r| r.save(&path).map_err(|e| e.to_string()));
+    match result {
+        Ok(()) => {
+            bench
+                .notes
+                .push(format!("saved recording {}", path.display()));
+            bench.pending_recording = Some(path);
+        }
+        Err(message) => bench.errors.push(crate::app::UiError {
+            source: path.display().to_string(),
+            message,
+        }),
     }
 }
 
