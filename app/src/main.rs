@@ -155,6 +155,11 @@ impl Args {
         }
     }
 
+    /// Size of headless frames in physical pixels.
+    fn size_px(&self) -> [u32; 2] {
+        self.size.map(|v| (v as f32 * self.scale).round() as u32)
+    }
+
     /// Sets the playback time; headless frames show the end of the grasp unless told otherwise.
     fn seek(&self, bench: &mut Workbench, headless: bool) -> anyhow::Result<()> {
         let Some(hand) = bench.hand.as_mut().filter(|h| h.recording.is_some()) else {
@@ -179,6 +184,17 @@ impl Args {
     }
 }
 
+/// A workbench with the command line's settings and files, on a window-less wgpu device.
+fn headless_workbench(args: &Args) -> anyhow::Result<(Workbench, eframe::egui_wgpu::RenderState)> {
+    let mut settings = Settings::default();
+    args.apply(&mut settings)?;
+    let state = tactile_workbench::screenshot::headless_render_state()?;
+    let adapter = tactile_workbench::screenshot::adapter_description(&state);
+    let mut bench = Workbench::new(settings, adapter);
+    args.open(&mut bench);
+    Ok((bench, state))
+}
+
 fn record(args: &Args, out: &std::path::Path) -> anyhow::Result<()> {
     if !(2..=1000).contains(&args.record_frames) {
         bail!(
@@ -186,12 +202,7 @@ fn record(args: &Args, out: &std::path::Path) -> anyhow::Result<()> {
             args.record_frames
         );
     }
-    let mut settings = Settings::default();
-    args.apply(&mut settings)?;
-    let state = tactile_workbench::screenshot::headless_render_state()?;
-    let adapter = tactile_workbench::screenshot::adapter_description(&state);
-    let mut bench = Workbench::new(settings, adapter);
-    args.open(&mut bench);
+    let (mut bench, state) = headless_workbench(args)?;
     let frames = tactile_workbench::screenshot::render_replay(
         &mut bench,
         &state,
@@ -209,10 +220,7 @@ fn record(args: &Args, out: &std::path::Path) -> anyhow::Result<()> {
     if let Some(error) = bench.errors.first() {
         bail!("{}: {}", error.source, error.message);
     }
-    let size = [
-        (args.size[0] as f32 * args.scale).round() as u32,
-        (args.size[1] as f32 * args.scale).round() as u32,
-    ];
+    let size = args.size_px();
     let duration_s = bench.hand.as_ref().map_or(1.0, |h| h.duration_s());
     let delay_ms = ((duration_s * 1000.0) / (frames.len() - 1) as f64)
         .round()
@@ -231,12 +239,7 @@ fn record(args: &Args, out: &std::path::Path) -> anyhow::Result<()> {
 }
 
 fn headless(args: &Args, out: &std::path::Path) -> anyhow::Result<()> {
-    let mut settings = Settings::default();
-    args.apply(&mut settings)?;
-    let state = tactile_workbench::screenshot::headless_render_state()?;
-    let adapter = tactile_workbench::screenshot::adapter_description(&state);
-    let mut bench = Workbench::new(settings, adapter);
-    args.open(&mut bench);
+    let (mut bench, state) = headless_workbench(args)?;
     let rgba = tactile_workbench::screenshot::render_frames(
         &mut bench,
         &state,
@@ -254,10 +257,7 @@ fn headless(args: &Args, out: &std::path::Path) -> anyhow::Result<()> {
     if let Some(error) = bench.errors.first() {
         bail!("{}: {}", error.source, error.message);
     }
-    let size = [
-        (args.size[0] as f32 * args.scale).round() as u32,
-        (args.size[1] as f32 * args.scale).round() as u32,
-    ];
+    let size = args.size_px();
     tactile_workbench::screenshot::save_rgba_png(&rgba, size, out).map_err(anyhow::Error::msg)?;
     Ok(())
 }

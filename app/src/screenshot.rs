@@ -61,6 +61,44 @@ pub fn adapter_description(state: &egui_wgpu::RenderState) -> String {
     format!("{} ({:?})", info.name, info.backend)
 }
 
+/// Runs and paints whole frames of a workbench offscreen.
+struct Frames<'a> {
+    ctx: egui::Context,
+    state: &'a egui_wgpu::RenderState,
+    screen: egui::Rect,
+    size_px: [u32; 2],
+    frame_no: u32,
+}
+
+impl<'a> Frames<'a> {
+    fn new(state: &'a egui_wgpu::RenderState, size: [u32; 2], pixels_per_point: f32) -> Self {
+        let ctx = egui::Context::default();
+        ctx.set_pixels_per_point(pixels_per_point);
+        let screen =
+            egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(size[0] as f32, size[1] as f32));
+        let size_px = size.map(|v| (v as f32 * pixels_per_point).round() as u32);
+        Frames {
+            ctx,
+            state,
+            screen,
+            size_px,
+            frame_no: 0,
+        }
+    }
+
+    /// One frame of `bench`, as RGBA8.
+    fn frame(&mut self, bench: &mut Workbench) -> anyhow::Result<Vec<u8>> {
+        self.frame_no += 1;
+        let input = egui::RawInput {
+            screen_rect: Some(self.screen),
+            time: Some(f64::from(self.frame_no) / 30.0),
+            ..Default::default()
+        };
+        let output = self.ctx.run_ui(input, |ui| bench.ui(ui));
+        paint(&self.ctx, self.state, output, self.size_px)
+    }
+}
+
 /// Renders frames of `bench` at `size` logical pixels until its jobs are done and the picture
 /// is stable, and returns the last one as RGBA8.
 pub fn render_frames(
@@ -71,36 +109,19 @@ pub fn render_frames(
     timeout: Duration,
     after_load: impl FnOnce(&mut Workbench) -> anyhow::Result<()>,
 ) -> anyhow::Result<Vec<u8>> {
-    let mut after_load = Some(after_load);
-    let ctx = egui::Context::default();
-    ctx.set_pixels_per_point(pixels_per_point);
-    let screen =
-        egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(size[0] as f32, size[1] as f32));
-    let size_px = [
-        (size[0] as f32 * pixels_per_point).round() as u32,
-        (size[1] as f32 * pixels_per_point).round() as u32,
-    ];
-    let mut last = None;
+    let mut frames = Frames::new(state, size, pixels_per_point);
     // Frame 1 lays out and starts jobs; then wait; a few more frames settle layout and picks.
-    for frame in 0..6 {
-        let input = egui::RawInput {
-            screen_rect: Some(screen),
-            time: Some(frame as f64 / 30.0),
-            ..Default::default()
-        };
-        let output = ctx.run_ui(input, |ui| bench.ui(ui));
-        if frame == 0 {
-            if !bench.wait_for_jobs(timeout) {
-                bail!(
-                    "the computation did not finish within {} s",
-                    timeout.as_secs()
-                );
-            }
-            if let Some(f) = after_load.take() {
-                f(bench)?;
-            }
-        }
-        last = Some(paint(&ctx, state, output, size_px)?);
+    frames.frame(bench)?;
+    if !bench.wait_for_jobs(timeout) {
+        bail!(
+            "the computation did not finish within {} s",
+            timeout.as_secs()
+        );
+    }
+    after_load(bench)?;
+    let mut last = None;
+    for _ in 0..5 {
+        last = Some(frames.frame(bench)?);
     }
     last.context("no frame rendered")
 }
@@ -116,26 +137,8 @@ pub fn render_replay(
     frames: usize,
     after_load: impl FnOnce(&mut Workbench) -> anyhow::Result<()>,
 ) -> anyhow::Result<Vec<Vec<u8>>> {
-    let ctx = egui::Context::default();
-    ctx.set_pixels_per_point(pixels_per_point);
-    let screen =
-        egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(size[0] as f32, size[1] as f32));
-    let size_px = [
-        (size[0] as f32 * pixels_per_point).round() as u32,
-        (size[1] as f32 * pixels_per_point).round() as u32,
-    ];
-    let mut frame_no = 0u32;
-    let mut run = |bench: &mut Workbench| {
-        frame_no += 1;
-        let input = egui::RawInput {
-            screen_rect: Some(screen),
-            time: Some(f64::from(frame_no) / 30.0),
-            ..Default::default()
-        };
-        ctx.run_ui(input, |ui| bench.ui(ui))
-    };
-    let output = run(bench);
-    paint(&ctx, state, output, size_px)?;
+    let mut renderer = Frames::new(state, size, pixels_per_point);
+    renderer.frame(bench)?;
     if !bench.wait_for_jobs(timeout) {
         bail!(
             "the computation did not finish within {} s",
@@ -154,12 +157,10 @@ pub fn render_replay(
             hand.playing = false;
             hand.time_s = end * i as f64 / (frames - 1) as f64;
         }
-        // Two passes: the first lays out, the second is what we keep.
-        let output = run(bench);
-        paint(&ctx, state, output, size_px)?;
+        // Two passes: the first lays out (and lets background work land), the second is kept.
+        renderer.frame(bench)?;
         bench.wait_for_jobs(timeout);
-        let output = run(bench);
-        out.push(paint(&ctx, state, output, size_px)?);
+        out.push(renderer.frame(bench)?);
     }
     Ok(out)
 }
