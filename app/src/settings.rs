@@ -142,3 +142,54 @@ mod tests {
         );
     }
 }
+
+#[cfg(test)]
+mod persistence_tests {
+    use super::*;
+
+    /// eframe's storage interface, in memory.
+    #[derive(Default)]
+    struct Memory(std::collections::HashMap<String, String>);
+
+    impl eframe::Storage for Memory {
+        fn get_string(&self, key: &str) -> Option<String> {
+            self.0.get(key).cloned()
+        }
+        fn set_string(&mut self, key: &str, value: String) {
+            self.0.insert(key.to_owned(), value);
+        }
+        fn remove_string(&mut self, key: &str) {
+            self.0.remove(key);
+        }
+        fn flush(&mut self) {}
+    }
+
+    #[test]
+    fn settings_survive_eframe_storage() {
+        let mut s = Settings {
+            radius_m: 0.0125,
+            leaf_size: 64,
+            up: UpAxis::Z,
+            normal_threshold: 0.4,
+            variance_threshold: 1e-4,
+            colour_mode: ColourMode::Variance,
+            show_normals: true,
+            ..Settings::default()
+        };
+        s.crop = CropSettings {
+            enabled: true,
+            min_m: [-0.1, 0.0, -0.2],
+            max_m: [0.3, 0.6, 0.2],
+        };
+        s.remember(Path::new("/nonexistent/cup_1.pcd"));
+        let mut storage = Memory::default();
+        eframe::set_value(&mut storage, eframe::APP_KEY, &s);
+        let back: Settings = eframe::get_value(&storage, eframe::APP_KEY).unwrap();
+        assert_eq!(back, s);
+        // Settings written by an older version (fewer keys) still load, with defaults.
+        eframe::Storage::set_string(&mut storage, eframe::APP_KEY, "(radius_m: 0.02)".to_owned());
+        let old: Settings = eframe::get_value(&storage, eframe::APP_KEY).unwrap();
+        assert_eq!(old.radius_m, 0.02);
+        assert_eq!(old.leaf_size, Settings::default().leaf_size);
+    }
+}

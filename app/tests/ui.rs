@@ -461,3 +461,47 @@ fn manual_poses_key_into_a_new_recording_that_saves_and_replays() {
     let hand = bench.hand.as_ref().unwrap();
     assert_eq!(hand.recording.as_ref().map(|(p, _)| p.clone()), Some(out));
 }
+
+/// A file dropped on the window, as winit would deliver it.
+#[derive(Debug)]
+struct Dropped(std::path::PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &std::path::Path {
+        &self.0
+    }
+
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
+#[test]
+fn files_dropped_on_the_window_open_clouds_and_recordings() {
+    let dir = tempfile::tempdir().unwrap();
+    let cloud = dir.path().join("dropped.ply");
+    tactile_core::io::save(&tactile_core::demo::demo_cloud(), &cloud).unwrap();
+    let recording = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../assets/recordings/demo_2_fingers.csv");
+    let mut setup = demo_harness();
+    let h = &mut setup.harness;
+    h.input_mut()
+        .dropped_files
+        .push(std::sync::Arc::new(Dropped(cloud)));
+    h.input_mut()
+        .dropped_files
+        .push(std::sync::Arc::new(Dropped(recording)));
+    h.step();
+    settle(h);
+    let bench = h.state();
+    assert!(bench.errors.is_empty(), "{:?}", bench.errors);
+    assert_eq!(bench.documents.len(), 2);
+    assert_eq!(bench.active_document().unwrap().name, "dropped.ply");
+    let hand = bench.hand.as_ref().unwrap();
+    assert!(
+        hand.recording
+            .as_ref()
+            .is_some_and(|(p, _)| p.ends_with("demo_2_fingers.csv"))
+    );
+    assert!(!hand.contacts.is_empty());
+}
