@@ -235,3 +235,51 @@ fn a_replay_records_to_an_animated_gif_and_png_frames() {
     assert_eq!(output.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&output.stderr).contains("no recording"));
 }
+
+#[test]
+fn five_million_points_load_compute_and_render() {
+    // A 2237 × 2237 grid (5 004 169 points, 1 mm apart) on a gentle wave, striped grey.
+    let n = 2237usize;
+    let mut points = Vec::with_capacity(n * n);
+    let mut rgb = Vec::with_capacity(n * n);
+    for i in 0..n {
+        for j in 0..n {
+            let (x, z) = (i as f32 * 0.001, j as f32 * 0.001);
+            points.push([x, 0.01 * (x * 20.0).sin() * (z * 15.0).cos(), z]);
+            let g = if (i / 8) % 2 == 0 { 200 } else { 60 };
+            rgb.push([g, g, g]);
+        }
+    }
+    let cloud = tactile_core::PointCloud::from_rgb(points, rgb, Default::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("five_million.ply");
+    tactile_core::io::save(&cloud, &file).unwrap();
+    drop(cloud);
+    let out = dir.path().join("five_million.png");
+    let output = Command::new(BIN)
+        .args([
+            "--screenshot",
+            out.to_str().unwrap(),
+            "--size",
+            "640x400",
+            file.to_str().unwrap(),
+        ])
+        .args(["--radius", "0.0015", "--colour-mode", "label"])
+        .env("XDG_RUNTIME_DIR", private_runtime_dir(dir.path()))
+        .env_remove("DISPLAY")
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let image = image::open(&out).unwrap().to_rgba8();
+    // Label colours: texture (stripe edges) orange, the rest grey; both are on screen.
+    let orange = count_near(&image, [255, 120, 40], 60);
+    let grey = count_near(&image, [120, 124, 132], 30);
+    assert!(
+        orange > 200 && grey > 2_000,
+        "orange {orange}, grey {grey} pixels"
+    );
+}

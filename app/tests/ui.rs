@@ -505,3 +505,44 @@ fn files_dropped_on_the_window_open_clouds_and_recordings() {
     );
     assert!(!hand.contacts.is_empty());
 }
+
+#[test]
+fn measured_fingertips_show_the_localization_error() {
+    use tactile_core::hand::recording::{HandSide, Recording};
+    use tactile_core::hand::{ActuatorMap, Finger, forward};
+    let source = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../assets/recordings/demo_2_fingers.csv");
+    let mut recording = Recording::load(&source).unwrap();
+    let model = tactile_core::hand::bundled::rh8d(HandSide::Right).unwrap();
+    let map = ActuatorMap::for_model(&model).unwrap();
+    // "Measured" tips 3 mm off the model's along x, at every sample.
+    for sample in &mut recording.samples {
+        let v = map
+            .joint_values(&model, &sample.actuators, recording.metadata.units)
+            .unwrap();
+        let poses = forward(&model, &v);
+        for finger in [Finger::Thumb, Finger::Index] {
+            let t = poses[finger.fingertip_link(&model).unwrap()].translation;
+            sample.measured.insert(finger, [t[0] + 0.003, t[1], t[2]]);
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("measured.csv");
+    recording.save(&path).unwrap();
+    let mut setup = harness_with(
+        |bench| {
+            bench.open_demo();
+            bench.open_recording(&path);
+        },
+        false,
+    );
+    let h = &mut setup.harness;
+    assert!(h.state().errors.is_empty(), "{:?}", h.state().errors);
+    h.get_by_label("Localization error");
+    h.get_by_label("RMSE");
+    assert_eq!(
+        h.get_all_by_label("3.0 mm").count(),
+        3,
+        "thumb, index and the RMSE"
+    );
+}

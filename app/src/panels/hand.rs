@@ -257,8 +257,34 @@ pub fn readouts(ui: &mut egui::Ui, bench: &mut Workbench) {
     let Some(hand) = bench.hand.as_ref() else {
         return;
     };
-    if hand.recording.is_none() {
+    let Some((_, recording)) = &hand.recording else {
         return;
+    };
+    // Localization error (the paper's Table 5 layout) when the recording carries measurements.
+    match tactile_core::hand::contacts::localization(&hand.model, recording) {
+        Ok(Some(l)) => {
+            ui.separator();
+            ui.heading("Localization error");
+            egui::Grid::new("localization")
+                .num_columns(2)
+                .show(ui, |ui| {
+                    ui.label("finger count");
+                    ui.label(l.finger_count.to_string());
+                    ui.end_row();
+                    for (finger, e) in &l.errors_m {
+                        ui.label(finger.name());
+                        ui.monospace(format!("{:.1} mm", e * 1e3));
+                        ui.end_row();
+                    }
+                    ui.label("RMSE");
+                    ui.monospace(format!("{:.1} mm", l.rmse_m * 1e3));
+                    ui.end_row();
+                });
+        }
+        Ok(None) => {}
+        Err(message) => {
+            ui.colored_label(theme::INVALID_ENTRY, message);
+        }
     }
     ui.separator();
     ui.heading("Contacts");
