@@ -388,6 +388,7 @@ impl Workbench {
             labels: doc.labels.as_ref(),
             kept: computed.and_then(|c| c.kept.as_deref()),
             show_excluded,
+            variance_range: computed.and_then(|c| c.variance_range),
         };
         let colours = colouring::colours(mode, &inputs);
         self.next_generation += 1;

@@ -84,6 +84,8 @@ pub struct ColourInputs<'a> {
     pub kept: Option<&'a [u32]>,
     /// Show points outside the crop box (dimmed) instead of hiding them.
     pub show_excluded: bool,
+    /// The variance colormap's range, computed once per result.
+    pub variance_range: Option<(f32, f32)>,
 }
 
 /// Index marking a point outside the crop box in a `kept` map.
@@ -104,7 +106,7 @@ fn original(cloud: &PointCloud, i: usize) -> [u8; 3] {
 pub fn colours(mode: ColourMode, inputs: &ColourInputs<'_>) -> Vec<[u8; 4]> {
     let cloud = inputs.cloud;
     let range = match (mode, inputs.features) {
-        (ColourMode::Variance, Some(f)) => variance_range(f),
+        (ColourMode::Variance, Some(_)) => inputs.variance_range,
         _ => None,
     };
     let (log_lo, log_span) = range
@@ -179,7 +181,7 @@ pub struct LegendEntry {
 }
 
 /// The legend of `mode`.
-pub fn legend(mode: ColourMode, features: Option<&Features>) -> Vec<LegendEntry> {
+pub fn legend(mode: ColourMode, variance_range: Option<(f32, f32)>) -> Vec<LegendEntry> {
     let ramp: Vec<[u8; 3]> = (0..=8).map(|k| theme::colormap(k as f32 / 8.0)).collect();
     let entry = |colours: Vec<[u8; 3]>, text: &str| LegendEntry {
         colours,
@@ -202,7 +204,7 @@ pub fn legend(mode: ColourMode, features: Option<&Features>) -> Vec<LegendEntry>
             entry(vec![theme::LABEL_OTHER], "degenerate (no normal)"),
         ],
         ColourMode::Variance => {
-            let text = match features.and_then(variance_range) {
+            let text = match variance_range {
                 Some((lo, hi)) => {
                     format!("variance {lo:.2e} to {hi:.2e} (log, 1st–99th percentile)")
                 }

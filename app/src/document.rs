@@ -40,6 +40,8 @@ pub struct Computed {
     pub abs_ny_histogram: Histogram,
     /// Histogram of log10 variance.
     pub variance_histogram: Histogram,
+    /// The variance colormap's range (see [`crate::colouring::variance_range`]).
+    pub variance_range: Option<(f32, f32)>,
     /// Wall-clock seconds of the whole job (crop, tree, features, histograms).
     pub total_s: f64,
 }
@@ -114,6 +116,7 @@ pub fn compute(
     let features = compute_features(target, &params, control).map_err(|e| e.to_string())?;
     let abs_ny_histogram = Histogram::abs_ny(&features);
     let variance_histogram = Histogram::log_variance(&features);
+    let variance_range = crate::colouring::variance_range(&features);
     Ok(Computed {
         key,
         features,
@@ -121,6 +124,7 @@ pub fn compute(
         kept_indices,
         abs_ny_histogram,
         variance_histogram,
+        variance_range,
         total_s: started.elapsed().as_secs_f64(),
     })
 }

@@ -26,6 +26,9 @@ pub struct FoundContact {
     pub near: Vec<usize>,
 }
 
+/// A contact's readout as the panel shows it: finger, first-contact time, readout, image texture.
+pub type ShownReadout = (Finger, f64, Readout, egui::TextureHandle);
+
 /// The hand's state in the workbench.
 pub struct HandState {
     /// The model drawn.
@@ -65,6 +68,10 @@ pub struct HandState {
     pub key_interval_s: f64,
     /// Where "Save keyed recording" writes.
     pub save_path: String,
+    /// Changes whenever the contacts do.
+    pub contacts_generation: u64,
+    /// The readouts shown, with their tactile-image textures, and what they were made from.
+    pub readout_cache: Option<(u64, Vec<ShownReadout>)>,
 }
 
 impl HandState {
@@ -102,6 +109,8 @@ impl HandState {
             keyed: Vec::new(),
             key_interval_s: 0.5,
             save_path: "keyed-grasp.csv".to_owned(),
+            contacts_generation: 0,
+            readout_cache: None,
         })
     }
 
@@ -126,6 +135,7 @@ impl HandState {
         self.visible = true;
         self.recording_generation += 1;
         self.contacts.clear();
+        self.contacts_generation += 1;
         self.contacts_for = None;
         Ok(())
     }
@@ -219,7 +229,7 @@ impl HandState {
             .recording
             .as_ref()
             .map_or(self.manual_wrist, |(_, r)| r.metadata.t_cloud_wrist);
-        Pose::from_quat_xyzw(w.quat_xyzw, w.xyz)
+        w.pose()
     }
 
     /// Link poses in the cloud frame now.
@@ -332,6 +342,7 @@ impl HandState {
             } else if let Some(outcome) = job.poll() {
                 self.contacts_job = None;
                 self.contacts_for = Some(key);
+                self.contacts_generation += 1;
                 self.contacts = match outcome {
                     crate::jobs::JobOutcome::Done(found) => found,
                     _ => Vec::new(),
@@ -354,10 +365,7 @@ impl HandState {
                 let params = ContactParams::default();
                 let found = contacts::find_contacts(&model, &recording, &object, &params)?;
                 let reach = contacts::readout_reach_m(&params);
-                let wrist = Pose::from_quat_xyzw(
-                    recording.metadata.t_cloud_wrist.quat_xyzw,
-                    recording.metadata.t_cloud_wrist.xyz,
-                );
+                let wrist = recording.metadata.t_cloud_wrist.pose();
                 let map = ActuatorMap::for_model(&model)?;
                 let pads = contacts::pads(&model);
                 Ok(found

@@ -40,12 +40,6 @@ fn geometry(link: &str) -> Vec<(String, [f64; 3], [f64; 3])> {
     }
 }
 
-fn rpy_of(p: &Pose) -> [f64; 3] {
-    let r = &p.rotation;
-    let pitch = (-r[2][0]).clamp(-1.0, 1.0).asin();
-    [r[2][1].atan2(r[2][2]), pitch, r[1][0].atan2(r[0][0])]
-}
-
 /// The mirror image of an origin (x → −x): S·R·S and S·t.
 fn mirror(xyz: [f64; 3], rpy: [f64; 3]) -> ([f64; 3], [f64; 3]) {
     let p = Pose::from_xyz_rpy(xyz, rpy);
@@ -55,7 +49,7 @@ fn mirror(xyz: [f64; 3], rpy: [f64; 3]) -> ([f64; 3], [f64; 3]) {
         rotation,
         translation: [-xyz[0], xyz[1], xyz[2]],
     };
-    (m.translation, rpy_of(&m))
+    (m.translation, m.rpy())
 }
 
 fn v3(v: [f64; 3]) -> String {

@@ -102,6 +102,7 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                             .unwrap_or_default();
                         hand.recording = None;
                         hand.contacts.clear();
+                        hand.contacts_generation += 1;
                     }
                 });
                 curves(ui, hand);
@@ -228,8 +229,7 @@ fn manual(ui: &mut egui::Ui, hand: &mut crate::hand_view::HandState) {
             .labelled_by(label.id);
         }
         let label = ui.label("rpy (rad)");
-        let pose = tactile_core::hand::Pose::from_quat_xyzw(w.quat_xyzw, [0.0; 3]);
-        let mut rpy = rpy_of(&pose);
+        let mut rpy = tactile_core::hand::Pose::from_quat_xyzw(w.quat_xyzw, [0.0; 3]).rpy();
         let mut changed = false;
         for a in &mut rpy {
             changed |= ui
@@ -241,15 +241,6 @@ fn manual(ui: &mut egui::Ui, hand: &mut crate::hand_view::HandState) {
             w.quat_xyzw = tactile_core::hand::Pose::from_xyz_rpy([0.0; 3], rpy).quat_xyzw();
         }
     });
-}
-
-fn rpy_of(p: &tactile_core::hand::Pose) -> [f64; 3] {
-    let r = &p.rotation;
-    [
-        r[2][1].atan2(r[2][2]),
-        (-r[2][0]).clamp(-1.0, 1.0).asin(),
-        r[1][0].atan2(r[0][0]),
-    ]
 }
 
 /// The contacts' readouts, for the right panel.
@@ -295,33 +286,60 @@ pub fn readouts(ui: &mut egui::Ui, bench: &mut Workbench) {
         });
         return;
     }
-    let Some(doc) = bench.active.and_then(|i| bench.documents.get(i)) else {
-        return;
-    };
     if hand.contacts.is_empty() {
         ui.label("no finger touches the cloud");
         return;
     }
-    // Features index the cloud directly only without a crop.
-    let (features, labels) = match &doc.computed {
-        Some(c) if c.kept.is_none() => (Some(&c.features), doc.labels.as_ref()),
-        _ => (None, None),
+    let Some(doc) = bench.active.and_then(|i| bench.documents.get(i)) else {
+        return;
     };
-    let readouts = hand.readouts(&doc.cloud, features, labels);
-    for (finger, time_s, r) in readouts {
-        let [cr, cg, cb, _] = theme::FINGERS[finger_index(finger)];
+    let Some(hand) = bench.hand.as_mut() else {
+        return;
+    };
+    // Readouts and their textures change only with the contacts, the features or the labels.
+    let key = {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        hand.contacts_generation.hash(&mut h);
+        doc.id.hash(&mut h);
+        doc.computed_generation.hash(&mut h);
+        doc.classified_with
+            .map(|t| (t.normal.to_bits(), t.variance.to_bits()))
+            .hash(&mut h);
+        h.finish()
+    };
+    if hand.readout_cache.as_ref().is_none_or(|(k, _)| *k != key) {
+        // Features index the cloud directly only without a crop.
+        let (features, labels) = match &doc.computed {
+            Some(c) if c.kept.is_none() => (Some(&c.features), doc.labels.as_ref()),
+            _ => (None, None),
+        };
+        let shown = hand
+            .readouts(&doc.cloud, features, labels)
+            .into_iter()
+            .map(|(finger, time_s, r)| {
+                let (rgb, side) = r.image.to_rgb(1);
+                let image = egui::ColorImage::from_rgb([side, side], &rgb);
+                let texture = ui.ctx().load_texture(
+                    format!("tactile {}", finger.name()),
+                    image,
+                    egui::TextureOptions::NEAREST,
+                );
+                (finger, time_s, r, texture)
+            })
+            .collect();
+        hand.readout_cache = Some((key, shown));
+    }
+    let Some((_, shown)) = &hand.readout_cache else {
+        return;
+    };
+    for (finger, time_s, r, texture) in shown {
+        let [cr, cg, cb, _] = theme::FINGERS[finger_index(*finger)];
         ui.colored_label(
             egui::Color32::from_rgb(cr, cg, cb),
             format!("{} at {time_s:.2} s", finger.name()),
         );
         ui.horizontal(|ui| {
-            let (rgb, side) = r.image.to_rgb(1);
-            let image = egui::ColorImage::from_rgb([side, side], &rgb);
-            let texture = ui.ctx().load_texture(
-                format!("tactile {}", finger.name()),
-                image,
-                egui::TextureOptions::NEAREST,
-            );
             ui.image((texture.id(), egui::vec2(64.0, 64.0)));
             ui.vertical(|ui| {
                 let fmt = |v: Option<f64>, digits: usize| {

@@ -42,12 +42,8 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
     ) {
         bench.settings.variance_threshold = 10f64.powf(x).clamp(0.0, 0.25);
     }
-    let zero_variance = computed
-        .features
-        .variance
-        .iter()
-        .filter(|v| **v <= 0.0)
-        .count();
+    // The log histogram already counted what it could not place: the zero variances.
+    let zero_variance = computed.variance_histogram.left_out;
     if zero_variance > 0 {
         ui.weak(format!(
             "{zero_variance} points with zero variance are off the log axis"

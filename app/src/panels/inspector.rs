@@ -27,11 +27,11 @@ fn contents(ui: &mut egui::Ui, bench: &mut Workbench) {
             })
             .response
             .labelled_by(label.id);
-        let features = bench
+        let range = bench
             .active_document()
             .and_then(|d| d.computed.as_ref())
-            .map(|c| &c.features);
-        for entry in colouring::legend(bench.settings.colour_mode, features) {
+            .and_then(|c| c.variance_range);
+        for entry in colouring::legend(bench.settings.colour_mode, range) {
             ui.horizontal(|ui| {
                 swatch(ui, &entry.colours);
                 ui.label(&entry.text);

@@ -4,6 +4,7 @@ use std::sync::{Arc, Mutex};
 
 use eframe::egui_wgpu;
 use glam::{Vec2, Vec3};
+use tactile_core::hand::Finger;
 
 use crate::app::Workbench;
 use crate::document::Document;
@@ -85,7 +86,6 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
     let view = &mut bench.view;
     picking(ui, &response, rect, view);
 
-    let mut lines = overlay_lines(view, doc, &bench.settings);
     let mut meshes = None;
     let mut markers = Vec::new();
     if let Some(hand) = bench.hand.as_mut().filter(|h| h.visible) {
@@ -97,18 +97,8 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
         {
             markers.push((c.contact.finger, c.contact.point_cloud.map(|v| v as f32)));
         }
-        if !markers.is_empty() {
-            let mut vertices = lines.vertices.to_vec();
-            for (finger, p) in &markers {
-                let colour = theme::FINGERS[super::hand::finger_index(*finger)];
-                lines::push_sphere(&mut vertices, *p, 0.004, colour);
-            }
-            lines = LineSet {
-                generation: lines.generation ^ (1 << 63) ^ markers.len() as u64,
-                vertices: vertices.into(),
-            };
-        }
     }
+    let lines = overlay_lines(view, doc, &bench.settings, &markers);
     let ppp = ui.ctx().pixels_per_point();
     let size_px = [
         (rect.width() * ppp).round() as u32,
@@ -254,7 +244,14 @@ fn picking(ui: &egui::Ui, response: &egui::Response, rect: egui::Rect, view: &mu
     }
 }
 
-fn overlay_lines(view: &mut ViewState, doc: &Document, settings: &Settings) -> LineSet {
+/// Grid, axes, normal glyphs, the picked point's sphere and contact markers, rebuilt only when one
+/// of them changes.
+fn overlay_lines(
+    view: &mut ViewState,
+    doc: &Document,
+    settings: &Settings,
+    markers: &[(Finger, [f32; 3])],
+) -> LineSet {
     let shown = view.shown_point();
     let key = {
         use std::hash::{Hash, Hasher};
@@ -264,6 +261,10 @@ fn overlay_lines(view: &mut ViewState, doc: &Document, settings: &Settings) -> L
         settings.show_grid.hash(&mut h);
         settings.show_normals.hash(&mut h);
         shown.hash(&mut h);
+        for (finger, p) in markers {
+            finger.hash(&mut h);
+            p.map(f32::to_bits).hash(&mut h);
+        }
         h.finish()
     };
     if let Some((k, set)) = &view.lines
@@ -302,6 +303,10 @@ fn overlay_lines(view: &mut ViewState, doc: &Document, settings: &Settings) -> L
         {
             lines::push_sphere(&mut out, *p, computed.key.radius_m as f32, theme::SPHERE);
         }
+    }
+    for (finger, p) in markers {
+        let colour = theme::FINGERS[super::hand::finger_index(*finger)];
+        lines::push_sphere(&mut out, *p, 0.004, colour);
     }
     view.lines_generation += 1;
     let set = LineSet {

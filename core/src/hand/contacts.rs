@@ -8,8 +8,7 @@
 use super::actuators::{ActuatorMap, ActuatorUnits, FINGERS, Finger};
 use super::kinematics::forward;
 use super::model::{RobotModel, Shape};
-use super::pose::Pose;
-use super::recording::{Metadata, Recording, Sample, WristPose};
+use super::recording::{Metadata, Recording, Sample};
 use crate::PointCloud;
 use crate::texture::{Classification, Features, Neighbourhoods};
 
@@ -195,10 +194,6 @@ fn pad_centres(
         .collect())
 }
 
-fn wrist_pose(w: &WristPose) -> Pose {
-    Pose::from_quat_xyzw(w.quat_xyzw, w.xyz)
-}
-
 /// Finds each finger's first contact along a recording. Between samples the actuators are
 /// interpolated in steps small enough that no pad moves more than the tolerance.
 pub fn find_contacts(
@@ -210,7 +205,7 @@ pub fn find_contacts(
     let map = ActuatorMap::for_model(model)?;
     let pads = pads(model);
     let units = recording.metadata.units;
-    let t_cloud_wrist = wrist_pose(&recording.metadata.t_cloud_wrist);
+    let t_cloud_wrist = recording.metadata.t_cloud_wrist.pose();
     let mut found: Vec<Option<Contact>> = vec![None; pads.len()];
     let mut previous: Option<Vec<[f64; 3]>> = None;
     let samples = &recording.samples;
@@ -416,7 +411,7 @@ pub fn auto_grasp(
 ) -> Result<Recording, String> {
     let map = ActuatorMap::for_model(model)?;
     let all_pads = pads(model);
-    let t_cloud_wrist = wrist_pose(&metadata.t_cloud_wrist);
+    let t_cloud_wrist = metadata.t_cloud_wrist.pose();
     let actuator_of = |f: Finger| match f {
         Finger::Thumb => 4,
         Finger::Index => 5,

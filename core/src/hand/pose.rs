@@ -91,6 +91,13 @@ impl Pose {
         }
     }
 
+    /// Roll, pitch, yaw in URDF's convention (the inverse of [`Pose::from_xyz_rpy`]).
+    pub fn rpy(&self) -> [f64; 3] {
+        let r = &self.rotation;
+        let pitch = (-r[2][0]).clamp(-1.0, 1.0).asin();
+        [r[2][1].atan2(r[2][2]), pitch, r[1][0].atan2(r[0][0])]
+    }
+
     /// Applies the transform to a point.
     pub fn transform_point(&self, p: [f64; 3]) -> [f64; 3] {
         let r = &self.rotation;

@@ -46,6 +46,13 @@ pub struct WristPose {
     pub quat_xyzw: [f64; 4],
 }
 
+impl WristPose {
+    /// As a transform, `T_cloud_wrist`.
+    pub fn pose(&self) -> super::pose::Pose {
+        super::pose::Pose::from_quat_xyzw(self.quat_xyzw, self.xyz)
+    }
+}
+
 impl Default for WristPose {
     fn default() -> Self {
         WristPose {
