@@ -21,11 +21,22 @@ out=screenshots
 # The same grasp as an animated replay of the 3D view (and no panels).
 "$bin" --record "$out/demo-hand-replay.gif" --recording assets/recordings/demo_5_fingers.csv --fit-hand --view-only --size 640x400 --record-frames 16
 
+# Manual posing: the hand see-through over the cup, with the wrist gizmo (arrows move, rings turn).
+"$bin" --screenshot "$out/demo-hand-gizmo.png" --hand-pose=-0.235,0.49,0,0,0.7071067811865476,0,0.7071067811865476 --see-through --fit-hand
+
 # A real RealSense cloud from the paper's dataset, with the paper's parameters for it.
 seed=../shared/data/seed-clouds
 if [ -f "$seed/cup_1.pcd" ]; then
   "$bin" --screenshot "$out/cup_1-paper.png" "$seed/cup_1.pcd" --radius 0.05 --normal-threshold 0.15 --variance-threshold 0.002
+  # The dataset browser on the seed clouds (linked into a scratch dataset, Table 3 presets).
+  ds=$(mktemp -d)
+  mkdir -p "$ds/clouds"
+  for f in cup_1 cup_2 beverage_1 beverage_2 cap_1 cap_2 vc_1 vc_2; do ln -s "$(realpath "$seed/$f.pcd")" "$ds/clouds/$f.pcd"; done
+  cargo run --release -q -p tactile-core --bin tactile -- dataset init "$ds" --name "seed clouds" > /dev/null
+  sed -i 's/^material = ""/material = "plastic"/' "$ds/dataset.toml"
+  "$bin" --screenshot "$out/dataset-browser.png" "$ds"
+  rm -rf "$ds"
 else
-  echo "note: $seed is absent; cup_1-paper.png left as it is"
+  echo "note: $seed is absent; cup_1-paper.png and dataset-browser.png left as they are"
 fi
 ls -l "$out"/*.png "$out"/*.gif

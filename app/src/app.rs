@@ -6,6 +6,7 @@ use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
 use tactile_core::PointCloud;
+use tactile_core::hand::{MeshLibrary, RobotModel, SearchPath};
 
 use crate::colouring::{self, ColourInputs};
 use crate::document::{self, ComputeKey, Document};
@@ -61,6 +62,16 @@ pub struct Workbench {
     pub hand: Option<crate::hand_view::HandState>,
     /// A recording to open at the start of the next frame.
     pub pending_recording: Option<PathBuf>,
+    /// Robot models (URDF and meshes) being read.
+    pub model_loads: Vec<(PathBuf, Job<(RobotModel, MeshLibrary)>)>,
+    /// Replay exports running.
+    pub exports: Vec<crate::export::ExportJob>,
+    /// The dataset open, if any.
+    pub dataset: Option<crate::dataset_view::DatasetState>,
+    /// Annotation tool settings and the drag in progress.
+    pub annotate: panels::annotate::AnnotateState,
+    /// The RGB-D import window, while open.
+    pub import: Option<panels::import::ImportForm>,
     /// Show the panels; off, only the 3D view is drawn (replays for demos).
     pub chrome: bool,
     ctx: Option<egui::Context>,
@@ -85,6 +96,11 @@ impl Workbench {
             screenshot_results: Vec::new(),
             hand: crate::hand_view::HandState::new().ok(),
             pending_recording: None,
+            model_loads: Vec::new(),
+            exports: Vec::new(),
+            dataset: None,
+            annotate: panels::annotate::AnnotateState::new(),
+            import: None,
             chrome: true,
             ctx: None,
             next_generation: 1,
@@ -102,9 +118,271 @@ impl Workbench {
         }
     }
 
+    /// Opens a file of any kind the workbench knows, chosen by extension: `.urdf` robot
+    /// models, `.csv`/`.json` grasp recordings, anything else as a cloud (PCD or PLY).
+    pub fn open_any(&mut self, path: &Path) {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .unwrap_or_default();
+        if path.is_dir() {
+            self.open_dataset(path);
+            return;
+        }
+        match ext.as_str() {
+            "toml" if path.file_name().is_some_and(|n| n == "dataset.toml") => {
+                if let Some(dir) = path.parent() {
+                    self.open_dataset(dir);
+                }
+            }
+            "csv" | "json" => self.open_recording(path),
+            "urdf" => self.open_model(path),
+            _ => self.open_path(path),
+        }
+    }
+
+    /// Opens the dataset in `dir` (a folder with `dataset.toml`) in the browser panel, and its
+    /// first object. Unsaved changes of a dataset already open are autosaved first.
+    pub fn open_dataset(&mut self, dir: &Path) {
+        if let Some(d) = self.dataset.as_mut()
+            && d.dirty()
+            && let Err(e) = d.autosave()
+        {
+            let source = d.dir.display().to_string();
+            self.report(source, e);
+        }
+        match crate::dataset_view::DatasetState::open(dir) {
+            Ok(d) => {
+                let first = d.visible().first().copied();
+                self.dataset = Some(d);
+                if let Some(i) = first {
+                    self.show_object(i, 0);
+                }
+            }
+            Err(message) => self.report(dir.display().to_string(), message),
+        }
+    }
+
+    /// Shows view `view` of dataset object `index`: its preset becomes the parameters and its
+    /// cloud the active document (opened if needed).
+    pub fn show_object(&mut self, index: usize, view: usize) {
+        let Some(d) = self.dataset.as_mut() else {
+            return;
+        };
+        if index >= d.manifest.objects.len() {
+            return;
+        }
+        d.current = Some(index);
+        d.view = view.min(d.manifest.objects[index].clouds.len().saturating_sub(1));
+        if let Err(e) = d.ensure_annotations(index) {
+            let source = d.dir.display().to_string();
+            self.report(source, e);
+        }
+        let Some(d) = self.dataset.as_ref() else {
+            return;
+        };
+        if let Some(p) = d.current_preset().cloned() {
+            self.settings.leaf_size = p.leaf_size;
+            self.settings.radius_m = p.radius_m;
+            self.settings.normal_threshold = p.normal_threshold;
+            self.settings.variance_threshold = p.variance_threshold;
+            self.settings.crop.enabled = p.crop.is_some();
+            if let Some(c) = p.crop {
+                self.settings.crop.min_m = c.min_m;
+                self.settings.crop.max_m = c.max_m;
+            }
+        }
+        let Some(cloud) = d.current_cloud() else {
+            let id = d.manifest.objects[index].id.clone();
+            self.report(id, "the object has no cloud".to_owned());
+            return;
+        };
+        match self
+            .documents
+            .iter()
+            .position(|doc| doc.path.as_deref() == Some(cloud.as_path()))
+        {
+            Some(i) => {
+                self.active = Some(i);
+                self.view.clear_pick();
+            }
+            None => self.open_path(&cloud),
+        }
+    }
+
+    /// The current parameters as a dataset preset.
+    pub fn preset_from_settings(&self) -> tactile_core::dataset::Preset {
+        let s = &self.settings;
+        tactile_core::dataset::Preset {
+            leaf_size: s.leaf_size,
+            radius_m: s.radius_m,
+            normal_threshold: s.normal_threshold,
+            variance_threshold: s.variance_threshold,
+            crop: s
+                .crop
+                .enabled
+                .then_some(tactile_core::dataset::manifest::Crop {
+                    min_m: s.crop.min_m,
+                    max_m: s.crop.max_m,
+                }),
+            ..Default::default()
+        }
+    }
+
+    /// Saves the open dataset (manifest and annotations), reporting problems.
+    pub fn save_dataset(&mut self) {
+        let Some(d) = self.dataset.as_mut() else {
+            return;
+        };
+        match d.save() {
+            Ok(()) => self
+                .notes
+                .push(format!("saved the dataset {}", d.dir.display())),
+            Err(e) => {
+                let source = d.dir.display().to_string();
+                self.report(source, e);
+            }
+        }
+    }
+
+    /// Shows an error banner.
+    pub fn report_error(&mut self, source: String, message: String) {
+        self.report(source, message);
+    }
+
+    /// The dataset view shown in the active document, if the active cloud is it.
+    pub fn active_is_dataset_view(&self) -> bool {
+        let (Some(d), Some(doc)) = (self.dataset.as_ref(), self.active_document()) else {
+            return false;
+        };
+        d.current_cloud().as_deref() == doc.path.as_deref() && doc.path.is_some()
+    }
+
+    /// Starts reading a URDF and its meshes; the hand switches to it when done.
+    pub fn open_model(&mut self, path: &Path) {
+        let for_job = path.to_path_buf();
+        let job = Job::spawn(
+            format!("loading {}", path.display()),
+            move |_| {
+                let model = RobotModel::load(&for_job, &SearchPath::default())
+                    .map_err(|e| e.to_string())?;
+                let meshes = MeshLibrary::load(&model);
+                Ok((model, meshes))
+            },
+            self.waker(),
+        );
+        self.model_loads.push((path.to_path_buf(), job));
+    }
+
+    /// Starts exporting the playing recording over the active cloud, seen from the current
+    /// camera, as an animated GIF (and PNG frames in `frames_dir`), in the background.
+    pub fn start_export(
+        &mut self,
+        gif: PathBuf,
+        frames_dir: Option<PathBuf>,
+        frames: usize,
+    ) -> Result<(), String> {
+        if !(2..=1000).contains(&frames) {
+            return Err(format!("the frame count must be 2..1000, got {frames}"));
+        }
+        if gif.as_os_str().is_empty() {
+            return Err("give a file name for the GIF".to_owned());
+        }
+        let doc = self.active_document().ok_or("open a cloud first")?;
+        let hand = self.hand.as_ref().ok_or("the hand view is not available")?;
+        let (recording, _) = hand
+            .recording
+            .as_ref()
+            .ok_or("open a recording first: the export replays it")?;
+        let size = self.view.view_rect.map_or([800, 600], |r| {
+            [r.width().max(64.0) as u32, r.height().max(64.0) as u32]
+        });
+        let request = crate::export::ExportRequest {
+            cloud: doc.path.clone(),
+            settings: self.settings.clone(),
+            recording: recording.clone(),
+            model: hand.model_path.clone(),
+            translucent: hand.translucent,
+            camera: doc.camera,
+            size,
+            frames,
+            gif,
+            frames_dir,
+        };
+        let job = crate::export::start(request, self.waker());
+        self.exports.push(job);
+        Ok(())
+    }
+
+    fn take_exports(&mut self) {
+        let mut finished = Vec::new();
+        self.exports.retain(|e| match e.job.poll() {
+            Some(outcome) => {
+                finished.push((e.gif.clone(), outcome));
+                false
+            }
+            None => true,
+        });
+        for (gif, outcome) in finished {
+            match outcome {
+                JobOutcome::Done(n) => self
+                    .notes
+                    .push(format!("exported {n} frames to {}", gif.display())),
+                JobOutcome::Failed(m) | JobOutcome::Panicked(m) => {
+                    self.report(gif.display().to_string(), format!("export failed: {m}"))
+                }
+            }
+        }
+    }
+
+    fn take_model_loads(&mut self) {
+        let mut finished = Vec::new();
+        self.model_loads.retain(|(path, job)| match job.poll() {
+            Some(outcome) => {
+                finished.push((path.clone(), outcome));
+                false
+            }
+            None => true,
+        });
+        for (path, outcome) in finished {
+            let source = path.display().to_string();
+            match outcome {
+                JobOutcome::Done((model, meshes)) => {
+                    let warnings: Vec<String> = [model.mesh_warning(), meshes.warning()]
+                        .into_iter()
+                        .flatten()
+                        .collect();
+                    let result = match self.hand.as_mut() {
+                        Some(hand) => hand.set_model(path.clone(), model, meshes),
+                        None => Err("the hand view is not available".to_owned()),
+                    };
+                    match result {
+                        Ok(()) => {
+                            self.settings.remember(&path);
+                            for w in warnings {
+                                self.notes.push(format!("{source}: {w}"));
+                            }
+                        }
+                        Err(message) => self.report(source, message),
+                    }
+                }
+                JobOutcome::Failed(message) => self.report(source, message),
+                JobOutcome::Panicked(message) => {
+                    self.report(source, format!("reading the model failed: {message}"))
+                }
+            }
+        }
+    }
+
     fn generation(&mut self) -> u64 {
         self.next_generation += 1;
         self.next_generation
+    }
+
+    /// A callback that repaints the UI, for jobs started by panels.
+    pub fn waker_for_jobs(&self) -> impl FnOnce() + Send + 'static {
+        self.waker()
     }
 
     fn waker(&self) -> impl FnOnce() + Send + 'static {
@@ -195,6 +473,9 @@ impl Workbench {
         !self.loads.is_empty()
             || self.documents.iter().any(|d| d.job.is_some())
             || self.hand.as_ref().is_some_and(|h| h.contacts_job.is_some())
+            || !self.model_loads.is_empty()
+            || !self.exports.is_empty()
+            || self.import.as_ref().is_some_and(|f| f.job.is_some())
     }
 
     /// Runs the job bookkeeping until nothing is pending (headless rendering and tests).
@@ -222,6 +503,9 @@ impl Workbench {
     /// Collects finished loads, starts or collects computations, and reclassifies: everything
     /// that moves data forward without drawing.
     pub fn process_jobs(&mut self) {
+        self.take_model_loads();
+        self.take_exports();
+        panels::import::take_finished(self);
         let mut finished = Vec::new();
         self.loads.retain(|load| match load.job.poll() {
             Some(outcome) => {
@@ -362,6 +646,14 @@ impl Workbench {
         let uses_labels = mode.uses_labels();
         let thresholds = self.settings.thresholds();
         let show_excluded = self.settings.show_excluded;
+        // Overrides of the dataset view shown, by reference (nothing is copied per frame).
+        let overrides = if self.active_is_dataset_view() {
+            self.dataset
+                .as_ref()
+                .and_then(|d| d.current_overrides().map(|o| (o, d.overrides_generation)))
+        } else {
+            None
+        };
         let Some(doc) = self.active.and_then(|i| self.documents.get_mut(i)) else {
             return;
         };
@@ -372,6 +664,7 @@ impl Workbench {
             show_excluded.hash(&mut h);
             doc.computed_generation.hash(&mut h);
             doc.labels.is_some().hash(&mut h);
+            overrides.as_ref().map(|(_, g)| *g).hash(&mut h);
             if uses_labels {
                 thresholds.normal.to_bits().hash(&mut h);
                 thresholds.variance.to_bits().hash(&mut h);
@@ -390,7 +683,10 @@ impl Workbench {
             show_excluded,
             variance_range: computed.and_then(|c| c.variance_range),
         };
-        let colours = colouring::colours(mode, &inputs);
+        let mut colours = colouring::colours(mode, &inputs);
+        if let Some((o, _)) = overrides {
+            colouring::overlay_overrides(&mut colours, o);
+        }
         self.next_generation += 1;
         let handle = ColoursHandle {
             generation: self.next_generation,
@@ -407,6 +703,12 @@ impl Workbench {
         self.take_dropped_files(ui);
         self.take_dialog_result();
         self.take_screenshot_results();
+        if let Some(d) = self.dataset.as_mut()
+            && let Err(e) = d.autosave_if_due()
+        {
+            let source = d.dir.display().to_string();
+            self.report(source, format!("autosave failed: {e}"));
+        }
         if let Some(path) = self.pending_recording.take() {
             self.open_recording(&path);
         }
@@ -424,6 +726,8 @@ impl Workbench {
             panels::menu::show(ui, self);
             panels::status::show(ui, self);
             panels::hand::show(ui, self);
+            panels::dataset::show(ui, self);
+            panels::import::show(ui, self);
             panels::params::show(ui, self);
             panels::inspector::show(ui, self);
         }
@@ -452,30 +756,39 @@ impl Workbench {
                 .collect()
         });
         for path in dropped {
-            let recording = path
-                .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("csv") || e.eq_ignore_ascii_case("json"));
-            if recording {
-                self.open_recording(&path);
-            } else {
-                self.open_path(&path);
-            }
+            self.open_any(&path);
         }
     }
 
     /// Opens the platform file dialog on its own thread (it may be unavailable: then nothing
     /// happens and the path field, drag and drop and recent files remain).
     pub fn start_dialog(&mut self) {
+        self.start_file_dialog(false);
+    }
+
+    /// Like [`Workbench::start_dialog`], for a dataset folder (or files, `folder` false).
+    pub fn start_file_dialog(&mut self, folder: bool) {
         let (sender, receiver) = std::sync::mpsc::channel();
         let waker = self.waker();
         let spawned = std::thread::Builder::new()
             .name("file dialog".to_owned())
             .spawn(move || {
-                let picked = rfd::FileDialog::new()
-                    .add_filter("Point clouds", &["pcd", "ply"])
-                    .add_filter("All files", &["*"])
-                    .pick_files()
-                    .unwrap_or_default();
+                let picked = if folder {
+                    rfd::FileDialog::new()
+                        .set_title("Open a dataset folder (with dataset.toml)")
+                        .pick_folder()
+                        .into_iter()
+                        .collect()
+                } else {
+                    rfd::FileDialog::new()
+                        .add_filter("Point clouds", &["pcd", "ply"])
+                        .add_filter("Grasp recordings", &["csv", "json"])
+                        .add_filter("Robot models", &["urdf"])
+                        .add_filter("Dataset manifests", &["toml"])
+                        .add_filter("All files", &["*"])
+                        .pick_files()
+                        .unwrap_or_default()
+                };
                 let _ = sender.send(picked);
                 waker();
             });
@@ -491,7 +804,7 @@ impl Workbench {
             Ok(paths) => {
                 self.dialog = None;
                 for path in paths {
-                    self.open_path(&path);
+                    self.open_any(&path);
                 }
             }
             Err(std::sync::mpsc::TryRecvError::Empty) => {}

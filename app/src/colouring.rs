@@ -222,3 +222,21 @@ pub fn legend(mode: ColourMode, variance_range: Option<(f32, f32)>) -> Vec<Legen
         ],
     }
 }
+
+/// Paints manual overrides over computed colours, distinctly (see the theme's `OVERRIDE_*`).
+pub fn overlay_overrides(
+    colours: &mut [[u8; 4]],
+    overrides: &tactile_core::dataset::ViewOverrides,
+) {
+    for (set, [r, g, b]) in [
+        (&overrides.texture, theme::OVERRIDE_TEXTURE),
+        (&overrides.not_texture, theme::OVERRIDE_NOT_TEXTURE),
+        (&overrides.excluded, theme::OVERRIDE_EXCLUDED),
+    ] {
+        for &i in set {
+            if let Some(c) = colours.get_mut(i as usize) {
+                *c = [r, g, b, 255];
+            }
+        }
+    }
+}

@@ -9,7 +9,10 @@ use tactile_core::PointCloud;
 use tactile_core::hand::contacts::{self, Contact, ContactParams, Object, Readout};
 use tactile_core::hand::model::{Geometry, Shape};
 use tactile_core::hand::recording::{HandSide, Recording, WristPose};
-use tactile_core::hand::{ActuatorMap, ActuatorUnits, FINGERS, Finger, Pose, RobotModel, forward};
+use tactile_core::hand::{
+    ActuatorMap, ActuatorUnits, FINGERS, Finger, MeshLibrary, Pose, RobotModel, TriangleMesh,
+    forward,
+};
 use tactile_core::texture::{Classification, Features, Neighbourhoods};
 
 use crate::jobs::Job;
@@ -33,6 +36,14 @@ pub type ShownReadout = (Finger, f64, Readout, egui::TextureHandle);
 pub struct HandState {
     /// The model drawn.
     pub model: RobotModel,
+    /// The URDF it came from; `None` for the bundled RH8D (which follows the recording's hand).
+    pub model_path: Option<PathBuf>,
+    /// The model's mesh files, read.
+    pub meshes: MeshLibrary,
+    /// Draw the hand see-through (the cloud behind stays visible and pickable).
+    pub translucent: bool,
+    /// Show the wrist gizmo in the view (manual posing only).
+    pub gizmo: bool,
     /// Its actuators.
     pub map: ActuatorMap,
     /// The recording being played, and where it came from.
@@ -60,6 +71,12 @@ pub struct HandState {
     mesh_generation: u64,
     /// Text of the recording path field.
     pub path_entry: String,
+    /// Where "Export replay" writes the GIF.
+    pub export_path: String,
+    /// Frames in an exported replay.
+    pub export_frames: usize,
+    /// Also write the frames as PNG files (in `<gif name>_frames/`).
+    pub export_pngs: bool,
     /// Changes whenever the recording does.
     pub recording_generation: u64,
     /// Poses keyed from the manual sliders, for a new recording.
@@ -89,6 +106,10 @@ impl HandState {
         });
         Ok(HandState {
             model,
+            model_path: None,
+            meshes: MeshLibrary::default(),
+            translucent: false,
+            gizmo: true,
             map,
             recording: None,
             time_s: 0.0,
@@ -105,6 +126,9 @@ impl HandState {
             mesh: None,
             mesh_generation: 0,
             path_entry: String::new(),
+            export_path: "replay.gif".to_owned(),
+            export_frames: 30,
+            export_pngs: false,
             recording_generation: 0,
             keyed: Vec::new(),
             key_interval_s: 0.5,
@@ -114,12 +138,58 @@ impl HandState {
         })
     }
 
-    /// Loads a recording, checks it against the model (out-of-range values are errors) and
-    /// switches to the matching hand.
+    /// Replaces the model by one loaded from a URDF (with its meshes). It must have the RH8D's
+    /// eight actuated joints; a playing recording is checked against it and dropped if it does
+    /// not fit (the error says why).
+    pub fn set_model(
+        &mut self,
+        path: PathBuf,
+        model: RobotModel,
+        meshes: MeshLibrary,
+    ) -> Result<(), String> {
+        let map = ActuatorMap::for_model(&model)?;
+        let mut dropped = None;
+        if let Some((rpath, recording)) = &self.recording
+            && let Err(e) = recording.clone().check_limits(
+                &model,
+                tactile_core::hand::recording::OutOfRange::Error,
+                &rpath.display().to_string(),
+            )
+        {
+            dropped = Some(e.to_string());
+        }
+        self.manual = std::array::from_fn(|k| {
+            let (lo, hi) = map.actuators[k].limits;
+            self.manual[k].clamp(lo.min(hi), hi.max(lo))
+        });
+        self.map = map;
+        self.model = model;
+        self.meshes = meshes;
+        self.model_path = Some(path);
+        self.visible = true;
+        self.mesh = None;
+        self.recording_generation += 1;
+        self.contacts.clear();
+        self.contacts_generation += 1;
+        self.contacts_for = None;
+        if let Some(e) = dropped {
+            self.recording = None;
+            return Err(format!(
+                "the recording no longer fits the model and was closed: {e}"
+            ));
+        }
+        Ok(())
+    }
+
+    /// Loads a recording, checks it against the model (out-of-range values are errors) and,
+    /// unless a URDF was opened, switches to the bundled hand of the recording's side.
     pub fn open_recording(&mut self, path: PathBuf) -> Result<(), String> {
         let mut recording = Recording::load(&path).map_err(|e| e.to_string())?;
-        let model = tactile_core::hand::bundled::rh8d(recording.metadata.hand)
-            .map_err(|e| e.to_string())?;
+        let model = match &self.model_path {
+            Some(_) => self.model.clone(),
+            None => tactile_core::hand::bundled::rh8d(recording.metadata.hand)
+                .map_err(|e| e.to_string())?,
+        };
         recording
             .check_limits(
                 &model,
@@ -271,6 +341,7 @@ impl HandState {
                 r.to_bits().hash(&mut h);
             }
             self.recording_generation.hash(&mut h);
+            self.translucent.hash(&mut h);
             h.finish()
         };
         if let Some((k, set)) = &self.mesh
@@ -280,24 +351,46 @@ impl HandState {
         }
         let poses = self.link_poses();
         let mut out = Vec::new();
+        let alpha = if self.translucent {
+            theme::HAND_TRANSLUCENT_ALPHA
+        } else {
+            255
+        };
+        let drawable = |g: &Geometry| match &g.shape {
+            Shape::Mesh { resolved, .. } => resolved
+                .as_ref()
+                .is_some_and(|p| self.meshes.get(p).is_some()),
+            _ => true,
+        };
         for (link, pose) in self.model.links.iter().zip(&poses) {
-            let colour = if link.name.ends_with("fingertip") {
+            let [r, g, b, _] = if link.name.ends_with("fingertip") {
                 theme::HAND_PAD
             } else {
                 theme::HAND
             };
-            let geometry: &[Geometry] = if link
-                .visuals
-                .iter()
-                .any(|g| !matches!(g.shape, Shape::Mesh { .. }))
-            {
+            let colour = [r, g, b, alpha];
+            // The visuals when any of them can be drawn, else the collisions.
+            let geometry: &[Geometry] = if link.visuals.iter().any(drawable) {
                 &link.visuals
             } else {
                 &link.collisions
             };
             let mut drawn = false;
             for g in geometry {
-                drawn |= tessellate(&mut out, *pose * g.origin, &g.shape, colour);
+                drawn |= match &g.shape {
+                    Shape::Mesh {
+                        resolved: Some(path),
+                        scale,
+                        ..
+                    } => match self.meshes.get(path) {
+                        Some(mesh) => {
+                            triangles(&mut out, *pose * g.origin, mesh, *scale, colour);
+                            true
+                        }
+                        None => false,
+                    },
+                    shape => tessellate(&mut out, *pose * g.origin, shape, colour),
+                };
             }
             // Links whose meshes are missing and that have no primitives: a small placeholder.
             if !drawn
@@ -319,6 +412,7 @@ impl HandState {
         let set = MeshSet {
             generation: self.mesh_generation,
             vertices: out.into(),
+            translucent: self.translucent,
         };
         self.mesh = Some((key, set.clone()));
         set
@@ -460,7 +554,46 @@ fn sphere(local: &mut Vec<(Vec3, Vec3)>, centre: Vec3, radius: f32) {
     }
 }
 
-/// Appends the triangles of a primitive at `pose`; false for meshes (not loaded).
+/// Appends a mesh file's triangles, scaled then placed at `pose`, with flat normals.
+fn triangles(
+    out: &mut Vec<MeshVertex>,
+    pose: Pose,
+    mesh: &TriangleMesh,
+    scale: [f64; 3],
+    colour: [u8; 4],
+) {
+    let (rot, t) = pose_f32(pose);
+    let s = Vec3::new(scale[0] as f32, scale[1] as f32, scale[2] as f32);
+    out.reserve(mesh.triangles.len() * 3);
+    for tri in &mesh.triangles {
+        let [a, b, c] = tri.map(|i| rot * (Vec3::from(mesh.positions_m[i as usize]) * s) + t);
+        let n = (b - a).cross(c - a).normalize_or_zero();
+        for p in [a, b, c] {
+            out.push(MeshVertex {
+                position: p.to_array(),
+                normal: n.to_array(),
+                colour,
+            });
+        }
+    }
+}
+
+fn pose_f32(pose: Pose) -> (Mat3, Vec3) {
+    let r = pose.rotation;
+    let rot = Mat3::from_cols(
+        Vec3::new(r[0][0] as f32, r[1][0] as f32, r[2][0] as f32),
+        Vec3::new(r[0][1] as f32, r[1][1] as f32, r[2][1] as f32),
+        Vec3::new(r[0][2] as f32, r[1][2] as f32, r[2][2] as f32),
+    );
+    let t = Vec3::new(
+        pose.translation[0] as f32,
+        pose.translation[1] as f32,
+        pose.translation[2] as f32,
+    );
+    (rot, t)
+}
+
+/// Appends the triangles of a primitive at `pose`; false for meshes (drawn by [`triangles`]).
 fn tessellate(out: &mut Vec<MeshVertex>, pose: Pose, shape: &Shape, colour: [u8; 4]) -> bool {
     let mut local: Vec<(Vec3, Vec3)> = Vec::new();
     match *shape {
@@ -518,17 +651,7 @@ fn tessellate(out: &mut Vec<MeshVertex>, pose: Pose, shape: &Shape, colour: [u8;
         }
         Shape::Mesh { .. } => return false,
     }
-    let r = pose.rotation;
-    let rot = Mat3::from_cols(
-        Vec3::new(r[0][0] as f32, r[1][0] as f32, r[2][0] as f32),
-        Vec3::new(r[0][1] as f32, r[1][1] as f32, r[2][1] as f32),
-        Vec3::new(r[0][2] as f32, r[1][2] as f32, r[2][2] as f32),
-    );
-    let t = Vec3::new(
-        pose.translation[0] as f32,
-        pose.translation[1] as f32,
-        pose.translation[2] as f32,
-    );
+    let (rot, t) = pose_f32(pose);
     out.extend(local.into_iter().map(|(p, n)| MeshVertex {
         position: (rot * p + t).to_array(),
         normal: (rot * n).to_array(),

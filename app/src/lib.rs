@@ -7,7 +7,9 @@
 
 pub mod app;
 pub mod colouring;
+pub mod dataset_view;
 pub mod document;
+pub mod export;
 pub mod hand_view;
 pub mod histogram;
 pub mod jobs;

@@ -15,7 +15,8 @@ use tactile_workbench::settings::Settings;
 #[derive(Parser, Debug)]
 #[command(name = "tactile-workbench", version)]
 struct Args {
-    /// Clouds to open (PCD or PLY); the demo scene when none is given.
+    /// Files to open: clouds (PCD or PLY; the demo scene when none is given), a robot model
+    /// (.urdf, instead of the bundled RH8D) and grasp recordings (.csv, .json).
     files: Vec<PathBuf>,
     /// Neighbourhood radius in metres.
     #[arg(long)]
@@ -50,6 +51,19 @@ struct Args {
     /// Frame the hand instead of the whole cloud.
     #[arg(long)]
     fit_hand: bool,
+    /// Pose the hand by hand (no recording) with the wrist at X,Y,Z,QX,QY,QZ,QW in the cloud
+    /// frame; the wrist gizmo is shown.
+    #[arg(
+        long,
+        value_name = "X,Y,Z,QX,QY,QZ,QW",
+        value_parser = parse_pose,
+        allow_hyphen_values = true,
+        conflicts_with = "recording"
+    )]
+    hand_pose: Option<[f64; 7]>,
+    /// Draw the hand see-through.
+    #[arg(long)]
+    see_through: bool,
     /// Render one frame offscreen (no window, no X server) to this PNG and exit.
     #[arg(long, value_name = "OUT.png")]
     screenshot: Option<PathBuf>,
@@ -89,6 +103,27 @@ fn parse_mode(s: &str) -> Result<ColourMode, String> {
         "degenerate" => ColourMode::Degenerate,
         other => return Err(format!("unknown colour mode '{other}'")),
     })
+}
+
+fn parse_pose(s: &str) -> Result<[f64; 7], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("pose '{s}' is not seven numbers"))?;
+    let Ok(pose) = <[f64; 7]>::try_from(v) else {
+        return Err(format!("pose '{s}' needs seven numbers: x,y,z,qx,qy,qz,qw"));
+    };
+    if pose.iter().any(|x| !x.is_finite()) {
+        return Err(format!("pose '{s}' has a non-finite number"));
+    }
+    let norm = pose[3..].iter().map(|q| q * q).sum::<f64>().sqrt();
+    if (norm - 1.0).abs() > 1e-3 {
+        return Err(format!(
+            "the quaternion of '{s}' has length {norm:.4}, not 1"
+        ));
+    }
+    Ok(pose)
 }
 
 fn parse_size(s: &str) -> Result<[u32; 2], String> {
@@ -144,14 +179,27 @@ impl Args {
 
     fn open(&self, bench: &mut Workbench) {
         bench.chrome = !self.view_only;
-        if self.files.is_empty() {
+        let is_cloud = |p: &PathBuf| {
+            !p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| ["urdf", "csv", "json"].contains(&e.to_ascii_lowercase().as_str()))
+        };
+        if !self.files.iter().any(is_cloud) {
             bench.open_demo();
         }
         for file in &self.files {
-            bench.open_path(file);
+            bench.open_any(file);
         }
         if let Some(r) = &self.recording {
             bench.open_recording(r);
+        }
+        if let Some(hand) = bench.hand.as_mut() {
+            hand.translucent |= self.see_through;
+            if let Some(p) = self.hand_pose {
+                hand.visible = true;
+                hand.manual_wrist.xyz = [p[0], p[1], p[2]];
+                hand.manual_wrist.quat_xyzw = [p[3], p[4], p[5], p[6]];
+            }
         }
     }
 
@@ -162,20 +210,19 @@ impl Args {
 
     /// Sets the playback time; headless frames show the end of the grasp unless told otherwise.
     fn seek(&self, bench: &mut Workbench, headless: bool) -> anyhow::Result<()> {
-        let Some(hand) = bench.hand.as_mut().filter(|h| h.recording.is_some()) else {
-            return Ok(());
-        };
-        let end = hand.duration_s();
-        match self.time {
-            Some(t) if !(t.is_finite() && (0.0..=end).contains(&t)) => {
-                bail!("--time {t} is outside the recording (0..{end} s)")
+        if let Some(hand) = bench.hand.as_mut().filter(|h| h.recording.is_some()) {
+            let end = hand.duration_s();
+            match self.time {
+                Some(t) if !(t.is_finite() && (0.0..=end).contains(&t)) => {
+                    bail!("--time {t} is outside the recording (0..{end} s)")
+                }
+                Some(t) => hand.time_s = t,
+                None if headless => hand.time_s = end,
+                None => {}
             }
-            Some(t) => hand.time_s = t,
-            None if headless => hand.time_s = end,
-            None => {}
-        }
-        if headless {
-            hand.playing = false;
+            if headless {
+                hand.playing = false;
+            }
         }
         if self.fit_hand {
             bench.fit_to_hand();
@@ -216,26 +263,19 @@ fn record(args: &Args, out: &std::path::Path) -> anyhow::Result<()> {
             }
             Ok(())
         },
+        &|_, _| true,
     )?;
     if let Some(error) = bench.errors.first() {
         bail!("{}: {}", error.source, error.message);
     }
-    let size = args.size_px();
     let duration_s = bench.hand.as_ref().map_or(1.0, |h| h.duration_s());
-    let delay_ms = ((duration_s * 1000.0) / (frames.len() - 1) as f64)
-        .round()
-        .max(20.0) as u32;
-    if let Some(dir) = &args.frames_dir {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        for (i, rgba) in frames.iter().enumerate() {
-            let path = dir.join(format!("frame_{i:04}.png"));
-            tactile_workbench::screenshot::save_rgba_png(rgba, size, &path)
-                .map_err(anyhow::Error::msg)?;
-        }
-    }
-    tactile_workbench::screenshot::save_gif(&frames, size, delay_ms, out)
-        .map_err(anyhow::Error::msg)?;
-    Ok(())
+    tactile_workbench::screenshot::write_replay(
+        &frames,
+        args.size_px(),
+        duration_s,
+        out,
+        args.frames_dir.as_deref(),
+    )
 }
 
 fn headless(args: &Args, out: &std::path::Path) -> anyhow::Result<()> {

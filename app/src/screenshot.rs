@@ -127,7 +127,9 @@ pub fn render_frames(
 }
 
 /// Renders a replay of the loaded recording: `frames` frames evenly spaced over its duration,
-/// each as RGBA8 at `size` logical pixels.
+/// each as RGBA8 at `size` logical pixels. `progress(done, total)` is told after each frame;
+/// returning false stops the replay with an error ("cancelled").
+#[allow(clippy::too_many_arguments)]
 pub fn render_replay(
     bench: &mut Workbench,
     state: &egui_wgpu::RenderState,
@@ -136,6 +138,7 @@ pub fn render_replay(
     timeout: Duration,
     frames: usize,
     after_load: impl FnOnce(&mut Workbench) -> anyhow::Result<()>,
+    progress: &dyn Fn(usize, usize) -> bool,
 ) -> anyhow::Result<Vec<Vec<u8>>> {
     let mut renderer = Frames::new(state, size, pixels_per_point);
     renderer.frame(bench)?;
@@ -161,8 +164,33 @@ pub fn render_replay(
         renderer.frame(bench)?;
         bench.wait_for_jobs(timeout);
         out.push(renderer.frame(bench)?);
+        if !progress(i + 1, frames) {
+            bail!("cancelled");
+        }
     }
     Ok(out)
+}
+
+/// Writes replay frames: the GIF (frame delay from the recording's duration, at least 20 ms)
+/// and, if given, `frame_0000.png`, … in `frames_dir`. `size` is in physical pixels.
+pub fn write_replay(
+    frames: &[Vec<u8>],
+    size: [u32; 2],
+    duration_s: f64,
+    gif: &Path,
+    frames_dir: Option<&Path>,
+) -> anyhow::Result<()> {
+    let delay_ms = ((duration_s * 1000.0) / frames.len().saturating_sub(1).max(1) as f64)
+        .round()
+        .max(20.0) as u32;
+    if let Some(dir) = frames_dir {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        for (i, rgba) in frames.iter().enumerate() {
+            let path = dir.join(format!("frame_{i:04}.png"));
+            save_rgba_png(rgba, size, &path).map_err(anyhow::Error::msg)?;
+        }
+    }
+    save_gif(frames, size, delay_ms, gif).map_err(anyhow::Error::msg)
 }
 
 /// Writes frames as an animated GIF (looping), `delay_ms` per frame, atomically.

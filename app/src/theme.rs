@@ -73,6 +73,8 @@ pub fn colormap(t: f32) -> [u8; 3] {
 
 /// The hand's links.
 pub const HAND: [u8; 4] = [196, 190, 182, 255];
+/// Opacity of the hand drawn see-through.
+pub const HAND_TRANSLUCENT_ALPHA: u8 = 110;
 /// The fingertip pads.
 pub const HAND_PAD: [u8; 4] = [232, 150, 80, 255];
 /// Links whose meshes are missing.
@@ -85,3 +87,10 @@ pub const FINGERS: [[u8; 4]; 5] = [
     [90, 200, 255, 255],
     [220, 130, 255, 255],
 ];
+
+/// A point the user marked as texture.
+pub const OVERRIDE_TEXTURE: [u8; 3] = [255, 225, 40];
+/// A point the user marked as not texture.
+pub const OVERRIDE_NOT_TEXTURE: [u8; 3] = [220, 60, 60];
+/// A point the user excluded.
+pub const OVERRIDE_EXCLUDED: [u8; 3] = [95, 70, 120];

@@ -1,17 +1,15 @@
 //! egui_kittest tests of the whole workbench, rendered headless with wgpu (lavapipe in CI).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::time::Duration;
-
 use egui::accesskit::Role;
 use egui_kittest::kittest::{NodeT, Queryable, by};
 use egui_kittest::{Harness, SnapshotOptions};
 use tactile_core::texture::{FeatureParams, Thresholds, classify, compute_features};
 use tactile_workbench::Workbench;
-use tactile_workbench::settings::Settings;
 use tactile_workbench::viewport::ViewportRenderer;
 
-const SIZE: egui::Vec2 = egui::vec2(1280.0, 800.0);
+mod common;
+use common::{SIZE, settle};
 
 struct Setup {
     harness: Harness<'static, Workbench>,
@@ -19,43 +17,15 @@ struct Setup {
 }
 
 fn harness_with(open: impl FnOnce(&mut Workbench), render_every_step: bool) -> Setup {
-    let render_state = egui_kittest::wgpu::create_render_state(
-        egui_kittest::wgpu::default_wgpu_setup(),
-        eframe::egui_wgpu::RendererOptions::PREDICTABLE,
-    );
-    tactile_workbench::viewport::install(&render_state);
-    let mut bench = Workbench::new(Settings::default(), "test adapter".to_owned());
-    open(&mut bench);
-    let harness = Harness::builder()
-        .with_size(SIZE)
-        .with_render_cursor(false)
-        .with_render_every_step(render_every_step)
-        .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(
-            render_state.clone(),
-        ))
-        .build_ui_state(|ui, bench: &mut Workbench| bench.ui(ui), bench);
-    let mut setup = Setup {
+    let (harness, render_state) = common::harness(open, render_every_step);
+    Setup {
         harness,
         render_state,
-    };
-    settle(&mut setup.harness);
-    setup
+    }
 }
 
 fn demo_harness() -> Setup {
     harness_with(Workbench::open_demo, false)
-}
-
-/// Lets background jobs finish and the UI catch up.
-fn settle(harness: &mut Harness<'static, Workbench>) {
-    for _ in 0..3 {
-        harness.step();
-        assert!(
-            harness.state_mut().wait_for_jobs(Duration::from_secs(120)),
-            "jobs did not finish"
-        );
-    }
-    harness.run_steps(3);
 }
 
 /// Presses at `from`, moves to `to` and releases there, a frame for each.

@@ -19,6 +19,7 @@
 //! ```
 
 pub mod cloud;
+pub mod dataset;
 pub mod demo;
 pub mod error;
 pub mod hand;

@@ -469,3 +469,282 @@ fn contacts_of_the_sample_grasps_on_the_demo_scene() {
     assert!(out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("clamped to -0.05"));
 }
+
+#[test]
+fn localization_pools_recordings_by_finger_count() {
+    let dir = tempfile::tempdir().unwrap();
+    // The fingertips at a grasp pose, from `tactile fk`, then "measured" with known offsets.
+    let acts = "0,0,0,0.3,0.4,0.8,0.9,1.0";
+    let fk: serde_json::Value = serde_json::from_str(&ok(&[
+        "fk",
+        "--urdf",
+        s(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/rh8d/rh8d_right.urdf")),
+        "--actuators",
+        acts,
+        "--units",
+        "rad",
+        "--json",
+    ]))
+    .unwrap();
+    let tip = |f: &str| -> Vec<f64> {
+        fk["fingertips"][f]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect()
+    };
+    let write = |name: &str, fingers: u8, offsets: &[(&str, f64)]| {
+        let mut header = "time_s,wrist_rotation,wrist_adduction,wrist_flexion,thumb_adduction,thumb_flexion,index_flexion,middle_flexion,ring_little_flexion".to_owned();
+        let mut measured = String::new();
+        for (f, dx) in offsets {
+            header += &format!(",{f}_x,{f}_y,{f}_z");
+            let t = tip(f);
+            measured += &format!(",{},{},{}", t[0] + dx, t[1], t[2]);
+        }
+        // Measured at the grasp (the last row); the first row repeats them.
+        let text = format!(
+            "# tactile-recording: 1\n# units: rad\n# hand: right\n# fingers: {fingers}\n{header}\n0,0,0,0,0,0,0,0,0{measured}\n1,{acts}{measured}\n"
+        );
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let a = write("a.csv", 2, &[("thumb", 0.001), ("index", 0.003)]);
+    let b = write(
+        "b.csv",
+        3,
+        &[("thumb", 0.002), ("index", 0.0), ("middle", 0.004)],
+    );
+    let c = write("c.csv", 2, &[("thumb", 0.002), ("index", 0.002)]);
+    let none =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/recordings/demo_2_fingers.csv");
+    let out: serde_json::Value = serde_json::from_str(&ok(&[
+        "localization",
+        "--recording",
+        s(&a),
+        s(&b),
+        s(&c),
+        s(&none),
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(out["without_measurements"].as_array().unwrap().len(), 1);
+    let groups = out["by_finger_count"].as_array().unwrap();
+    assert_eq!(groups.len(), 2);
+    assert_eq!(groups[0]["finger_count"], 2);
+    assert_eq!(groups[0]["recordings"], 2);
+    assert_eq!(groups[0]["fingertips"], 4);
+    let close = |v: &serde_json::Value, x: f64| (v.as_f64().unwrap() - x).abs() < 1e-9;
+    assert!(close(&groups[0]["mean_m"], 0.002), "{}", groups[0]);
+    let rmse2 = ((1.0 + 9.0 + 4.0 + 4.0) / 4.0f64).sqrt() * 1e-3;
+    assert!(close(&groups[0]["rmse_m"], rmse2), "{}", groups[0]);
+    assert!(close(&groups[1]["max_m"], 0.004), "{}", groups[1]);
+    assert!(
+        close(&groups[1]["per_finger_mean_m"]["index"], 0.0),
+        "{}",
+        groups[1]
+    );
+    assert!(groups[1]["per_finger_mean_m"]["ring"].is_null());
+    // The table form, and a clear failure when nothing is measured.
+    let table = ok(&["localization", "--recording", s(&a), s(&b)]);
+    assert!(
+        table.contains("by finger count") && table.lines().count() == 4,
+        "{table}"
+    );
+    let e = fails(&["localization", "--recording", s(&none)]);
+    assert!(e.contains("measured fingertip"), "{e}");
+}
+
+#[test]
+fn batch_reports_failures_carries_on_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::create_dir(d.join("clouds")).unwrap();
+    ok(&["demo", "--out", s(&d.join("clouds/scene_1.ply"))]);
+    std::fs::copy(d.join("clouds/scene_1.ply"), d.join("clouds/scene_2.ply")).unwrap();
+    std::fs::write(
+        d.join("clouds/broken.pcd"),
+        b"# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\n",
+    )
+    .unwrap();
+    let out = ok(&["dataset", "init", s(d)]);
+    assert!(out.contains("2 objects (3 clouds)"), "{out}");
+    // The broken object fails with its file named; the other is processed; exit status 2.
+    let run = tactile(&["batch", s(d), "--jobs", "2"]);
+    assert_eq!(run.status.code(), Some(2));
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        stdout.contains("scene") && stdout.contains("processed"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("FAILED"), "{stdout}");
+    assert!(
+        stderr.contains("object 'broken'") && stderr.contains("broken.pcd"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("1 of 2 objects failed"), "{stderr}");
+    assert!(d.join("out/scene/1.ply").is_file() && d.join("out/scene/2.ply").is_file());
+    // Fixed, run again: the good object is up to date, the other processed.
+    std::fs::remove_file(d.join("clouds/broken.pcd")).unwrap();
+    ok(&["demo", "--out", s(&d.join("clouds/broken.pcd"))]);
+    let json: serde_json::Value = serde_json::from_str(&ok(&["batch", s(d), "--json"])).unwrap();
+    let status: Vec<(&str, &str)> = json["objects"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| (o["id"].as_str().unwrap(), o["status"].as_str().unwrap()))
+        .collect();
+    assert_eq!(status, [("broken", "processed"), ("scene", "up-to-date")]);
+    let texture = json["objects"][1]["summary"]["views"][0]["texture_points"]
+        .as_u64()
+        .unwrap();
+    assert!(texture > 0);
+    let csv = std::fs::read_to_string(d.join("out/objects.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4, "{csv}");
+    // A manifest from a newer workbench is refused.
+    let m = std::fs::read_to_string(d.join("dataset.toml")).unwrap();
+    std::fs::write(
+        d.join("dataset.toml"),
+        m.replace("schema_version = 1", "schema_version = 9"),
+    )
+    .unwrap();
+    let e = fails(&["batch", s(d)]);
+    assert!(e.contains("dataset.toml") && e.contains("newer"), "{e}");
+}
+
+#[test]
+fn import_rgbd_writes_a_world_frame_cloud() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (w, h) = (8u32, 6u32);
+    let png = |path: &Path, colour: png::ColorType, depth: png::BitDepth, data: &[u8]| {
+        let mut bytes = Vec::new();
+        {
+            let mut e = png::Encoder::new(&mut bytes, w, h);
+            e.set_color(colour);
+            e.set_depth(depth);
+            e.write_header().unwrap().write_image_data(data).unwrap();
+        }
+        std::fs::write(path, bytes).unwrap();
+    };
+    // 500 mm everywhere but one pixel of zero depth.
+    let mut depth: Vec<u8> = (0..w * h).flat_map(|_| 500u16.to_be_bytes()).collect();
+    depth[0] = 0;
+    depth[1] = 0;
+    png(
+        &d.join("d.png"),
+        png::ColorType::Grayscale,
+        png::BitDepth::Sixteen,
+        &depth,
+    );
+    png(
+        &d.join("c.png"),
+        png::ColorType::Rgb,
+        png::BitDepth::Eight,
+        &vec![200; (w * h * 3) as usize],
+    );
+    std::fs::write(
+        d.join("i.json"),
+        r#"{"width": 8, "height": 6, "ppx": 4, "ppy": 3, "fx": 10, "fy": 10, "depth_scale": 0.001}"#,
+    )
+    .unwrap();
+    let out = d.join("cloud.ply");
+    let said = ok(&[
+        "import-rgbd",
+        "--depth",
+        s(&d.join("d.png")),
+        "--color",
+        s(&d.join("c.png")),
+        "--intrinsics",
+        s(&d.join("i.json")),
+        "--out",
+        s(&out),
+    ]);
+    assert!(said.contains("wrote 47 points"), "{said}");
+    let info: serde_json::Value = serde_json::from_str(&ok(&["info", s(&out), "--json"])).unwrap();
+    assert_eq!(info["points"], 47, "{info}");
+    // The paper's R = diag(1, −1, −1): the camera looks down the world's −z.
+    let z = info["bounds"]["max"][2].as_f64().unwrap();
+    assert!((z + 0.5).abs() < 1e-6, "{info}");
+    let e = fails(&[
+        "import-rgbd",
+        "--depth",
+        s(&d.join("d.png")),
+        "--depth",
+        s(&d.join("d.png")),
+        "--color",
+        s(&d.join("c.png")),
+        "--intrinsics",
+        s(&d.join("i.json")),
+        "--out",
+        s(&out),
+    ]);
+    assert!(e.contains("one colour image per depth image"), "{e}");
+}
+
+#[test]
+fn a_writer_killed_in_the_middle_of_a_save_leaves_the_previous_file_intact() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A cloud big enough that writing it takes a while (≈ 60 MB of PLY).
+    let n = 2_500_000usize;
+    let positions: Vec<[f32; 3]> = (0..n)
+        .map(|i| {
+            let f = i as f32;
+            [f.sin(), (f * 0.5).cos(), f * 1e-6]
+        })
+        .collect();
+    let cloud = tactile_core::PointCloud::from_positions(positions, Default::default()).unwrap();
+    let big = d.join("big.ply");
+    tactile_core::io::save(&cloud, &big).unwrap();
+    let target = d.join("target.ply");
+    let mut killed_mid_write = 0;
+    for _attempt in 0..5 {
+        std::fs::write(&target, b"the previous version").unwrap();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_tactile"))
+            .args([
+                "crop",
+                s(&big),
+                "--translate-to-origin",
+                "--out",
+                s(&target),
+            ])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        // Wait for the temporary file beside the target, then kill the writer at once.
+        let started = std::time::Instant::now();
+        let mut seen = false;
+        while started.elapsed() < std::time::Duration::from_secs(60) {
+            seen = std::fs::read_dir(d).unwrap().any(|e| {
+                e.unwrap()
+                    .file_name()
+                    .to_string_lossy()
+                    .starts_with(".target.ply.tmp-")
+            });
+            if seen || child.try_wait().unwrap().is_some() {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_micros(200));
+        }
+        let finished_first = child.try_wait().unwrap().is_some();
+        child.kill().ok();
+        child.wait().unwrap();
+        let now = std::fs::read(&target).unwrap();
+        if seen && !finished_first && now == b"the previous version" {
+            killed_mid_write += 1;
+        }
+        // Whatever the timing, the target is either the previous file or a complete new one.
+        if now != b"the previous version" {
+            let reread = tactile_core::io::load(&target).unwrap();
+            assert_eq!(reread.len(), n);
+        }
+    }
+    assert!(
+        killed_mid_write > 0,
+        "the writer was never caught in the middle of a save"
+    );
+}

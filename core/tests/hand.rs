@@ -381,3 +381,76 @@ fn meshes_resolve_through_package_roots_and_relative_paths() {
         "{warning}"
     );
 }
+
+#[test]
+fn the_nicol_description_binds_the_actuators_with_the_makers_couplings() {
+    let (Some(official), Some(nicol)) = (
+        shared("rh8d-official/rh8d_right.urdf"),
+        shared("rh8d-nicol/rh8d.urdf"),
+    ) else {
+        return;
+    };
+    let (official, nicol) = (load(&official), load(&nicol));
+    ActuatorMap::for_model(&official).unwrap();
+    let nm = ActuatorMap::for_model(&nicol).unwrap();
+    // The NICOL description leaves the wrist rotation to the arm.
+    assert!(nm.actuators[0].joint.is_none());
+    assert_eq!(
+        nm.actuators[7].followers.len(),
+        5,
+        "ring drives ring and little"
+    );
+    for f in FINGERS {
+        assert!(f.fingertip_link(&nicol).is_some(), "{f:?}");
+    }
+    // The couplings are spelt out as joints: they follow the maker's <mimic> ratios.
+    let mut acts = [0.0, 0.1, -0.2, 0.3, 0.4, 0.5, 0.6, 0.7];
+    let v = nm.joint_values(&nicol, &acts, ActuatorUnits::Rad).unwrap();
+    let q = |name: &str| v.get(nicol.joint_index(name).unwrap());
+    assert_eq!(q("joint7"), 0.1);
+    assert_eq!(q("joint8"), -0.2);
+    assert_eq!(q("jointT0"), 0.3);
+    assert_eq!(q("jointT1"), 0.4);
+    assert!((q("jointT2") - 0.4 * 1.9625).abs() < 1e-12);
+    assert!((q("jointT3") - 0.2).abs() < 1e-12);
+    assert!((q("jointI3") - 0.5 * 0.6369426751592356).abs() < 1e-12);
+    assert_eq!(q("jointL1"), 0.7);
+    assert_eq!(q("jointL2"), 0.7);
+    // A follower past its own limit stops there.
+    acts[4] = 1.0;
+    let v = nm.joint_values(&nicol, &acts, ActuatorUnits::Rad).unwrap();
+    assert_eq!(v.get(nicol.joint_index("jointT2").unwrap()), 1.57);
+
+    // Each finger actuator moves its own fingertips and no others.
+    let tips_at = |acts: &[f64]| {
+        tips(
+            &nicol,
+            &nm.joint_values(&nicol, acts, ActuatorUnits::Rad).unwrap(),
+        )
+    };
+    let rest = [0.0; 8];
+    let base = tips_at(&rest);
+    for (k, moved) in [(4, vec![0]), (5, vec![1]), (6, vec![2]), (7, vec![3, 4])] {
+        let mut a = rest;
+        a[k] = 1.0;
+        let t = tips_at(&a);
+        for f in 0..5 {
+            let d = (0..3)
+                .map(|c| (t[f][c] - base[f][c]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            if moved.contains(&f) {
+                assert!(d > 0.01, "actuator {k} moves finger {f} by {d} m");
+            } else {
+                assert!(
+                    d < 1e-12,
+                    "actuator {k} leaves finger {f} alone, moved {d} m"
+                );
+            }
+        }
+    }
+    // The wrist rotation, absent here, moves nothing.
+    let mut a = rest;
+    a[0] = 0.5;
+    assert_eq!(tips_at(&a), base);
+}

@@ -14,6 +14,7 @@ use crate::theme;
 pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
     let mut frame_hand = false;
     let mut save_keyed = false;
+    let mut export = false;
     egui::Panel::bottom("hand")
         .resizable(true)
         .default_size(150.0)
@@ -24,6 +25,20 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
             };
             ui.horizontal(|ui| {
                 ui.checkbox(&mut hand.visible, "Hand");
+                ui.checkbox(&mut hand.translucent, "See-through")
+                    .on_hover_text("Draw the hand translucent over the cloud");
+                ui.checkbox(&mut hand.gizmo, "Gizmo").on_hover_text(
+                    "Drag the arrows to move the wrist, the rings to turn it (manual posing)",
+                );
+                let model = match &hand.model_path {
+                    Some(p) => p
+                        .file_name()
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_default(),
+                    None => "bundled RH8D".to_owned(),
+                };
+                ui.weak(format!("model: {model} ({})", hand.model.name))
+                    .on_hover_text("Open a .urdf file (File ▸ Open, the path field or drag and drop) to use another model");
                 let label = ui.label("Recording:");
                 let response = ui
                     .add(
@@ -105,6 +120,26 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                         hand.contacts_generation += 1;
                     }
                 });
+                ui.horizontal(|ui| {
+                    let label = ui.label("Export replay to");
+                    ui.add(
+                        egui::TextEdit::singleline(&mut hand.export_path).desired_width(180.0),
+                    )
+                    .labelled_by(label.id);
+                    let label = ui.label("frames");
+                    ui.add(egui::DragValue::new(&mut hand.export_frames).range(2..=1000))
+                        .labelled_by(label.id);
+                    ui.checkbox(&mut hand.export_pngs, "PNG frames too");
+                    if ui
+                        .button("Export GIF")
+                        .on_hover_text(
+                            "Render the recording from this view as an animated GIF, in the background",
+                        )
+                        .clicked()
+                    {
+                        export = true;
+                    }
+                });
                 curves(ui, hand);
             } else {
                 manual(ui, hand);
@@ -141,6 +176,30 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
     }
     if save_keyed {
         save_keyed_recording(bench);
+    }
+    if export {
+        start_export(bench);
+    }
+}
+
+fn start_export(bench: &mut Workbench) {
+    let Some(hand) = bench.hand.as_ref() else {
+        return;
+    };
+    let gif = PathBuf::from(hand.export_path.trim());
+    let frames_dir = hand.export_pngs.then(|| {
+        let stem = gif
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "replay".to_owned());
+        gif.with_file_name(format!("{stem}_frames"))
+    });
+    let frames = hand.export_frames;
+    if let Err(message) = bench.start_export(gif.clone(), frames_dir, frames) {
+        bench.errors.push(crate::app::UiError {
+            source: gif.display().to_string(),
+            message,
+        });
     }
 }
 

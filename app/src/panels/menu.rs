@@ -31,7 +31,7 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
             let response = ui
                 .add(
                     egui::TextEdit::singleline(&mut bench.path_entry)
-                        .hint_text("type or paste a .pcd/.ply path, Enter")
+                        .hint_text("a cloud (.pcd, .ply), recording (.csv, .json) or model (.urdf) path, Enter")
                         .desired_width(280.0),
                 )
                 .labelled_by(label.id);
@@ -62,13 +62,29 @@ fn open_entry(bench: &mut Workbench) {
         return;
     }
     let path = PathBuf::from(text);
-    bench.open_path(&path);
+    bench.open_any(&path);
     bench.path_entry.clear();
 }
 
 fn file_menu(ui: &mut egui::Ui, bench: &mut Workbench) {
     if ui.button("Open…").clicked() {
         bench.start_dialog();
+        ui.close();
+    }
+    if ui
+        .button("Open dataset folder…")
+        .on_hover_text("A folder with dataset.toml; or type its path in Open:")
+        .clicked()
+    {
+        bench.start_file_dialog(true);
+        ui.close();
+    }
+    if bench.dataset.is_some() && ui.button("Save dataset").clicked() {
+        bench.save_dataset();
+        ui.close();
+    }
+    if ui.button("Import RGB-D…").clicked() {
+        bench.import = Some(Default::default());
         ui.close();
     }
     if ui.button("Open demo scene").clicked() {
@@ -86,7 +102,7 @@ fn file_menu(ui: &mut egui::Ui, bench: &mut Workbench) {
             }
         }
         if let Some(path) = open {
-            bench.open_path(&path);
+            bench.open_any(&path);
             ui.close();
         }
         if !bench.settings.recent_files.is_empty() && ui.button("Clear list").clicked() {

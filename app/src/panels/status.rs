@@ -48,6 +48,27 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                 ui.spinner();
                 ui.label(&load.job.label);
             }
+            for (_, job) in &bench.model_loads {
+                ui.separator();
+                ui.spinner();
+                ui.label(&job.label);
+            }
+            let mut cancel = None;
+            for (i, export) in bench.exports.iter().enumerate() {
+                ui.separator();
+                ui.add(
+                    egui::ProgressBar::new(export.job.progress())
+                        .desired_width(140.0)
+                        .show_percentage()
+                        .text(&export.job.label),
+                );
+                if ui.small_button("Cancel").clicked() {
+                    cancel = Some(i);
+                }
+            }
+            if let Some(i) = cancel {
+                bench.exports[i].job.cancel();
+            }
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
                 ui.weak(format!("wgpu: {}", bench.adapter));
             });

@@ -32,6 +32,8 @@ pub struct ViewState {
     /// Where the view was drawn last frame (screen points).
     pub view_rect: Option<egui::Rect>,
     last_hover_px: Option<egui::Pos2>,
+    /// The wrist gizmo's drag in progress.
+    pub gizmo_drag: Option<super::gizmo::Drag>,
     lines: Option<(u64, LineSet)>,
     lines_generation: u64,
 }
@@ -81,7 +83,35 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
         }
         doc.needs_fit = false;
     }
-    camera_input(ui, &response, rect, &mut doc.camera, bounds);
+    let gizmo_owns_pointer = match bench.hand.as_mut() {
+        Some(hand) => super::gizmo::interact(
+            ui,
+            &response,
+            rect,
+            &doc.camera,
+            hand,
+            &mut bench.view.gizmo_drag,
+        ),
+        None => false,
+    };
+    let annotating = !gizmo_owns_pointer
+        && bench.annotate.tool != super::annotate::Tool::Off
+        && bench.dataset.as_ref().is_some_and(|d| {
+            d.current_cloud().as_deref() == doc.path.as_deref() && doc.path.is_some()
+        });
+    if annotating {
+        annotate_input(
+            ui,
+            &response,
+            rect,
+            doc,
+            &mut bench.annotate,
+            bench.dataset.as_mut(),
+        );
+    }
+    if !gizmo_owns_pointer && !annotating {
+        camera_input(ui, &response, rect, &mut doc.camera, bounds);
+    }
 
     let view = &mut bench.view;
     picking(ui, &response, rect, view);
@@ -132,6 +162,16 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
         ViewportCallback(request),
     ));
     axis_triad(ui, rect, &doc.camera);
+    if let Some(hand) = bench.hand.as_ref() {
+        super::gizmo::paint_over(
+            ui,
+            &response,
+            rect,
+            &doc.camera,
+            hand,
+            bench.view.gizmo_drag,
+        );
+    }
     for (finger, p) in &markers {
         if let Some(px) = doc
             .camera
@@ -150,6 +190,76 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
     }
     // After the callback, so that the buttons paint over the scene.
     toolbar(ui, rect, &mut doc.camera, bounds);
+}
+
+/// Brush and lasso strokes on the dataset view shown (primary button; the others still pan
+/// and the wheel still zooms).
+fn annotate_input(
+    ui: &egui::Ui,
+    response: &egui::Response,
+    rect: egui::Rect,
+    doc: &mut Document,
+    state: &mut super::annotate::AnnotateState,
+    dataset: Option<&mut crate::dataset_view::DatasetState>,
+) {
+    use super::annotate::{Tool, brush_hits, lasso_hits};
+    let Some(dataset) = dataset else { return };
+    let pointer = ui.input(|i| i.pointer.interact_pos());
+    let primary = response.dragged_by(egui::PointerButton::Primary);
+    let n = doc.cloud.len();
+    match state.tool {
+        Tool::Off => {}
+        Tool::Brush => {
+            let pos = pointer.filter(|_| primary || response.clicked());
+            if let Some(p) = pos {
+                let hits = brush_hits(&doc.camera, rect, doc.cloud.positions(), p, state.brush_px);
+                dataset.mark_stroke(&hits, state.value, n, state.stroking);
+                state.stroking = primary;
+            } else {
+                state.stroking = false;
+            }
+            if let Some(p) = response.hover_pos() {
+                ui.painter_at(rect).circle_stroke(
+                    p,
+                    state.brush_px,
+                    egui::Stroke::new(1.5, egui::Color32::from_rgb(255, 240, 120)),
+                );
+            }
+        }
+        Tool::Lasso => {
+            if primary && let Some(p) = pointer {
+                // The outline starts where the button went down, not where the drag was
+                // recognised.
+                if state.lasso.is_empty()
+                    && let Some(origin) = ui.input(|i| i.pointer.press_origin())
+                {
+                    state.lasso.push(origin);
+                }
+                if state.lasso.last().is_none_or(|l| l.distance(p) > 2.0) {
+                    state.lasso.push(p);
+                }
+            } else if !state.lasso.is_empty() {
+                let hits = lasso_hits(&doc.camera, rect, doc.cloud.positions(), &state.lasso);
+                dataset.mark(&hits, state.value, n);
+                state.lasso.clear();
+            }
+            if state.lasso.len() > 1 {
+                let mut outline = state.lasso.clone();
+                outline.push(state.lasso[0]);
+                ui.painter_at(rect).add(egui::Shape::line(
+                    outline,
+                    egui::Stroke::new(1.5, egui::Color32::from_rgb(255, 240, 120)),
+                ));
+            }
+        }
+    }
+    // Pan and zoom stay available.
+    let delta = response.drag_delta();
+    if response.dragged_by(egui::PointerButton::Secondary)
+        || response.dragged_by(egui::PointerButton::Middle)
+    {
+        doc.camera.pan(Vec2::new(delta.x, delta.y), rect.height());
+    }
 }
 
 fn camera_input(

@@ -24,6 +24,8 @@ pub struct MeshSet {
     pub generation: u64,
     /// Three vertices per triangle.
     pub vertices: Arc<[MeshVertex]>,
+    /// Blend with what is behind (colour alpha) and leave the depth buffer to the points.
+    pub translucent: bool,
 }
 
 /// Vertex layout of [`MeshVertex`].

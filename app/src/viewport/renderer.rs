@@ -38,6 +38,7 @@ pub struct ViewportRenderer {
     points_pipeline: wgpu::RenderPipeline,
     lines_pipeline: wgpu::RenderPipeline,
     meshes_pipeline: wgpu::RenderPipeline,
+    translucent_meshes_pipeline: wgpu::RenderPipeline,
     composite_pipeline: wgpu::RenderPipeline,
     composite_layout: wgpu::BindGroupLayout,
     uniform: wgpu::Buffer,
@@ -122,6 +123,18 @@ impl ViewportRenderer {
             bias: wgpu::DepthBiasState::default(),
         });
         let depth_for_meshes = depth.clone();
+        // See-through hand: tested against the points' depth, writes none, blends.
+        let depth_translucent = depth.clone().map(|d| wgpu::DepthStencilState {
+            depth_write_enabled: Some(false),
+            ..d
+        });
+        let blended_targets = [
+            scene_targets[0].clone().map(|t| wgpu::ColorTargetState {
+                blend: Some(wgpu::BlendState::ALPHA_BLENDING),
+                ..t
+            }),
+            line_targets[1].clone(),
+        ];
         let point_layouts = points::vertex_layouts();
         let points_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("viewport points"),
@@ -171,27 +184,38 @@ impl ViewportRenderer {
             multiview_mask: None,
             cache: None,
         });
-        let meshes_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("viewport meshes"),
-            layout: Some(&scene_layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_mesh"),
-                buffers: &[Some(meshes::vertex_layout())],
-                compilation_options: wgpu::PipelineCompilationOptions::default(),
-            },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: depth_for_meshes,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_mesh"),
-                targets: &line_targets,
-                compilation_options: wgpu::PipelineCompilationOptions::default(),
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let mesh_pipeline =
+            |label: &str,
+             depth: Option<wgpu::DepthStencilState>,
+             targets: &[Option<wgpu::ColorTargetState>]| {
+                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(label),
+                    layout: Some(&scene_layout),
+                    vertex: wgpu::VertexState {
+                        module: &module,
+                        entry_point: Some("vs_mesh"),
+                        buffers: &[Some(meshes::vertex_layout())],
+                        compilation_options: wgpu::PipelineCompilationOptions::default(),
+                    },
+                    primitive: wgpu::PrimitiveState::default(),
+                    depth_stencil: depth,
+                    multisample: wgpu::MultisampleState::default(),
+                    fragment: Some(wgpu::FragmentState {
+                        module: &module,
+                        entry_point: Some("fs_mesh"),
+                        targets,
+                        compilation_options: wgpu::PipelineCompilationOptions::default(),
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
+            };
+        let meshes_pipeline = mesh_pipeline("viewport meshes", depth_for_meshes, &line_targets);
+        let translucent_meshes_pipeline = mesh_pipeline(
+            "viewport translucent meshes",
+            depth_translucent,
+            &blended_targets,
+        );
         let composite_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("viewport composite"),
             entries: &[wgpu::BindGroupLayoutEntry {
@@ -245,6 +269,7 @@ impl ViewportRenderer {
             points_pipeline,
             lines_pipeline,
             meshes_pipeline,
+            translucent_meshes_pipeline,
             composite_pipeline,
             composite_layout,
             uniform,
@@ -371,6 +396,7 @@ impl ViewportRenderer {
             line_count = self.lines.len;
         }
         let mut mesh_count = 0;
+        let translucent = frame.meshes.as_ref().is_some_and(|m| m.translucent);
         if let Some(m) = &frame.meshes {
             let len = m.vertices.len() as u32;
             self.meshes.upload(
@@ -436,6 +462,7 @@ impl ViewportRenderer {
             // The hand before the points, so that points behind it fail the depth test and stay
             // out of the id target.
             if mesh_count > 0
+                && !translucent
                 && let Some(buffer) = self.meshes.buffer()
             {
                 pass.set_pipeline(&self.meshes_pipeline);
@@ -449,6 +476,15 @@ impl ViewportRenderer {
                 pass.set_vertex_buffer(0, pos.slice(..));
                 pass.set_vertex_buffer(1, col.slice(..));
                 pass.draw(0..6, 0..point_count);
+            }
+            // A see-through hand last, blended over the points it does not hide.
+            if mesh_count > 0
+                && translucent
+                && let Some(buffer) = self.meshes.buffer()
+            {
+                pass.set_pipeline(&self.translucent_meshes_pipeline);
+                pass.set_vertex_buffer(0, buffer.slice(..));
+                pass.draw(0..mesh_count, 0..1);
             }
         }
         self.picker.record_copy(encoder, &targets.id, size);

@@ -149,7 +149,7 @@ fn fs_mesh(in: MeshOut) -> Targets {
     let light = normalize(vec3<f32>(0.35, 1.0, 0.55));
     let lit = 0.35 + 0.65 * abs(dot(normalize(in.normal), light));
     var out: Targets;
-    out.colour = vec4<f32>(in.colour.rgb * lit, 1.0);
+    out.colour = vec4<f32>(in.colour.rgb * lit, in.colour.a);
     out.id = 0u;
     return out;
 }

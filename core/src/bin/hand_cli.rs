@@ -127,6 +127,75 @@ pub fn contacts(a: ContactsArgs<'_>) -> Result<()> {
     Ok(())
 }
 
+/// `tactile localization`: per-recording errors and the table by finger count.
+pub fn localization(
+    recordings: &[std::path::PathBuf],
+    urdf: Option<&Path>,
+    json: bool,
+) -> Result<()> {
+    let mut pooled = Vec::new();
+    let mut rows = Vec::new();
+    let mut unmeasured = Vec::new();
+    for path in recordings {
+        let mut recording = Recording::load(path)?;
+        let (model, _) = load_model(urdf, recording.metadata.hand)?;
+        recording.check_limits(&model, OutOfRange::Error, &path.display().to_string())?;
+        match contacts::localization(&model, &recording)
+            .map_err(|m| anyhow::anyhow!("{}: {m}", path.display()))?
+        {
+            Some(l) => {
+                rows.push(serde_json::json!({
+                    "recording": path.display().to_string(),
+                    "finger_count": l.finger_count,
+                    "errors_m": l.errors_m.iter().map(|(f, e)| (f.name().to_owned(), serde_json::json!(e))).collect::<serde_json::Map<_, _>>(),
+                    "rmse_m": l.rmse_m,
+                }));
+                pooled.push((l.finger_count, l));
+            }
+            None => unmeasured.push(path.display().to_string()),
+        }
+    }
+    let groups = contacts::group_localization(&pooled);
+    if json {
+        let out = serde_json::json!({
+            "recordings": rows,
+            "without_measurements": unmeasured,
+            "by_finger_count": groups.iter().map(|g| serde_json::json!({
+                "finger_count": g.key,
+                "recordings": g.recordings,
+                "fingertips": g.fingertips,
+                "mean_m": g.mean_m,
+                "rmse_m": g.rmse_m,
+                "max_m": g.max_m,
+                "per_finger_mean_m": FINGERS.iter().zip(g.per_finger_mean_m).map(|(f, e)| (f.name().to_owned(), serde_json::json!(e))).collect::<serde_json::Map<_, _>>(),
+            })).collect::<Vec<_>>(),
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    if groups.is_empty() {
+        bail!(
+            "none of the recordings carries measured fingertip coordinates ({})",
+            unmeasured.join(", ")
+        );
+    }
+    for u in &unmeasured {
+        eprintln!("tactile: {u}: no measured fingertips, skipped");
+    }
+    println!("Localization error (m) by finger count");
+    println!(
+        "{:<10} {:>10} {:>10} {:>10} {:>10} {:>10}",
+        "fingers", "recordings", "fingertips", "mean", "RMSE", "max"
+    );
+    for g in &groups {
+        println!(
+            "{:<10} {:>10} {:>10} {:>10.5} {:>10.5} {:>10.5}",
+            g.key, g.recordings, g.fingertips, g.mean_m, g.rmse_m, g.max_m
+        );
+    }
+    Ok(())
+}
+
 /// Arguments of `tactile grasp`.
 pub struct GraspArgs<'a> {
     pub cloud: &'a Path,

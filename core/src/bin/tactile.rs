@@ -11,6 +11,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use tactile_core::io;
 
+mod dataset_cli;
 mod hand_cli;
 use tactile_core::preprocess::{self, CropBox, OutlierParams, PlaneParams};
 use tactile_core::texture::{self, Control, FeatureParams, Thresholds, UpAxis, export};
@@ -28,7 +29,67 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
+enum DatasetCommand {
+    /// Write a manifest (dataset.toml) for the clouds under DIR: numbered files (cup_1, cup_2)
+    /// become views of one object; every object gets the paper's default preset
+    Init {
+        /// The dataset folder
+        dir: PathBuf,
+        /// Dataset name (default: the folder's name)
+        #[arg(long)]
+        name: Option<String>,
+    },
+}
+
+#[derive(Subcommand)]
 enum Command {
+    /// Process every object of a dataset with its preset, in parallel, skipping objects whose
+    /// outputs are up to date; exits non-zero if any object failed
+    Batch {
+        /// The dataset folder (with dataset.toml)
+        dir: PathBuf,
+        /// Objects processed at once (0: one per core)
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+        /// Output folder (default: DIR/out)
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Redo objects even when their outputs are up to date
+        #[arg(long)]
+        force: bool,
+        /// Print JSON instead of a table
+        #[arg(long)]
+        json: bool,
+    },
+    /// Deproject aligned depth and colour images into a coloured world-frame cloud (paper
+    /// §3.1.1); several frames (repeat --depth, --color and --extrinsics) merge on a voxel grid
+    ImportRgbd {
+        /// 16-bit depth PNG (repeat for several frames)
+        #[arg(long, required = true)]
+        depth: Vec<PathBuf>,
+        /// Colour PNG aligned to the depth image (one per --depth)
+        #[arg(long = "color", alias = "colour", required = true)]
+        color: Vec<PathBuf>,
+        /// Intrinsics JSON (RealSense field names: width, height, ppx, ppy, fx, fy, model,
+        /// coeffs, depth_scale)
+        #[arg(long)]
+        intrinsics: PathBuf,
+        /// Extrinsics JSON ({"R": rows, "T": [..]}, world → camera): none for the paper's
+        /// R = diag(1, -1, -1), T = 0; one for every frame; or one per frame
+        #[arg(long)]
+        extrinsics: Vec<PathBuf>,
+        /// Voxel size for merging, metres (default 0.001 with several frames, none with one)
+        #[arg(long)]
+        voxel: Option<f64>,
+        /// Output cloud (.ply or .pcd)
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Dataset manifests
+    Dataset {
+        #[command(subcommand)]
+        command: DatasetCommand,
+    },
     /// Describe a cloud: format, points, fields, bounds, colour
     Info {
         /// PCD or PLY file
@@ -98,6 +159,19 @@ enum Command {
         /// Output file (.pcd or .ply)
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Localization error of recordings with measured fingertips, pooled by finger count (the
+    /// paper's Table 5)
+    Localization {
+        /// Grasp recordings (CSV or JSON); those without measured fingertips are listed and skipped
+        #[arg(long = "recording", required = true, num_args = 1..)]
+        recordings: Vec<PathBuf>,
+        /// The hand model; by default the bundled RH8D for each recording's hand
+        #[arg(long)]
+        urdf: Option<PathBuf>,
+        /// Print JSON instead of a table
+        #[arg(long)]
+        json: bool,
     },
     /// Fingertip contacts of a grasp recording against a cloud, with the pseudo-tactile readout
     Contacts {
@@ -545,6 +619,42 @@ fn run(cli: Cli) -> Result<()> {
             clamp,
             tactile_dir: tactile_dir.as_deref(),
         }),
+        Command::Batch {
+            dir,
+            jobs,
+            out,
+            force,
+            json,
+        } => dataset_cli::batch(&dir, jobs, out.as_deref(), force, json),
+        Command::ImportRgbd {
+            depth,
+            color,
+            intrinsics,
+            extrinsics,
+            voxel,
+            out,
+        } => {
+            use tactile_core::io::rgbd;
+            let frames = rgbd::frames(&depth, &color, &extrinsics)?;
+            let k = rgbd::Intrinsics::load(&intrinsics)?;
+            let cloud = rgbd::import(&frames, &k, voxel)?;
+            io::save(&cloud, &out)?;
+            println!(
+                "wrote {} points from {} frame(s) to {}",
+                cloud.len(),
+                frames.len(),
+                out.display()
+            );
+            Ok(())
+        }
+        Command::Dataset {
+            command: DatasetCommand::Init { dir, name },
+        } => dataset_cli::dataset_init(&dir, name.as_deref()),
+        Command::Localization {
+            recordings,
+            urdf,
+            json,
+        } => hand_cli::localization(&recordings, urdf.as_deref(), json),
         Command::Grasp {
             cloud,
             hand,

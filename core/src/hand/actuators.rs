@@ -81,10 +81,17 @@ impl Finger {
         }
     }
 
-    /// The fingertip link of this finger in `model` (`…<finger>_fingertip`).
+    /// The fingertip link of this finger in `model`: `…<finger>_fingertip` (the maker's
+    /// names), else `…<T|I|M|R|L>bumper` (the NICOL description's pads).
     pub fn fingertip_link(self, model: &RobotModel) -> Option<usize> {
         let suffix = format!("{}_fingertip", self.name());
-        model.links.iter().position(|l| l.name.ends_with(&suffix))
+        let letter = self.name()[..1].to_ascii_uppercase();
+        let pad = format!("_{letter}bumper");
+        model
+            .links
+            .iter()
+            .position(|l| l.name.ends_with(&suffix))
+            .or_else(|| model.links.iter().position(|l| l.name.ends_with(&pad)))
     }
 }
 
@@ -103,16 +110,106 @@ pub const ACTUATOR_NAMES: [&str; 8] = [
 /// Bus ID of the first actuator.
 pub const FIRST_BUS_ID: u8 = 31;
 
-const JOINT_SUFFIXES: [&str; 8] = [
-    "wrist_rotation_joint",
-    "wrist_adduction_joint",
-    "wrist_flexion_joint",
-    "thumb_adduction_joint",
-    "thumb_proximal_joint",
-    "index_proximal_joint",
-    "middle_proximal_joint",
-    "ring_proximal_joint",
+/// How one naming of the RH8D's joints binds the eight actuators.
+struct Scheme {
+    /// Shown in errors.
+    name: &'static str,
+    /// Per actuator: the joint it drives (by name suffix), `None` when the description leaves
+    /// that joint out.
+    primary: [Option<&'static str>; 8],
+    /// Per actuator: joints that follow it, with their ratio, for descriptions that spell the
+    /// tendon coupling out as separate joints instead of `<mimic>`.
+    followers: [&'static [(&'static str, f64)]; 8],
+    /// Limits of an actuator without a joint (the maker's, so recordings check the same).
+    unbound_limits: [(f64, f64); 8],
+}
+
+const HALF_PI: f64 = std::f64::consts::FRAC_PI_2;
+const QUARTER_PI: f64 = std::f64::consts::FRAC_PI_4;
+/// The maker's actuator limits, from `rh8d_right.urdf`.
+const MAKER_LIMITS: [(f64, f64); 8] = [
+    (-HALF_PI, HALF_PI),
+    (-QUARTER_PI, QUARTER_PI),
+    (-QUARTER_PI, QUARTER_PI),
+    (-0.6, QUARTER_PI),
+    (-0.05, 0.8),
+    (-0.05, 1.57),
+    (-0.05, 1.57),
+    (-0.05, 1.57),
 ];
+/// The maker's distal-to-proximal coupling ratios (its `<mimic>` multipliers).
+const THUMB_MEDIAL: f64 = 1.9625;
+const THUMB_DISTAL: f64 = 0.5;
+const FINGER_DISTAL: f64 = 0.6369426751592356;
+
+const SCHEMES: [Scheme; 2] = [
+    // The maker's description (and ours): couplings are <mimic> joints.
+    Scheme {
+        name: "Seed Robotics (…_wrist_rotation_joint, …)",
+        primary: [
+            Some("wrist_rotation_joint"),
+            Some("wrist_adduction_joint"),
+            Some("wrist_flexion_joint"),
+            Some("thumb_adduction_joint"),
+            Some("thumb_proximal_joint"),
+            Some("index_proximal_joint"),
+            Some("middle_proximal_joint"),
+            Some("ring_proximal_joint"),
+        ],
+        followers: [&[]; 8],
+        unbound_limits: MAKER_LIMITS,
+    },
+    // The NICOL robot's description: jointN names, every finger joint independent, and the
+    // wrist rotation left to the arm.
+    Scheme {
+        name: "NICOL (joint7, joint8, jointT0, …)",
+        primary: [
+            None,
+            Some("joint7"),
+            Some("joint8"),
+            Some("jointT0"),
+            Some("jointT1"),
+            Some("jointI1"),
+            Some("jointM1"),
+            Some("jointR1"),
+        ],
+        followers: [
+            &[],
+            &[],
+            &[],
+            &[],
+            &[("jointT2", THUMB_MEDIAL), ("jointT3", THUMB_DISTAL)],
+            &[("jointI2", 1.0), ("jointI3", FINGER_DISTAL)],
+            &[("jointM2", 1.0), ("jointM3", FINGER_DISTAL)],
+            &[
+                ("jointR2", 1.0),
+                ("jointR3", FINGER_DISTAL),
+                ("jointL1", 1.0),
+                ("jointL2", 1.0),
+                ("jointL3", FINGER_DISTAL),
+            ],
+        ],
+        unbound_limits: MAKER_LIMITS,
+    },
+];
+
+fn unique_joint(model: &RobotModel, suffix: &str) -> Result<usize, String> {
+    let matches: Vec<usize> = (0..model.joints.len())
+        .filter(|&j| model.joints[j].name.ends_with(suffix))
+        .collect();
+    let joint = match matches.as_slice() {
+        [j] => *j,
+        [] => return Err(format!("no joint named '…{suffix}'")),
+        _ => return Err(format!("several joints end in '{suffix}'")),
+    };
+    if !model.joints[joint].is_independent() {
+        return Err(format!(
+            "joint '{}' should be independent (it is fixed or a mimic)",
+            model.joints[joint].name
+        ));
+    }
+    Ok(joint)
+}
 
 /// One actuator bound to its joint.
 #[derive(Debug, Clone, PartialEq)]
@@ -121,8 +218,11 @@ pub struct Actuator {
     pub bus_id: u8,
     /// Name, e.g. `index_flexion`.
     pub name: &'static str,
-    /// Index of the joint it drives.
-    pub joint: usize,
+    /// Index of the joint it drives; `None` when the model has no such joint (the value is
+    /// then checked but moves nothing).
+    pub joint: Option<usize>,
+    /// Joints that follow it (index, ratio), clamped to their own limits.
+    pub followers: Vec<(usize, f64)>,
     /// Joint limits (radians).
     pub limits: (f64, f64),
     /// Ticks at the lower and upper limit.
@@ -137,35 +237,43 @@ pub struct ActuatorMap {
 }
 
 impl ActuatorMap {
-    /// Binds the eight actuators to `model`'s joints (by name suffix, either hand).
+    /// Binds the eight actuators to `model`'s joints (by name suffix, either hand), in the
+    /// maker's naming or the NICOL description's.
     pub fn for_model(model: &RobotModel) -> Result<ActuatorMap, String> {
-        let mut actuators = Vec::with_capacity(8);
-        for (k, suffix) in JOINT_SUFFIXES.iter().enumerate() {
-            let matches: Vec<usize> = (0..model.joints.len())
-                .filter(|&j| model.joints[j].name.ends_with(suffix))
-                .collect();
-            let joint = match matches.as_slice() {
-                [j] => *j,
-                [] => return Err(format!("not an RH8D model: no joint named '…{suffix}'")),
-                _ => {
-                    return Err(format!(
-                        "ambiguous RH8D model: several joints end in '{suffix}'"
-                    ));
-                }
-            };
-            if !model.joints[joint].is_independent() {
-                return Err(format!(
-                    "joint '{}' should be independent (it is fixed or a mimic)",
-                    model.joints[joint].name
-                ));
+        let mut reasons = Vec::new();
+        for scheme in &SCHEMES {
+            match ActuatorMap::bind(model, scheme) {
+                Ok(map) => return Ok(map),
+                Err(e) => reasons.push(format!("{}: {e}", scheme.name)),
             }
-            let limits = model.joints[joint]
-                .limits
-                .unwrap_or((-std::f64::consts::PI, std::f64::consts::PI));
+        }
+        Err(format!(
+            "not an RH8D model: its joints fit no known naming ({})",
+            reasons.join("; ")
+        ))
+    }
+
+    fn bind(model: &RobotModel, scheme: &Scheme) -> Result<ActuatorMap, String> {
+        let mut actuators = Vec::with_capacity(8);
+        for k in 0..8 {
+            let joint = scheme.primary[k]
+                .map(|suffix| unique_joint(model, suffix))
+                .transpose()?;
+            let followers = scheme.followers[k]
+                .iter()
+                .map(|(suffix, ratio)| unique_joint(model, suffix).map(|j| (j, *ratio)))
+                .collect::<Result<Vec<_>, _>>()?;
+            let limits = match joint {
+                Some(j) => model.joints[j]
+                    .limits
+                    .unwrap_or((-std::f64::consts::PI, std::f64::consts::PI)),
+                None => scheme.unbound_limits[k],
+            };
             actuators.push(Actuator {
                 bus_id: FIRST_BUS_ID + k as u8,
                 name: ACTUATOR_NAMES[k],
                 joint,
+                followers,
                 limits,
                 ticks: (0.0, 4095.0),
             });
@@ -257,7 +365,18 @@ impl ActuatorMap {
         let mut out = JointValues::zero();
         for (k, &v) in values.iter().enumerate() {
             let q = self.to_joint(k, v, units)?;
-            out.set(model, &model.joints[self.actuators[k].joint].name, q)?;
+            let a = &self.actuators[k];
+            if let Some(j) = a.joint {
+                out.set(model, &model.joints[j].name, q)?;
+            }
+            for &(j, ratio) in &a.followers {
+                let f = ratio * q;
+                let f = match model.joints[j].limits {
+                    Some((lo, hi)) => f.clamp(lo.min(hi), hi.max(lo)),
+                    None => f,
+                };
+                out.set(model, &model.joints[j].name, f)?;
+            }
         }
         Ok(out)
     }

@@ -592,3 +592,99 @@ pub fn localization(
         rmse_m,
     }))
 }
+
+/// Localization errors of several recordings pooled under one key (a finger count, a
+/// material): the paper's Tables 5 and 6.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct LocalizationGroup<K> {
+    /// The key shared by the group.
+    pub key: K,
+    /// Recordings in the group.
+    pub recordings: usize,
+    /// Fingertip measurements pooled.
+    pub fingertips: usize,
+    /// Mean fingertip error, metres.
+    pub mean_m: f64,
+    /// Root mean square fingertip error, metres.
+    pub rmse_m: f64,
+    /// Largest fingertip error, metres.
+    pub max_m: f64,
+    /// Mean error per finger (thumb first), metres; `None` where no recording measured it.
+    pub per_finger_mean_m: [Option<f64>; 5],
+}
+
+/// Pools localization results by key, in key order. Results without measurements are not
+/// passed in; a group's figures are over all its fingertip errors.
+pub fn group_localization<K: Ord + Clone>(
+    results: &[(K, Localization)],
+) -> Vec<LocalizationGroup<K>> {
+    let mut keys: Vec<K> = results.iter().map(|(k, _)| k.clone()).collect();
+    keys.sort();
+    keys.dedup();
+    keys.into_iter()
+        .map(|key| {
+            let members: Vec<&Localization> = results
+                .iter()
+                .filter(|(k, _)| *k == key)
+                .map(|(_, l)| l)
+                .collect();
+            let errors: Vec<f64> = members
+                .iter()
+                .flat_map(|l| l.errors_m.iter().map(|(_, e)| *e))
+                .collect();
+            let n = errors.len().max(1) as f64;
+            let per_finger_mean_m = std::array::from_fn(|f| {
+                let e: Vec<f64> = members
+                    .iter()
+                    .flat_map(|l| l.errors_m.iter())
+                    .filter(|(finger, _)| *finger == FINGERS[f])
+                    .map(|(_, e)| *e)
+                    .collect();
+                (!e.is_empty()).then(|| e.iter().sum::<f64>() / e.len() as f64)
+            });
+            LocalizationGroup {
+                key,
+                recordings: members.len(),
+                fingertips: errors.len(),
+                mean_m: errors.iter().sum::<f64>() / n,
+                rmse_m: (errors.iter().map(|e| e * e).sum::<f64>() / n).sqrt(),
+                max_m: errors.iter().copied().fold(0.0, f64::max),
+                per_finger_mean_m,
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod grouping_tests {
+    use super::*;
+
+    #[test]
+    fn groups_pool_every_fingertip_of_their_recordings() {
+        let l = |count: u8, errors: &[(Finger, f64)]| Localization {
+            finger_count: count,
+            errors_m: errors.to_vec(),
+            rmse_m: 0.0,
+        };
+        let results = vec![
+            (3u8, l(3, &[(Finger::Thumb, 0.001), (Finger::Index, 0.003)])),
+            (2u8, l(2, &[(Finger::Thumb, 0.002)])),
+            (
+                3u8,
+                l(3, &[(Finger::Thumb, 0.003), (Finger::Middle, 0.001)]),
+            ),
+        ];
+        let groups = group_localization(&results);
+        assert_eq!(groups.len(), 2);
+        assert_eq!(groups[0].key, 2);
+        assert_eq!(groups[1].recordings, 2);
+        assert_eq!(groups[1].fingertips, 4);
+        assert!((groups[1].mean_m - 0.002).abs() < 1e-15);
+        let rmse = ((1.0 + 9.0 + 9.0 + 1.0) / 4.0f64).sqrt() * 1e-3;
+        assert!((groups[1].rmse_m - rmse).abs() < 1e-15);
+        assert_eq!(groups[1].max_m, 0.003);
+        assert_eq!(groups[1].per_finger_mean_m[0], Some(0.002));
+        assert_eq!(groups[1].per_finger_mean_m[2], Some(0.001));
+        assert_eq!(groups[1].per_finger_mean_m[4], None);
+    }
+}

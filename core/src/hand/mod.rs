@@ -4,11 +4,13 @@ pub mod actuators;
 pub mod bundled;
 pub mod contacts;
 pub mod kinematics;
+pub mod mesh_file;
 pub mod model;
 pub mod pose;
 pub mod recording;
 
 pub use actuators::{ActuatorMap, ActuatorUnits, FINGERS, Finger};
 pub use kinematics::{JointValues, forward};
+pub use mesh_file::{MeshLibrary, TriangleMesh};
 pub use model::{JointKind, RobotModel, SearchPath};
 pub use pose::Pose;

@@ -4,6 +4,7 @@ pub mod atomic;
 pub mod lzf;
 pub mod pcd;
 pub mod ply;
+pub mod rgbd;
 
 use std::path::Path;
 

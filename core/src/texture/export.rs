@@ -185,17 +185,7 @@ impl Summary {
         load_s: f64,
         classify_s: f64,
     ) -> Self {
-        let n = features.len();
-        let mean_neighbors = if n == 0 {
-            0.0
-        } else {
-            features
-                .neighbours
-                .iter()
-                .map(|&c| f64::from(c))
-                .sum::<f64>()
-                / n as f64
-        };
+        let mean_neighbors = features.mean_neighbors();
         Summary {
             file: cloud.origin().path.as_ref().map_or_else(
                 || cloud.origin().format.clone(),

@@ -48,6 +48,14 @@ pub struct Features {
 }
 
 impl Features {
+    /// Mean neighbour count (0 for no points).
+    pub fn mean_neighbors(&self) -> f64 {
+        if self.neighbours.is_empty() {
+            return 0.0;
+        }
+        self.neighbours.iter().map(|&c| f64::from(c)).sum::<f64>() / self.neighbours.len() as f64
+    }
+
     /// Number of points.
     pub fn len(&self) -> usize {
         self.normals.len()
