@@ -565,11 +565,39 @@ impl Workbench {
             radius_m: self.settings.radius_m,
             leaf_size: self.settings.leaf_size,
             crop: self.settings.crop.crop_box(),
+            exclusions: self.active_exclusions().map_or(0, |(_, g)| g),
         }
+    }
+
+    /// The points excluded by annotation in the active document (when it is the dataset's
+    /// current view and some are), with their generation.
+    fn active_exclusions(&self) -> Option<(&std::collections::BTreeSet<u32>, u64)> {
+        if !self.active_is_dataset_view() {
+            return None;
+        }
+        let d = self.dataset.as_ref()?;
+        let o = d.current_overrides()?;
+        (!o.excluded.is_empty()).then_some((&o.excluded, d.exclusions_generation))
     }
 
     fn update_active_computation(&mut self) {
         let key = self.desired_key();
+        // The excluded points, copied only when a computation is about to start.
+        let needs_start = self
+            .active
+            .and_then(|i| self.documents.get(i))
+            .is_some_and(|doc| {
+                doc.computed.as_ref().map(|c| c.key) != Some(key)
+                    && doc.job.as_ref().map(|(_, k)| *k) != Some(key)
+                    && doc.failed_key != Some(key)
+            });
+        let excluded: Vec<u32> = if needs_start {
+            self.active_exclusions()
+                .map(|(set, _)| set.iter().copied().collect())
+                .unwrap_or_default()
+        } else {
+            Vec::new()
+        };
         let params = self.settings.feature_params();
         let thresholds = self.settings.thresholds();
         let waker = self.waker();
@@ -622,7 +650,7 @@ impl Workbench {
             let cloud = doc.cloud.clone();
             let job = Job::spawn(
                 format!("features of {} at r = {} m", doc.name, key.radius_m),
-                move |cx| document::compute(&cloud, key, params, cx),
+                move |cx| document::compute(&cloud, key, params, &excluded, cx),
                 waker,
             );
             doc.job = Some((job, key));

@@ -88,6 +88,9 @@ pub struct DatasetState {
     pub redo: Vec<Stroke>,
     /// Changes whenever any override does (colour caches).
     pub overrides_generation: u64,
+    /// Changes whenever a point is excluded or re-included (feature computation, which leaves
+    /// excluded points out).
+    pub exclusions_generation: u64,
     /// A recovery file found on open, waiting for the user's choice.
     pub recovery_offer: Option<String>,
     last_autosave: Instant,
@@ -115,6 +118,7 @@ impl DatasetState {
             undo: Vec::new(),
             redo: Vec::new(),
             overrides_generation: 0,
+            exclusions_generation: 1,
             recovery_offer,
             last_autosave: Instant::now(),
         })
@@ -137,6 +141,7 @@ impl DatasetState {
         }
         self.recovery_offer = None;
         self.overrides_generation += 1;
+        self.exclusions_generation += 1;
         Ok(())
     }
 
@@ -297,6 +302,12 @@ impl DatasetState {
             }
         }
         let n = changes.len();
+        if changes
+            .iter()
+            .any(|(_, b, a)| *b == Some(Override::Excluded) || *a == Some(Override::Excluded))
+        {
+            self.exclusions_generation += 1;
+        }
         if n > 0 {
             match self.undo.last_mut() {
                 Some(last) if extend && last.object == id && last.view == view => {
@@ -320,6 +331,13 @@ impl DatasetState {
             .get_mut(&stroke.object)
             .and_then(|a| a.views.get_mut(&stroke.view))
         {
+            if stroke
+                .changes
+                .iter()
+                .any(|(_, b, a)| *b == Some(Override::Excluded) || *a == Some(Override::Excluded))
+            {
+                self.exclusions_generation += 1;
+            }
             if forward {
                 for &(i, _, after) in &stroke.changes {
                     v.set(i, after);

@@ -24,6 +24,8 @@ pub struct ComputeKey {
     pub leaf_size: usize,
     /// Pass-through crop, if any.
     pub crop: Option<CropBox>,
+    /// Generation of the manually excluded points (0: none excluded).
+    pub exclusions: u64,
 }
 
 /// Features of the points inside the crop box.
@@ -67,18 +69,27 @@ pub fn compute(
     cloud: &PointCloud,
     key: ComputeKey,
     params: FeatureParams,
+    excluded: &[u32],
     cx: &JobContext,
 ) -> Result<Computed, String> {
     let started = Instant::now();
-    let (subset, kept, kept_indices) = match key.crop {
-        None => (None, None, None),
-        Some(crop) => {
-            crop.validate().map_err(|e| e.to_string())?;
-            let mask: Vec<bool> = cloud
+    let (subset, kept, kept_indices) = match (key.crop, excluded.is_empty()) {
+        (None, true) => (None, None, None),
+        (crop, _) => {
+            if let Some(c) = crop {
+                c.validate().map_err(|e| e.to_string())?;
+            }
+            // Inside the crop box and not excluded by annotation.
+            let mut mask: Vec<bool> = cloud
                 .positions()
                 .iter()
-                .map(|p| crop.contains(*p))
+                .map(|p| crop.is_none_or(|c| c.contains(*p)))
                 .collect();
+            for &i in excluded {
+                if let Some(m) = mask.get_mut(i as usize) {
+                    *m = false;
+                }
+            }
             let mut kept = Vec::with_capacity(mask.len());
             let mut indices = Vec::new();
             for (i, &inside) in mask.iter().enumerate() {
@@ -91,7 +102,7 @@ pub fn compute(
             }
             if indices.is_empty() {
                 return Err(format!(
-                    "{}: no point lies inside the crop box",
+                    "{}: no point is left inside the crop box and outside the exclusions",
                     cloud.display_name()
                 ));
             }

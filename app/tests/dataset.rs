@@ -213,12 +213,55 @@ fn a_lasso_marks_points_undo_redo_and_the_overrides_survive_a_parameter_change()
         marked
     );
 
+    // Excluding points leaves them out of the features (as the batch does); undo brings
+    // them back.
+    h.state_mut().annotate.value = Some(tactile_core::dataset::Override::Excluded);
+    let small = [
+        c + egui::vec2(-20.0, -20.0),
+        c + egui::vec2(20.0, -20.0),
+        c + egui::vec2(20.0, 20.0),
+        c + egui::vec2(-20.0, 20.0),
+    ];
+    h.drag_at(small[0]);
+    h.step();
+    for p in &small[1..] {
+        h.hover_at(*p);
+        h.step();
+    }
+    h.drop_at(small[3]);
+    h.run_steps(2);
+    settle(&mut h);
+    let excluded = h
+        .state()
+        .dataset
+        .as_ref()
+        .unwrap()
+        .current_overrides()
+        .unwrap()
+        .excluded
+        .len();
+    assert!(excluded > 10, "{excluded} excluded");
+    let doc = h.state().active_document().unwrap();
+    let total = doc.cloud.len();
+    assert_eq!(
+        doc.computed.as_ref().unwrap().features.len(),
+        total - excluded
+    );
+    h.get_by_label("Undo").click();
+    settle(&mut h);
+    let doc = h.state().active_document().unwrap();
+    assert_eq!(doc.computed.as_ref().unwrap().features.len(), total);
+    h.get_by_label("Redo").click();
+    settle(&mut h);
+
     // Saved beside the clouds, which are untouched.
     let cloud_before = std::fs::read(dir.path().join("clouds/cup.ply")).unwrap();
     h.get_by_label("Save dataset").click();
     h.run_steps(2);
     let a = Annotations::load(dir.path(), "cup").unwrap().unwrap();
-    assert_eq!(a.views["front"].texture.len(), marked);
+    // The excluded points inside the texture region are excluded now, the rest still texture.
+    assert_eq!(a.views["front"].excluded.len(), excluded);
+    assert_eq!(a.views["front"].texture.len() + excluded, marked);
     assert_eq!(
         std::fs::read(dir.path().join("clouds/cup.ply")).unwrap(),
         cloud_before
@@ -274,4 +317,64 @@ fn rgbd_import_from_the_app_opens_the_cloud_and_reports_bad_input() {
             .iter()
             .all(|p| (p[2] + 0.5).abs() < 1e-4)
     );
+}
+
+#[test]
+fn every_hostile_file_opens_to_an_error_and_the_app_keeps_working() {
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/hostile/bad");
+    let mut paths = Vec::new();
+    for kind in std::fs::read_dir(&corpus).unwrap() {
+        let kind = kind.unwrap().path();
+        if kind.ends_with("mesh") {
+            continue; // meshes open through a URDF, tested in hand_models.rs
+        }
+        for e in std::fs::read_dir(&kind).unwrap() {
+            paths.push(e.unwrap().path());
+        }
+    }
+    paths.sort();
+    assert!(paths.len() >= 50, "{} files", paths.len());
+    let (mut h, _) = common::harness(Workbench::open_demo, false);
+    for path in &paths {
+        h.state_mut().open_any(path);
+        settle(&mut h);
+        let bench = h.state_mut();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(
+            bench
+                .errors
+                .iter()
+                .any(|e| e.source.contains(&name) || e.message.contains(&name)),
+            "{}: {:?}",
+            path.display(),
+            bench.errors
+        );
+        bench.errors.clear();
+        // The demo scene is still there and still reacts.
+        assert!(bench.documents.iter().any(|d| d.path.is_none()));
+    }
+    let before = h
+        .state()
+        .active_document()
+        .unwrap()
+        .labels
+        .as_ref()
+        .map(|l| l.texture_count);
+    let demo = h
+        .state()
+        .documents
+        .iter()
+        .position(|d| d.path.is_none())
+        .unwrap();
+    h.state_mut().active = Some(demo);
+    h.state_mut().settings.normal_threshold = 0.9;
+    h.run_steps(2);
+    let after = h
+        .state()
+        .active_document()
+        .unwrap()
+        .labels
+        .as_ref()
+        .map(|l| l.texture_count);
+    assert!(after.is_some() && (before.is_none() || after != before || after == Some(0)));
 }

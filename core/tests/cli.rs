@@ -603,6 +603,57 @@ fn batch_reports_failures_carries_on_and_resumes() {
     assert!(texture > 0);
     let csv = std::fs::read_to_string(d.join("out/objects.csv")).unwrap();
     assert_eq!(csv.lines().count(), 4, "{csv}");
+    // Overrides and a recording with measured fingertips reach the outputs.
+    std::fs::create_dir_all(d.join("annotations")).unwrap();
+    let points = json["objects"][1]["summary"]["views"][0]["points"]
+        .as_u64()
+        .unwrap();
+    std::fs::write(
+        d.join("annotations/scene.json"),
+        format!(
+            r#"{{"schema_version": 1, "object": "scene", "views": {{"1": {{"points": {points}, "texture": [0, 1, 2], "excluded": [5, 6]}}}}}}"#
+        ),
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("grasp.csv"),
+        "# tactile-recording: 1\n# units: rad\n# hand: right\n# fingers: 2\n\
+         time_s,31,32,33,34,35,36,37,38,thumb_x,thumb_y,thumb_z,index_x,index_y,index_z\n\
+         0,0,0,0,0,0,0,0,0,0.01,0,0.2,0,0,0.25\n",
+    )
+    .unwrap();
+    let mut m = std::fs::read_to_string(d.join("dataset.toml")).unwrap();
+    let at = m.find("id = \"scene\"").unwrap();
+    let rest = m[at..].replacen(
+        "material = \"\"",
+        "material = \"glass\"\nrecordings = [\"grasp.csv\"]",
+        1,
+    );
+    m = format!("{}{rest}", &m[..at]);
+    std::fs::write(d.join("dataset.toml"), &m).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&ok(&["batch", s(d), "--json"])).unwrap();
+    let scene = &json["objects"][1];
+    assert_eq!(scene["status"], "processed", "{scene}");
+    let view = &scene["summary"]["views"][0];
+    assert_eq!(view["excluded_points"], 2, "{view}");
+    assert_eq!(view["points"].as_u64().unwrap(), points - 2, "{view}");
+    let by_count = std::fs::read_to_string(d.join("out/localization_by_finger_count.csv")).unwrap();
+    assert!(
+        by_count.lines().nth(1).unwrap().starts_with("2,1,2,"),
+        "{by_count}"
+    );
+    let by_material = std::fs::read_to_string(d.join("out/localization_by_material.csv")).unwrap();
+    assert!(
+        by_material
+            .lines()
+            .nth(1)
+            .unwrap()
+            .starts_with("glass,1,2,"),
+        "{by_material}"
+    );
+    let labelled = tactile_core::io::load(&d.join("out/scene/1.ply")).unwrap();
+    assert_eq!(labelled.len() as u64, points - 2);
+
     // A manifest from a newer workbench is refused.
     let m = std::fs::read_to_string(d.join("dataset.toml")).unwrap();
     std::fs::write(

@@ -30,6 +30,12 @@ impl Classification {
     }
 }
 
+/// The smallest f32 that is `>= t` (thresholds are finite and non-negative once validated).
+fn ceil_f32(t: f64) -> f32 {
+    let r = t as f32;
+    if f64::from(r) >= t { r } else { r.next_up() }
+}
+
 /// Labels texture points. Fails when the variance threshold is positive but the cloud has no
 /// grey information (no colour, no intensity): every variance would be 0 and no point could pass.
 pub fn classify(features: &Features, thresholds: &Thresholds) -> Result<Classification, Error> {
@@ -43,17 +49,47 @@ pub fn classify(features: &Features, thresholds: &Thresholds) -> Result<Classifi
             ),
         });
     }
-    let (tn, tv) = (thresholds.normal, thresholds.variance);
-    let texture: Vec<bool> = (&features.abs_ny, &features.variance, &features.degenerate)
-        .into_par_iter()
-        .with_min_len(1 << 14)
-        .map(|(&a, &v, &d)| !d && f64::from(a) >= tn && f64::from(v) >= tv)
-        .collect();
-    let texture_count = texture.iter().filter(|&&t| t).count();
+    // The smallest f32 at or above each threshold: `a >= t32` in f32 is then exactly
+    // `f64::from(a) >= t` (and vectorises).
+    let (tn, tv) = (ceil_f32(thresholds.normal), ceil_f32(thresholds.variance));
+    let n = features.len();
+    let mut texture = vec![false; n];
+    const CHUNK: usize = 1 << 16;
+    let (texture_count, degenerate_count) = texture
+        .par_chunks_mut(CHUNK)
+        .zip(features.abs_ny.par_chunks(CHUNK))
+        .zip(features.variance.par_chunks(CHUNK))
+        .zip(features.degenerate.par_chunks(CHUNK))
+        .map(|(((t, a), v), d)| {
+            let (mut tc, mut dc) = (0usize, 0usize);
+            for k in 0..t.len() {
+                let x = !d[k] & (a[k] >= tn) & (v[k] >= tv);
+                t[k] = x;
+                tc += usize::from(x);
+                dc += usize::from(d[k]);
+            }
+            (tc, dc)
+        })
+        .reduce(|| (0, 0), |x, y| (x.0 + y.0, x.1 + y.1));
     Ok(Classification {
         texture,
         texture_count,
-        degenerate_count: features.degenerate_count(),
+        degenerate_count,
         thresholds: *thresholds,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn f32_thresholds_decide_exactly_as_f64() {
+        for t in [0.15, 0.002, 0.1 + 1e-12, 1.0 / 3.0, 0.0, 1e-30, 0.7] {
+            let c = ceil_f32(t);
+            assert!(f64::from(c) >= t);
+            let below = c.next_down();
+            assert!(f64::from(below) < t, "{t}: {below} would also pass");
+        }
+    }
 }

@@ -14,7 +14,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::eigen::sym3_eigen;
-use super::neighbourhood::Neighbourhoods;
+use super::moments::{MomentTree, Sums};
 use super::params::{FeatureParams, UpAxis};
 use crate::cloud::PointCloud;
 use crate::error::Error;
@@ -102,15 +102,6 @@ pub fn degenerate_by_eigenvalues(values: [f64; 3]) -> bool {
     !defined
 }
 
-#[derive(Default)]
-struct Sums {
-    n: u32,
-    d: [f64; 3],
-    dd: [f64; 6],
-    g: f64,
-    gg: f64,
-}
-
 /// Computes every point's features. Parallel over points (rayon), cancellable.
 pub fn compute_features(
     cloud: &PointCloud,
@@ -131,11 +122,20 @@ pub fn compute_features(
             message: format!("the cloud has no points{why}"),
         });
     }
+    crate::texture::neighbourhood::check_leaf_size(params.leaf_size)?;
+    if u32::try_from(n).is_err() {
+        return Err(Error::Cloud {
+            cloud: cloud.display_name(),
+            message: format!("{n} points exceed the 2^32 limit"),
+        });
+    }
     let t0 = Instant::now();
-    let index = Neighbourhoods::build(cloud.positions(), params.leaf_size)?;
+    let tree = {
+        let grey: Vec<f64> = (0..n).map(|i| cloud.grey_f64(i)).collect();
+        MomentTree::build(cloud.positions(), &grey, params.leaf_size)
+    };
     let tree_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    let grey: Vec<f64> = (0..n).map(|i| cloud.grey_f64(i)).collect();
     let mut normals = vec![[0.0f32; 3]; n];
     let mut abs_ny = vec![0.0f32; n];
     let mut variance = vec![0.0f32; n];
@@ -164,23 +164,7 @@ pub fn compute_features(
             let base = c * CHUNK;
             for k in 0..nrm.len() {
                 let i = base + k;
-                let gi = grey[i];
-                let mut s = Sums::default();
-                index.for_each_within(pts[i], radius_m, |j, d| {
-                    let dg = grey[j] - gi;
-                    s.n += 1;
-                    s.d[0] += d[0];
-                    s.d[1] += d[1];
-                    s.d[2] += d[2];
-                    s.dd[0] += d[0] * d[0];
-                    s.dd[1] += d[0] * d[1];
-                    s.dd[2] += d[0] * d[2];
-                    s.dd[3] += d[1] * d[1];
-                    s.dd[4] += d[1] * d[2];
-                    s.dd[5] += d[2] * d[2];
-                    s.g += dg;
-                    s.gg += dg * dg;
-                });
+                let s = tree.ball_sums(pts[i], cloud.grey_f64(i), radius_m);
                 let (normal, v, is_deg) = finish(&s);
                 cnt[k] = s.n;
                 var[k] = v as f32;

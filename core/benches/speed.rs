@@ -1,0 +1,267 @@
+//! Speed of texture extraction against a baseline run on the same machine in the same run:
+//! the point-by-point accumulation over kiddo radius queries (what `compute_features` did
+//! before the moment tree, and what the peers do). Prints a table of medians and ratios, the
+//! classification cost per million points and the peak extra memory, and writes the
+//! time-against-radius plot to `docs/benchmarks-radius.svg`.
+//!
+//!     cargo bench -p tactile-core --bench speed
+#![allow(clippy::expect_used, clippy::unwrap_used)] // a benchmark that cannot run should stop loudly
+
+use std::path::Path;
+use std::time::Instant;
+
+use rayon::prelude::*;
+use tactile_core::cloud::PointCloud;
+use tactile_core::texture::eigen::sym3_eigen;
+use tactile_core::texture::{
+    Control, FeatureParams, Neighbourhoods, Thresholds, UpAxis, classify, compute_features,
+    degenerate_by_eigenvalues,
+};
+
+/// The baseline: every neighbour visited, sums accumulated point by point.
+fn baseline(cloud: &PointCloud, radius_m: f64) -> (Vec<u32>, Vec<f32>) {
+    let pts = cloud.positions();
+    let index = Neighbourhoods::build(pts, 32).unwrap();
+    let grey: Vec<f64> = (0..cloud.len()).map(|i| cloud.grey_f64(i)).collect();
+    (0..pts.len())
+        .into_par_iter()
+        .map(|i| {
+            let gi = grey[i];
+            let (mut n, mut d1, mut d2, mut g1, mut g2) =
+                (0u32, [0.0f64; 3], [0.0f64; 6], 0.0, 0.0);
+            index.for_each_within(pts[i], radius_m, |j, d| {
+                n += 1;
+                for a in 0..3 {
+                    d1[a] += d[a];
+                }
+                d2[0] += d[0] * d[0];
+                d2[1] += d[0] * d[1];
+                d2[2] += d[0] * d[2];
+                d2[3] += d[1] * d[1];
+                d2[4] += d[1] * d[2];
+                d2[5] += d[2] * d[2];
+                let dg = grey[j] - gi;
+                g1 += dg;
+                g2 += dg * dg;
+            });
+            let inv = 1.0 / f64::from(n);
+            let m = d1.map(|v| v * inv);
+            let c = [
+                d2[0] * inv - m[0] * m[0],
+                d2[1] * inv - m[0] * m[1],
+                d2[2] * inv - m[0] * m[2],
+                d2[3] * inv - m[1] * m[1],
+                d2[4] * inv - m[1] * m[2],
+                d2[5] * inv - m[2] * m[2],
+            ];
+            let e = sym3_eigen(&c);
+            let ny = if degenerate_by_eigenvalues(e.values) {
+                0.0
+            } else {
+                e.vectors[0][1].abs()
+            };
+            let _variance = (g2 * inv - (g1 * inv).powi(2)).max(0.0);
+            (n, ny as f32)
+        })
+        .unzip()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn time(runs: usize, mut f: impl FnMut()) -> f64 {
+    median(
+        (0..runs)
+            .map(|_| {
+                let t = Instant::now();
+                f();
+                t.elapsed().as_secs_f64()
+            })
+            .collect(),
+    )
+}
+
+fn peak_rss_kib() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    s.lines()
+        .find(|l| l.starts_with("VmHWM:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()
+}
+
+/// (radius, ours s, baseline s).
+type Sample = (f64, f64, Option<f64>);
+
+fn svg(points: &[Sample], path: &Path) {
+    let (w, h, m) = (640.0, 400.0, 60.0);
+    let (x0, x1) = (0.005f64.log10(), 0.1f64.log10());
+    let all: Vec<f64> = points
+        .iter()
+        .flat_map(|(_, a, b)| [Some(*a), *b])
+        .flatten()
+        .collect();
+    let (y0, y1) = (
+        all.iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
+            .log10()
+            .floor(),
+        all.iter().copied().fold(0.0, f64::max).log10().ceil(),
+    );
+    let px = |r: f64| m + (r.log10() - x0) / (x1 - x0) * (w - 2.0 * m);
+    let py = |t: f64| h - m - (t.log10() - y0) / (y1 - y0).max(1e-9) * (h - 2.0 * m);
+    let line = |sel: &dyn Fn(&Sample) -> Option<f64>| -> String {
+        points
+            .iter()
+            .filter_map(|p| sel(p).map(|t| format!("{:.1},{:.1}", px(p.0), py(t))))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    let mut s = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+    );
+    s += &format!(
+        "<text x=\"{}\" y=\"20\" text-anchor=\"middle\" font-size=\"14\">cup0226_raw.pcd (155 752 points): feature time against radius (log-log)</text>\n",
+        w / 2.0
+    );
+    for r in [0.005, 0.01, 0.02, 0.05, 0.1] {
+        s += &format!(
+            "<line x1=\"{0:.1}\" y1=\"{1}\" x2=\"{0:.1}\" y2=\"{2}\" stroke=\"#ddd\"/><text x=\"{0:.1}\" y=\"{3}\" text-anchor=\"middle\">{r}</text>\n",
+            px(r),
+            m,
+            h - m,
+            h - m + 16.0
+        );
+    }
+    let mut e = y0;
+    while e <= y1 {
+        let t = 10f64.powf(e);
+        s += &format!(
+            "<line x1=\"{m}\" y1=\"{0:.1}\" x2=\"{1}\" y2=\"{0:.1}\" stroke=\"#ddd\"/><text x=\"{2}\" y=\"{0:.1}\" text-anchor=\"end\">{t} s</text>\n",
+            py(t),
+            w - m,
+            m - 6.0
+        );
+        e += 1.0;
+    }
+    s += &format!(
+        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">radius (m)</text>\n",
+        w / 2.0,
+        h - 20.0
+    );
+    s += &format!(
+        "<polyline fill=\"none\" stroke=\"#c33\" stroke-width=\"2\" points=\"{}\"/>\n",
+        line(&|p| p.2)
+    );
+    s += &format!(
+        "<polyline fill=\"none\" stroke=\"#36c\" stroke-width=\"2\" points=\"{}\"/>\n",
+        line(&|p| Some(p.1))
+    );
+    s += &format!(
+        "<text x=\"{0}\" y=\"{1}\" fill=\"#c33\">baseline: every neighbour visited</text><text x=\"{0}\" y=\"{2}\" fill=\"#36c\">moment tree (this workbench)</text>\n</svg>\n",
+        m + 10.0,
+        m + 10.0,
+        m + 26.0
+    );
+    std::fs::write(path, s).unwrap();
+}
+
+fn main() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let seed = root.join("../shared/data/seed-clouds");
+    let load = |f: &str| tactile_core::io::load(&seed.join(f)).ok();
+    let (Some(cup), Some(raw)) = (load("cup_1.pcd"), load("cup0226_raw.pcd")) else {
+        println!("skipped: {} is not available", seed.display());
+        return;
+    };
+    println!(
+        "{} threads; medians of 3 runs (1 for the baseline above r = 0.05)",
+        rayon::current_num_threads()
+    );
+    println!(
+        "{:<18} {:>8} {:>7} {:>11} {:>11} {:>9} {:>8}",
+        "cloud", "points", "radius", "neighbours", "baseline s", "ours s", "ratio"
+    );
+    let mut plot = Vec::new();
+    let cases: Vec<(&str, &PointCloud, f64)> = std::iter::once(("cup_1.pcd", &cup, 0.05))
+        .chain(
+            [0.005, 0.01, 0.02, 0.03, 0.05, 0.075, 0.1]
+                .into_iter()
+                .map(|r| ("cup0226_raw.pcd", &raw, r)),
+        )
+        .collect();
+    for (name, cloud, r) in cases {
+        let params = FeatureParams {
+            radius_m: r,
+            leaf_size: 32,
+            up: UpAxis::Y,
+        };
+        let mut features = None;
+        let ours = time(3, || {
+            features = Some(compute_features(cloud, &params, Control::default()).unwrap())
+        });
+        let features = features.unwrap();
+        let runs = if r > 0.05 { 1 } else { 3 };
+        let mut base = None;
+        let baseline_s = time(runs, || base = Some(baseline(cloud, r)));
+        let (counts, _) = base.unwrap();
+        assert_eq!(
+            counts, features.neighbours,
+            "{name} r={r}: the counts agree"
+        );
+        println!(
+            "{name:<18} {:>8} {r:>7} {:>11.0} {baseline_s:>11.3} {ours:>9.3} {:>7.1}x",
+            cloud.len(),
+            features.mean_neighbors(),
+            baseline_s / ours
+        );
+        if name == "cup0226_raw.pcd" {
+            plot.push((r, ours, Some(baseline_s)));
+        }
+    }
+    svg(&plot, &root.join("docs/benchmarks-radius.svg"));
+
+    // Classification of a million points.
+    let million = {
+        let mut p = Vec::with_capacity(1_000_000);
+        let mut rgb = Vec::with_capacity(1_000_000);
+        for i in 0..1000 {
+            for j in 0..1000 {
+                let (x, z) = (i as f32 * 0.001, j as f32 * 0.001);
+                p.push([x, 0.01 * (x * 40.0).sin() * (z * 30.0).cos(), z]);
+                let g = (128.0 + 100.0 * (x * 300.0).sin()) as u8;
+                rgb.push([g, g, g]);
+            }
+        }
+        PointCloud::from_rgb(p, rgb, Default::default()).unwrap()
+    };
+    let before = peak_rss_kib();
+    let params = FeatureParams {
+        radius_m: 0.005,
+        leaf_size: 32,
+        up: UpAxis::Y,
+    };
+    let t = Instant::now();
+    let features = compute_features(&million, &params, Control::default()).unwrap();
+    let features_s = t.elapsed().as_secs_f64();
+    let after = peak_rss_kib();
+    let thresholds = Thresholds::default();
+    let classify_s = time(51, || {
+        classify(&features, &thresholds).unwrap();
+    });
+    println!(
+        "synthetic 1M sheet r=0.005 ({:.0} neighbours): features {features_s:.3} s; classify {:.3} ms per million points (median of 51)",
+        features.mean_neighbors(),
+        classify_s * 1e3
+    );
+    if let (Some(b), Some(a)) = (before, after) {
+        println!(
+            "peak extra memory during extraction: {:.1} bytes per point (VmHWM growth, outputs included)",
+            (a.saturating_sub(b) * 1024) as f64 / million.len() as f64
+        );
+    }
+}
