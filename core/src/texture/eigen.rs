@@ -72,10 +72,92 @@ pub fn sym3_eigen(m: &Sym3) -> Eigen3 {
     }
 }
 
+/// The eigenvalues (ascending) and the unit eigenvector of the smallest one, in closed form
+/// (trigonometric solution of the characteristic cubic, eigenvector from the best-conditioned
+/// cross product of two rows of `A − λ₀I`), or `None` when the smallest eigenvalue is not
+/// separated from the middle one by at least `1e-2` of the largest: there the closed form loses
+/// digits and [`sym3_eigen`] must decide. About ten times cheaper than Jacobi.
+pub fn sym3_smallest(m: &Sym3) -> Option<([f64; 3], [f64; 3])> {
+    let [a00, a01, a02, a11, a12, a22] = *m;
+    if !m.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let p1 = a01 * a01 + a02 * a02 + a12 * a12;
+    let q = (a00 + a11 + a22) / 3.0;
+    let (b00, b11, b22) = (a00 - q, a11 - q, a22 - q);
+    let p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1;
+    if p2 <= 0.0 {
+        return None;
+    }
+    let p = (p2 / 6.0).sqrt();
+    let inv = 1.0 / p;
+    let (c00, c11, c22, c01, c02, c12) = (
+        b00 * inv,
+        b11 * inv,
+        b22 * inv,
+        a01 * inv,
+        a02 * inv,
+        a12 * inv,
+    );
+    let det = c00 * (c11 * c22 - c12 * c12) - c01 * (c01 * c22 - c12 * c02)
+        + c02 * (c01 * c12 - c11 * c02);
+    let r = (det / 2.0).clamp(-1.0, 1.0);
+    let phi = r.acos() / 3.0;
+    let l2 = q + 2.0 * p * phi.cos();
+    let l0 = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
+    let l1 = 3.0 * q - l2 - l0;
+    // (Written so that NaN falls through to Jacobi.)
+    let separated = l2 > 0.0 && l1 - l0 >= 1e-2 * l2;
+    if !separated {
+        return None;
+    }
+    let rows = [
+        [a00 - l0, a01, a02],
+        [a01, a11 - l0, a12],
+        [a02, a12, a22 - l0],
+    ];
+    let cross = |a: [f64; 3], b: [f64; 3]| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
+    let candidates = [
+        cross(rows[0], rows[1]),
+        cross(rows[0], rows[2]),
+        cross(rows[1], rows[2]),
+    ];
+    let norm2 = |v: &[f64; 3]| v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    let best = candidates
+        .iter()
+        .copied()
+        .max_by(|a, b| norm2(a).total_cmp(&norm2(b)))?;
+    let n = norm2(&best).sqrt();
+    if n.is_nan() || n <= 0.0 {
+        return None;
+    }
+    Some(([l0, l1, l2], [best[0] / n, best[1] / n, best[2] / n]))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn the_closed_form_agrees_with_jacobi_where_it_answers(m in proptest::array::uniform6(-1.0f64..1.0)) {
+            if let Some((values, v)) = sym3_smallest(&m) {
+                let e = sym3_eigen(&m);
+                for k in 0..3 {
+                    prop_assert!((values[k] - e.values[k]).abs() <= 1e-12 * e.values[2].abs().max(1e-300));
+                }
+                let dot: f64 = (0..3).map(|k| v[k] * e.vectors[0][k]).sum();
+                prop_assert!((dot.abs() - 1.0).abs() < 1e-10, "{dot}");
+            }
+        }
+    }
 
     fn apply(m: &Sym3, x: [f64; 3]) -> [f64; 3] {
         [

@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::eigen::sym3_eigen;
+use super::eigen::{sym3_eigen, sym3_smallest};
 use super::moments::{MomentTree, Sums};
 use super::params::{FeatureParams, UpAxis};
 use crate::cloud::PointCloud;
@@ -215,6 +215,11 @@ fn finish(s: &Sums) -> ([f64; 3], f64, bool) {
     let variance = (s.gg * inv - mg * mg).max(0.0);
     if s.n < 3 {
         return ([0.0; 3], variance, true);
+    }
+    // The closed form where the smallest eigenvalue is well separated (it is then never
+    // degenerate); Jacobi, slower and accurate to a few ulps, everywhere else.
+    if let Some((_, normal)) = sym3_smallest(&c) {
+        return (normal, variance, false);
     }
     let e = sym3_eigen(&c);
     if degenerate_by_eigenvalues(e.values) {
