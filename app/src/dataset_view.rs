@@ -93,6 +93,11 @@ pub struct DatasetState {
     pub exclusions_generation: u64,
     /// A recovery file found on open, waiting for the user's choice.
     pub recovery_offer: Option<String>,
+    /// Changes whenever the manifest is edited (see [`DatasetState::edited`]).
+    manifest_edits: u64,
+    /// [`DatasetState::dirty`]'s answer and the (manifest, overrides) generations it is for:
+    /// the full comparison runs once per change, not once per frame.
+    dirty_cache: std::cell::Cell<Option<((u64, u64), bool)>>,
     last_autosave: Instant,
 }
 
@@ -120,13 +125,29 @@ impl DatasetState {
             overrides_generation: 0,
             exclusions_generation: 1,
             recovery_offer,
+            manifest_edits: 0,
+            dirty_cache: std::cell::Cell::new(None),
             last_autosave: Instant::now(),
         })
     }
 
     /// True when the manifest or annotations differ from what is on disk.
     pub fn dirty(&self) -> bool {
-        self.manifest != self.saved_manifest || self.annotations != self.saved_annotations
+        let key = (self.manifest_edits, self.overrides_generation);
+        if let Some((k, dirty)) = self.dirty_cache.get()
+            && k == key
+        {
+            return dirty;
+        }
+        let dirty =
+            self.manifest != self.saved_manifest || self.annotations != self.saved_annotations;
+        self.dirty_cache.set(Some((key, dirty)));
+        dirty
+    }
+
+    /// Records that the manifest was edited in place (the browser's metadata fields).
+    pub fn edited(&mut self) {
+        self.manifest_edits += 1;
     }
 
     /// Takes the autosaved work back.
@@ -142,6 +163,7 @@ impl DatasetState {
         self.recovery_offer = None;
         self.overrides_generation += 1;
         self.exclusions_generation += 1;
+        self.manifest_edits += 1;
         Ok(())
     }
 
@@ -162,6 +184,7 @@ impl DatasetState {
         }
         self.saved_manifest = self.manifest.clone();
         self.saved_annotations = self.annotations.clone();
+        self.dirty_cache.set(None);
         let _ = std::fs::remove_file(self.dir.join(RECOVERY_NAME));
         Ok(())
     }
@@ -289,6 +312,10 @@ impl DatasetState {
         let Some(a) = self.annotations.get_mut(&id) else {
             return 0;
         };
+        if !a.views.contains_key(&view) {
+            // A new (empty) view's overrides are a change too.
+            self.overrides_generation += 1;
+        }
         let v = a
             .views
             .entry(view.clone())
@@ -382,6 +409,7 @@ impl DatasetState {
             _ => o.preset = preset,
         }
         o.touch();
+        self.manifest_edits += 1;
     }
 
     /// Applies `preset` to every checked object (as the object preset; views' own presets are
@@ -398,6 +426,7 @@ impl DatasetState {
                 n += 1;
             }
         }
+        self.manifest_edits += 1;
         n
     }
 }

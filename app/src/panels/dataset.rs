@@ -49,6 +49,7 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
     let mut preset_from_settings = false;
     let mut apply_checked = false;
     let mut recover = None;
+    let mut metadata_edited = false;
     // Keyboard first: the list's scroll area would take PageUp/PageDown for itself.
     // Next/previous object, undo/redo (not while typing).
     let typing = ui.ctx().memory(|m| m.focused().is_some());
@@ -277,6 +278,7 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                     .labelled_by(l.id);
                 if *o != before {
                     o.touch();
+                    metadata_edited = true;
                 }
                 if o.clouds.len() > 1 {
                     ui.horizontal_wrapped(|ui| {
@@ -309,6 +311,9 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                 }
             });
         });
+    if metadata_edited && let Some(d) = bench.dataset.as_mut() {
+        d.edited();
+    }
     match recover {
         Some(true) => {
             if let Some(Err(e)) = bench.dataset.as_mut().map(|d| d.recover()) {
