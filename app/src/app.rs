@@ -648,9 +648,10 @@ impl Workbench {
                 job.cancel();
             }
             let cloud = doc.cloud.clone();
+            let cache = doc.index.clone();
             let job = Job::spawn(
                 format!("features of {} at r = {} m", doc.name, key.radius_m),
-                move |cx| document::compute(&cloud, key, params, &excluded, cx),
+                move |cx| document::compute(&cloud, key, params, &excluded, &cache, cx),
                 waker,
             );
             doc.job = Some((job, key));

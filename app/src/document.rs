@@ -1,13 +1,13 @@
 //! One loaded cloud and everything computed from it.
 
 use std::path::PathBuf;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use tactile_core::PointCloud;
 use tactile_core::preprocess::CropBox;
 use tactile_core::texture::{
-    Classification, Control, FeatureParams, Features, Thresholds, classify, compute_features,
+    Classification, Control, FeatureIndex, FeatureParams, Features, Thresholds, classify,
 };
 
 use crate::colouring::EXCLUDED;
@@ -26,6 +26,49 @@ pub struct ComputeKey {
     pub crop: Option<CropBox>,
     /// Generation of the manually excluded points (0: none excluded).
     pub exclusions: u64,
+}
+
+/// What a feature index depends on: everything in [`ComputeKey`] but the radius.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct IndexKey {
+    leaf_size: usize,
+    crop: Option<CropBox>,
+    exclusions: u64,
+}
+
+impl IndexKey {
+    fn of(key: &ComputeKey) -> IndexKey {
+        IndexKey {
+            leaf_size: key.leaf_size,
+            crop: key.crop,
+            exclusions: key.exclusions,
+        }
+    }
+}
+
+/// A document's latest feature index, shared with its computations, so that a radius change
+/// skips the tree build.
+#[derive(Default)]
+pub struct IndexCache(Mutex<Option<(IndexKey, Arc<FeatureIndex>)>>);
+
+impl IndexCache {
+    fn get(&self, key: IndexKey) -> Option<Arc<FeatureIndex>> {
+        let slot = self
+            .0
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        slot.as_ref()
+            .filter(|(k, _)| *k == key)
+            .map(|(_, index)| index.clone())
+    }
+
+    fn put(&self, key: IndexKey, index: Arc<FeatureIndex>) {
+        let mut slot = self
+            .0
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        *slot = Some((key, index));
+    }
 }
 
 /// Features of the points inside the crop box.
@@ -64,15 +107,19 @@ impl Computed {
     }
 }
 
-/// Runs the feature computation (in a background job).
+/// Runs the feature computation (in a background job), reusing the cached index when only
+/// the radius changed.
 pub fn compute(
     cloud: &PointCloud,
     key: ComputeKey,
     params: FeatureParams,
     excluded: &[u32],
+    cache: &IndexCache,
     cx: &JobContext,
 ) -> Result<Computed, String> {
     let started = Instant::now();
+    let index_key = IndexKey::of(&key);
+    let cached = cache.get(index_key);
     let (subset, kept, kept_indices) = match (key.crop, excluded.is_empty()) {
         (None, true) => (None, None, None),
         (crop, _) => {
@@ -106,14 +153,14 @@ pub fn compute(
                     cloud.display_name()
                 ));
             }
+            // The subset itself is only needed to build a new index.
             (
-                Some(cloud.select(&mask)),
+                cached.is_none().then(|| cloud.select(&mask)),
                 Some(Arc::<[u32]>::from(kept)),
                 Some(indices),
             )
         }
     };
-    let target = subset.as_ref().unwrap_or(cloud);
     let progress = |done: usize, total: usize| cx.set_progress(done, total);
     let control = Control {
         cancel: Some(cx.cancel_flag()),
@@ -124,7 +171,22 @@ pub fn compute(
         leaf_size: key.leaf_size,
         ..params
     };
-    let features = compute_features(target, &params, control).map_err(|e| e.to_string())?;
+    let (index, built) = match cached {
+        Some(index) => (index, false),
+        None => {
+            let target = subset.as_ref().unwrap_or(cloud);
+            let index = FeatureIndex::build(target, key.leaf_size).map_err(|e| e.to_string())?;
+            (Arc::new(index), true)
+        }
+    };
+    let mut features = index
+        .features(&params, control)
+        .map_err(|e| e.to_string())?;
+    if built {
+        cache.put(index_key, index);
+    } else {
+        features.tree_s = 0.0;
+    }
     let abs_ny_histogram = Histogram::abs_ny(&features);
     let variance_histogram = Histogram::log_variance(&features);
     let variance_range = crate::colouring::variance_range(&features);
@@ -166,6 +228,8 @@ pub struct Document {
     pub classify_s: f64,
     /// Thresholds of the last classification attempt (successful or not).
     pub classified_with: Option<Thresholds>,
+    /// The latest feature index, reused while only the radius changes.
+    pub index: Arc<IndexCache>,
     /// The running computation and its key.
     pub job: Option<(Job<Computed>, ComputeKey)>,
     /// A key whose computation failed (not retried until the parameters change).
@@ -200,6 +264,7 @@ impl Document {
             },
             load_s,
             computed: None,
+            index: Arc::default(),
             computed_generation: 0,
             labels: None,
             labels_error: None,

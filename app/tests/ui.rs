@@ -166,18 +166,38 @@ fn a_radius_change_recomputes_in_the_background_and_keeps_the_old_result_visible
     settle(h);
     let bench = h.state();
     let doc = bench.active_document().unwrap();
-    assert_eq!(doc.computed.as_ref().unwrap().key.radius_m, 0.02);
+    let computed = doc.computed.as_ref().unwrap();
+    assert_eq!(computed.key.radius_m, 0.02);
+    // Only the radius changed: the index (tree) was reused, not rebuilt.
+    assert_eq!(computed.features.tree_s, 0.0, "the index was rebuilt");
     let cloud = tactile_core::demo::demo_cloud();
     let params = FeatureParams {
         radius_m: 0.02,
         ..FeatureParams::default()
     };
     let f = compute_features(&cloud, &params, Default::default()).unwrap();
+    assert_eq!(computed.features.neighbours, f.neighbours);
+    assert_eq!(computed.features.normals, f.normals);
+    assert_eq!(computed.features.variance, f.variance);
     assert_eq!(
         texture_count(bench),
         classify(&f, &Thresholds::default()).unwrap().texture_count
     );
     assert!(bench.errors.is_empty(), "{:?}", bench.errors);
+    // Another leaf size needs another index.
+    h.state_mut().settings.leaf_size = 64;
+    h.step();
+    settle(h);
+    let computed = h
+        .state()
+        .active_document()
+        .unwrap()
+        .computed
+        .as_ref()
+        .unwrap();
+    assert_eq!(computed.key.leaf_size, 64);
+    assert!(computed.features.tree_s > 0.0, "a new index was built");
+    assert_eq!(computed.features.neighbours, f.neighbours);
 }
 
 #[test]

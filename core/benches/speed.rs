@@ -14,8 +14,8 @@ use rayon::prelude::*;
 use tactile_core::cloud::PointCloud;
 use tactile_core::texture::eigen::sym3_eigen;
 use tactile_core::texture::{
-    Control, FeatureParams, Neighbourhoods, Thresholds, UpAxis, classify, compute_features,
-    degenerate_by_eigenvalues,
+    Control, FeatureIndex, FeatureParams, Neighbourhoods, Thresholds, UpAxis, classify,
+    compute_features, degenerate_by_eigenvalues,
 };
 
 /// The baseline: every neighbour visited, sums accumulated point by point.
@@ -224,6 +224,26 @@ fn main() {
         }
     }
     svg(&plot, &root.join("docs/benchmarks-radius.svg"));
+
+    // A radius change in the app: the index (tree) is kept, only the features are redone.
+    let index = FeatureIndex::build(&raw, 32).unwrap();
+    println!(
+        "cup0226_raw.pcd index build: {:.3} s; a radius change with the index kept (median of 5):",
+        time(5, || {
+            FeatureIndex::build(&raw, 32).unwrap();
+        })
+    );
+    for r in [0.005, 0.01, 0.02, 0.03, 0.05] {
+        let params = FeatureParams {
+            radius_m: r,
+            leaf_size: 32,
+            up: UpAxis::Y,
+        };
+        let s = time(5, || {
+            index.features(&params, Control::default()).unwrap();
+        });
+        println!("  r = {r}: {:.1} ms", s * 1e3);
+    }
 
     // Classification of a million points.
     let million = {

@@ -799,3 +799,17 @@ fn a_writer_killed_in_the_middle_of_a_save_leaves_the_previous_file_intact() {
         "the writer was never caught in the middle of a save"
     );
 }
+
+#[test]
+fn a_missing_file_is_named_once_with_its_cause_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("nowhere.pcd");
+    let err = fails(&["extract", s(&missing)]);
+    assert!(err.contains("nowhere.pcd"), "{err}");
+    let cause = std::io::Error::from(std::io::ErrorKind::NotFound).to_string();
+    let os_error = err.matches("os error 2").count();
+    assert_eq!(
+        os_error, 1,
+        "the cause is repeated: {err} (expected one {cause:?})"
+    );
+}

@@ -8,19 +8,32 @@
 //! - degenerate ⇔ `|N| < 3`, or `λ1 − λ0 < 1e-3 · λ2`, or `λ2 = 0`: the normal is undefined,
 //!   stored as `[0, 0, 0]` with abs_ny 0.
 
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use rayon::prelude::*;
 
 use super::eigen::{sym3_eigen, sym3_smallest};
-use super::moments::{MomentTree, Sums};
+use super::moments::{MomentTree, Scratch, Sums};
 use super::params::{FeatureParams, UpAxis};
 use crate::cloud::PointCloud;
 use crate::error::Error;
 
-/// Points per unit of parallel work (and per cancellation check).
-const CHUNK: usize = 2048;
+/// Most queries sharing one descent of the tree.
+const GROUP: usize = 32;
+
+/// Points per batch (and per cancellation check and progress report).
+const BATCH: usize = 1 << 15;
+
+/// One point's results, before they are put in cloud order.
+#[derive(Debug, Clone, Copy, Default)]
+struct PointResult {
+    index: u32,
+    neighbours: u32,
+    variance: f32,
+    normal: [f32; 3],
+    degenerate: bool,
+}
 
 /// Per-point features of a cloud, structure of arrays, in the cloud's point order.
 #[derive(Debug, Clone)]
@@ -103,97 +116,196 @@ pub fn degenerate_by_eigenvalues(values: [f64; 3]) -> bool {
 }
 
 /// Computes every point's features. Parallel over points (rayon), cancellable.
+///
+/// Builds a [`FeatureIndex`] and drops it; keep the index instead when the same cloud is
+/// processed at several radii (the index depends only on the cloud and the leaf size).
 pub fn compute_features(
     cloud: &PointCloud,
     params: &FeatureParams,
     control: Control<'_>,
 ) -> Result<Features, Error> {
     params.validate()?;
-    let n = cloud.len();
-    if n == 0 {
-        let dropped = cloud.nonfinite_dropped();
-        let why = if dropped > 0 {
-            format!(" (all {dropped} had non-finite coordinates)")
-        } else {
-            String::new()
-        };
-        return Err(Error::Cloud {
-            cloud: cloud.display_name(),
-            message: format!("the cloud has no points{why}"),
-        });
-    }
-    crate::texture::neighbourhood::check_leaf_size(params.leaf_size)?;
-    if u32::try_from(n).is_err() {
-        return Err(Error::Cloud {
-            cloud: cloud.display_name(),
-            message: format!("{n} points exceed the 2^32 limit"),
-        });
-    }
-    let t0 = Instant::now();
-    let tree = {
-        let grey: Vec<f64> = (0..n).map(|i| cloud.grey_f64(i)).collect();
-        MomentTree::build(cloud.positions(), &grey, params.leaf_size)
-    };
-    let tree_s = t0.elapsed().as_secs_f64();
-    let t1 = Instant::now();
-    let mut normals = vec![[0.0f32; 3]; n];
-    let mut abs_ny = vec![0.0f32; n];
-    let mut variance = vec![0.0f32; n];
-    let mut neighbours = vec![0u32; n];
-    let mut degenerate = vec![false; n];
-    let done = AtomicUsize::new(0);
-    let stopped = AtomicBool::new(false);
-    let up = params.up.index();
-    let radius_m = params.radius_m;
-    let pts = cloud.positions();
+    FeatureIndex::build(cloud, params.leaf_size)?.features(params, control)
+}
 
-    (
-        normals.par_chunks_mut(CHUNK),
-        abs_ny.par_chunks_mut(CHUNK),
-        variance.par_chunks_mut(CHUNK),
-        neighbours.par_chunks_mut(CHUNK),
-        degenerate.par_chunks_mut(CHUNK),
-    )
-        .into_par_iter()
-        .enumerate()
-        .for_each(|(c, (nrm, any, var, cnt, deg))| {
-            if stopped.load(Ordering::Relaxed) || control.cancelled() {
-                stopped.store(true, Ordering::Relaxed);
-                return;
+/// A cloud's moment KD tree, reusable for any radius (and up axis) at its leaf size.
+pub struct FeatureIndex {
+    tree: MomentTree,
+    leaf_size: usize,
+    len: usize,
+    cloud_name: String,
+    grey_informative: bool,
+    build_s: f64,
+}
+
+impl std::fmt::Debug for FeatureIndex {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FeatureIndex")
+            .field("cloud", &self.cloud_name)
+            .field("points", &self.len)
+            .field("leaf_size", &self.leaf_size)
+            .finish_non_exhaustive()
+    }
+}
+
+impl FeatureIndex {
+    /// Builds the index of `cloud` with KD-tree leaves of `leaf_size` points (one of
+    /// [`crate::texture::ALLOWED_LEAF_SIZES`]). Fails on an empty cloud, a leaf size not
+    /// allowed, or more than 2³² points.
+    pub fn build(cloud: &PointCloud, leaf_size: usize) -> Result<FeatureIndex, Error> {
+        let n = cloud.len();
+        if n == 0 {
+            let dropped = cloud.nonfinite_dropped();
+            let why = if dropped > 0 {
+                format!(" (all {dropped} had non-finite coordinates)")
+            } else {
+                String::new()
+            };
+            return Err(Error::Cloud {
+                cloud: cloud.display_name(),
+                message: format!("the cloud has no points{why}"),
+            });
+        }
+        crate::texture::neighbourhood::check_leaf_size(leaf_size)?;
+        if u32::try_from(n).is_err() {
+            return Err(Error::Cloud {
+                cloud: cloud.display_name(),
+                message: format!("{n} points exceed the 2^32 limit"),
+            });
+        }
+        let t0 = Instant::now();
+        let grey: Vec<f64> = (0..n).map(|i| cloud.grey_f64(i)).collect();
+        let tree = MomentTree::build(cloud.positions(), &grey, leaf_size);
+        Ok(FeatureIndex {
+            tree,
+            leaf_size,
+            len: n,
+            cloud_name: cloud.display_name(),
+            grey_informative: cloud.grey_source().is_informative(),
+            build_s: t0.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// The leaf size it was built with.
+    pub fn leaf_size(&self) -> usize {
+        self.leaf_size
+    }
+
+    /// Number of points indexed.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Never true: an index is built from at least one point.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Seconds the build took.
+    pub fn build_s(&self) -> f64 {
+        self.build_s
+    }
+
+    /// Every point's features at `params` (whose leaf size must be the index's).
+    /// Parallel over groups of nearby points (rayon), cancellable between batches.
+    pub fn features(
+        &self,
+        params: &FeatureParams,
+        control: Control<'_>,
+    ) -> Result<Features, Error> {
+        params.validate()?;
+        if params.leaf_size != self.leaf_size {
+            return Err(Error::Cloud {
+                cloud: self.cloud_name.clone(),
+                message: format!(
+                    "the index was built with leaf size {}, not {}",
+                    self.leaf_size, params.leaf_size
+                ),
+            });
+        }
+        let tree = &self.tree;
+        let n = self.len;
+        let tree_s = self.build_s;
+        let t1 = Instant::now();
+        let mut normals = vec![[0.0f32; 3]; n];
+        let mut abs_ny = vec![0.0f32; n];
+        let mut variance = vec![0.0f32; n];
+        let mut neighbours = vec![0u32; n];
+        let mut degenerate = vec![false; n];
+        let up = params.up.index();
+        let radius_m = params.radius_m;
+
+        // Queries go in tree order, a group of nearby points per shared descent, a batch of
+        // groups at a time: each batch's results land in a small buffer first and are then put
+        // in cloud order, so the extra memory stays bounded whatever the cloud's size.
+        let groups = tree.groups(GROUP);
+        let mut buffer: Vec<PointResult> = Vec::new();
+        let mut done = 0usize;
+        let mut g0 = 0usize;
+        while g0 < groups.len() {
+            if control.cancelled() {
+                return Err(Error::Cancelled);
             }
-            let base = c * CHUNK;
-            for k in 0..nrm.len() {
-                let i = base + k;
-                let s = tree.ball_sums(pts[i], cloud.grey_f64(i), radius_m);
-                let (normal, v, is_deg) = finish(&s);
-                cnt[k] = s.n;
-                var[k] = v as f32;
-                deg[k] = is_deg;
-                if !is_deg {
-                    nrm[k] = [normal[0] as f32, normal[1] as f32, normal[2] as f32];
-                    any[k] = normal[up].abs() as f32;
+            let mut g1 = g0;
+            let mut len = 0usize;
+            while g1 < groups.len() && (len < BATCH || g1 == g0) {
+                len += groups[g1].len as usize;
+                g1 += 1;
+            }
+            buffer.clear();
+            buffer.resize(len, PointResult::default());
+            let mut pieces = Vec::with_capacity(g1 - g0);
+            let mut rest = buffer.as_mut_slice();
+            for group in &groups[g0..g1] {
+                let (piece, tail) = rest.split_at_mut(group.len as usize);
+                pieces.push((*group, piece));
+                rest = tail;
+            }
+            pieces
+                .into_par_iter()
+                .for_each_init(Scratch::default, |scratch, (group, piece)| {
+                    let mut k = 0;
+                    tree.group_sums(group, radius_m, scratch, |index, s| {
+                        let (normal, v, is_deg) = finish(s);
+                        piece[k] = PointResult {
+                            index: index as u32,
+                            neighbours: s.n,
+                            variance: v as f32,
+                            normal: [normal[0] as f32, normal[1] as f32, normal[2] as f32],
+                            degenerate: is_deg,
+                        };
+                        k += 1;
+                    });
+                });
+            for r in &buffer {
+                let i = r.index as usize;
+                neighbours[i] = r.neighbours;
+                variance[i] = r.variance;
+                degenerate[i] = r.degenerate;
+                if !r.degenerate {
+                    normals[i] = r.normal;
+                    abs_ny[i] = r.normal[up].abs();
                 }
             }
+            done += len;
             if let Some(p) = control.progress {
-                let d = done.fetch_add(nrm.len(), Ordering::Relaxed) + nrm.len();
-                p(d, n);
+                p(done, n);
             }
-        });
-    if stopped.load(Ordering::Relaxed) {
-        return Err(Error::Cancelled);
+            g0 = g1;
+        }
+        Ok(Features {
+            normals,
+            abs_ny,
+            variance,
+            neighbours,
+            degenerate,
+            params: *params,
+            grey_informative: self.grey_informative,
+            cloud_name: self.cloud_name.clone(),
+            tree_s,
+            features_s: t1.elapsed().as_secs_f64(),
+        })
     }
-    Ok(Features {
-        normals,
-        abs_ny,
-        variance,
-        neighbours,
-        degenerate,
-        params: *params,
-        grey_informative: cloud.grey_source().is_informative(),
-        cloud_name: cloud.display_name(),
-        tree_s,
-        features_s: t1.elapsed().as_secs_f64(),
-    })
 }
 
 /// Normal, variance and degeneracy from the neighbourhood sums.
@@ -234,6 +346,7 @@ mod tests {
     use crate::cloud::{CloudOrigin, CloudParts, GreySource};
     use crate::texture::{ALLOWED_LEAF_SIZES, Thresholds, classify};
     use proptest::prelude::*;
+    use std::sync::atomic::AtomicUsize;
 
     fn cloud(points: Vec<[f32; 3]>, grey: Vec<u8>) -> PointCloud {
         let rgb: Vec<[u8; 3]> = grey.iter().map(|&g| [g, g, g]).collect();
@@ -354,6 +467,38 @@ mod tests {
             assert_eq!(f.variance, base.variance, "leaf {leaf}");
             assert_eq!(f.degenerate, base.degenerate, "leaf {leaf}");
         }
+    }
+
+    #[test]
+    fn one_index_serves_every_radius_and_refuses_another_leaf_size() {
+        let c = crate::demo::demo_cloud();
+        let index = FeatureIndex::build(&c, 32).unwrap();
+        assert_eq!((index.len(), index.leaf_size()), (c.len(), 32));
+        for r in [0.004, 0.02, 0.05] {
+            let params = FeatureParams {
+                radius_m: r,
+                leaf_size: 32,
+                up: UpAxis::Y,
+            };
+            let reused = index.features(&params, Control::default()).unwrap();
+            let fresh = compute_features(&c, &params, Control::default()).unwrap();
+            assert_eq!(reused.neighbours, fresh.neighbours, "r {r}");
+            assert_eq!(reused.normals, fresh.normals, "r {r}");
+            assert_eq!(reused.variance, fresh.variance, "r {r}");
+            assert_eq!(reused.degenerate, fresh.degenerate, "r {r}");
+        }
+        let other = FeatureParams {
+            leaf_size: 64,
+            ..FeatureParams::default()
+        };
+        let err = index.features(&other, Control::default()).unwrap_err();
+        assert!(err.to_string().contains("leaf size 32, not 64"), "{err}");
+        let bad = FeatureParams {
+            radius_m: -1.0,
+            leaf_size: 32,
+            ..FeatureParams::default()
+        };
+        assert!(index.features(&bad, Control::default()).is_err());
     }
 
     #[test]

@@ -13,6 +13,6 @@ mod neighbourhood;
 mod params;
 
 pub use classify::{Classification, classify};
-pub use features::{Control, Features, compute_features, degenerate_by_eigenvalues};
+pub use features::{Control, FeatureIndex, Features, compute_features, degenerate_by_eigenvalues};
 pub use neighbourhood::{ALLOWED_LEAF_SIZES, Neighbourhoods};
 pub use params::{FeatureParams, Thresholds, UpAxis};

@@ -8,10 +8,18 @@
 //! test `|p − q|² ≤ r²` as before. Cost then grows with the ball's surface, not its volume,
 //! which is what makes the paper's large radii cheap.
 //!
+//! Queries go in tree order, a group of nearby points (one small node) at a time, and share one
+//! descent: a node that every point of the group's box reaches entirely is summed once for the
+//! whole group, a node none reaches is dropped once, and only the leaves left over are tested
+//! per query. A crossed leaf is tested in one branch-free pass into a bit mask, and only the
+//! smaller side is summed: the members, or the non-members taken off the leaf's moments. The
+//! mask is settled four points at a time in float32 wherever that is certain, and in float64
+//! for the rare point within 2⁻²⁰ of the sphere (see [`Prefilter`]).
+//!
 //! Membership is exact: a box is "inside" when its farthest corner passes the same float64
-//! test, and since every coordinate difference of f32 values is exact in f64 and rounding is
-//! monotone, every point in it passes too (likewise "outside" with the nearest corner). Only
-//! the sums' rounding differs from point-by-point accumulation (relative 1e-15).
+//! test, and since rounding is monotone (x ≤ y ⇒ fl(x) ≤ fl(y)), every point in it passes too
+//! (likewise "outside" with the nearest corner; likewise for a group's box against a node's).
+//! Only the sums' rounding differs from point-by-point accumulation (relative 1e-15).
 
 /// Sums over a ball, relative to the query point and its grey value.
 #[derive(Debug, Clone, Copy, Default)]
@@ -24,6 +32,76 @@ pub(crate) struct Sums {
 }
 
 impl Sums {
+    /// Adds a node's moments, taken relative to `origin` and grey `g0`.
+    #[inline]
+    fn add_moments(&mut self, m: &Moments, origin: [f64; 3], g0: f64) {
+        let n = f64::from(m.n);
+        let e = [m.c[0] - origin[0], m.c[1] - origin[1], m.c[2] - origin[2]];
+        let dg = m.g_mean - g0;
+        self.n += m.n;
+        self.d[0] += n * e[0];
+        self.d[1] += n * e[1];
+        self.d[2] += n * e[2];
+        self.dd[0] += m.m2[0] + n * e[0] * e[0];
+        self.dd[1] += m.m2[1] + n * e[0] * e[1];
+        self.dd[2] += m.m2[2] + n * e[0] * e[2];
+        self.dd[3] += m.m2[3] + n * e[1] * e[1];
+        self.dd[4] += m.m2[4] + n * e[1] * e[2];
+        self.dd[5] += m.m2[5] + n * e[2] * e[2];
+        self.g += n * dg;
+        self.gg += m.g2 + n * dg * dg;
+    }
+
+    /// The same sums taken about a point `e` further and a grey `eg` further: every offset d
+    /// becomes d + e and every δg becomes δg + eg.
+    #[inline]
+    fn shifted(&self, e: [f64; 3], eg: f64) -> Sums {
+        let n = f64::from(self.n);
+        let d = self.d;
+        Sums {
+            n: self.n,
+            d: [d[0] + n * e[0], d[1] + n * e[1], d[2] + n * e[2]],
+            dd: [
+                self.dd[0] + 2.0 * e[0] * d[0] + n * e[0] * e[0],
+                self.dd[1] + e[0] * d[1] + e[1] * d[0] + n * e[0] * e[1],
+                self.dd[2] + e[0] * d[2] + e[2] * d[0] + n * e[0] * e[2],
+                self.dd[3] + 2.0 * e[1] * d[1] + n * e[1] * e[1],
+                self.dd[4] + e[1] * d[2] + e[2] * d[1] + n * e[1] * e[2],
+                self.dd[5] + 2.0 * e[2] * d[2] + n * e[2] * e[2],
+            ],
+            g: self.g + n * eg,
+            gg: self.gg + 2.0 * eg * self.g + n * eg * eg,
+        }
+    }
+
+    /// Adds other sums about the same query.
+    #[inline]
+    fn add(&mut self, o: &Sums) {
+        self.n += o.n;
+        for a in 0..3 {
+            self.d[a] += o.d[a];
+        }
+        for a in 0..6 {
+            self.dd[a] += o.dd[a];
+        }
+        self.g += o.g;
+        self.gg += o.gg;
+    }
+
+    /// Takes off sums of points already counted (a subset of what was added).
+    #[inline]
+    fn subtract(&mut self, o: &Sums) {
+        self.n -= o.n;
+        for a in 0..3 {
+            self.d[a] -= o.d[a];
+        }
+        for a in 0..6 {
+            self.dd[a] -= o.dd[a];
+        }
+        self.g -= o.g;
+        self.gg -= o.gg;
+    }
+
     #[inline]
     fn add_point(&mut self, d: [f64; 3], dg: f64) {
         self.n += 1;
@@ -64,11 +142,39 @@ struct Node {
     moments: Moments,
 }
 
-/// The tree: points permuted into node order, their grey values, the nodes.
+/// The tree: points permuted into node order (coordinates as structure of arrays), their grey
+/// values and cloud indices, the nodes.
 pub(crate) struct MomentTree {
-    points: Vec<[f32; 3]>,
+    xyz: [Vec<f32>; 3],
     grey: Vec<f64>,
+    /// `order[k]`: the cloud index of the k-th point in tree order.
+    order: Vec<u32>,
     nodes: Vec<Node>,
+}
+
+/// A run of nearby queries that share one descent: the points of one node, in tree order.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Group {
+    node: u32,
+    /// Number of points in the group.
+    pub len: u32,
+}
+
+/// A leaf that crosses the sphere of some query of a group, boxed in float64.
+#[derive(Debug, Clone, Copy)]
+struct Crossed {
+    lo: [f64; 3],
+    hi: [f64; 3],
+    node: u32,
+    /// The leaf's extent is within twice the radius (see [`MomentTree::scan`]).
+    compact: bool,
+}
+
+/// Per-thread buffers of [`MomentTree::group_sums`].
+#[derive(Default)]
+pub(crate) struct Scratch {
+    stack: Vec<u32>,
+    crossed: Vec<Crossed>,
 }
 
 const LEAF: u32 = u32::MAX;
@@ -76,171 +182,452 @@ const LEAF: u32 = u32::MAX;
 /// Smallest leaf the tree uses.
 pub(crate) const MIN_LEAF: usize = 16;
 
+/// Membership mask words per leaf: leaves up to 256 points (the largest leaf size allowed).
+const MASK_WORDS: usize = 4;
+
+/// Subtrees at least this big are built in parallel.
+const PARALLEL_BUILD: usize = 1 << 14;
+
 impl MomentTree {
     /// Builds the tree with at most `leaf_size` points per leaf (at least [`MIN_LEAF`]: smaller
     /// leaves would spend more memory on nodes than the budget of 64 bytes per point allows).
     pub fn build(points: &[[f32; 3]], grey: &[f64], leaf_size: usize) -> MomentTree {
         let leaf_size = leaf_size.max(MIN_LEAF);
         let mut order: Vec<u32> = (0..points.len() as u32).collect();
-        let mut nodes = Vec::with_capacity(2 * points.len() / leaf_size + 2);
-        if !points.is_empty() {
-            build_node(points, &mut order, 0, leaf_size, &mut nodes);
-        }
-        let points_sorted: Vec<[f32; 3]> = order.iter().map(|&i| points[i as usize]).collect();
-        let grey_sorted: Vec<f64> = order.iter().map(|&i| grey[i as usize]).collect();
-        let mut tree = MomentTree {
-            points: points_sorted,
-            grey: grey_sorted,
-            nodes,
-        };
-        if !tree.nodes.is_empty() {
-            tree.fill_moments(0);
-        }
-        tree
-    }
-
-    /// Moments bottom-up: leaves from their points (two-pass, about the centroid), inner
-    /// nodes by the exact parallel-axis combination of their children.
-    fn fill_moments(&mut self, k: usize) -> Moments {
-        let node = self.nodes[k];
-        let m = if node.left == LEAF {
-            let (s, e) = (node.start as usize, node.end as usize);
-            let n = (e - s) as f64;
-            let mut c = [0.0f64; 3];
-            let mut g_mean = 0.0;
-            for i in s..e {
-                for a in 0..3 {
-                    c[a] += f64::from(self.points[i][a]);
-                }
-                g_mean += self.grey[i];
-            }
-            for v in &mut c {
-                *v /= n;
-            }
-            g_mean /= n;
-            let mut m2 = [0.0f64; 6];
-            let mut g2 = 0.0;
-            for i in s..e {
-                let d = [
-                    f64::from(self.points[i][0]) - c[0],
-                    f64::from(self.points[i][1]) - c[1],
-                    f64::from(self.points[i][2]) - c[2],
-                ];
-                m2[0] += d[0] * d[0];
-                m2[1] += d[0] * d[1];
-                m2[2] += d[0] * d[2];
-                m2[3] += d[1] * d[1];
-                m2[4] += d[1] * d[2];
-                m2[5] += d[2] * d[2];
-                let dg = self.grey[i] - g_mean;
-                g2 += dg * dg;
-            }
-            Moments {
-                n: (e - s) as u32,
-                c,
-                m2,
-                g_mean,
-                g2,
-            }
+        let nodes = if points.is_empty() {
+            Vec::new()
         } else {
-            let a = self.fill_moments(node.left as usize);
-            let b = self.fill_moments(node.right as usize);
-            combine(&a, &b)
+            let input = Input {
+                points,
+                grey,
+                leaf_size,
+            };
+            build_subtree(&input, &mut order, 0)
         };
-        self.nodes[k].moments = m;
-        m
+        let xyz = [0, 1, 2].map(|a| order.iter().map(|&i| points[i as usize][a]).collect());
+        let grey = order.iter().map(|&i| grey[i as usize]).collect();
+        MomentTree {
+            xyz,
+            grey,
+            order,
+            nodes,
+        }
     }
 
-    /// The sums over the ball of `radius_m` around `q` (grey `gq`).
-    #[inline]
-    pub fn ball_sums(&self, q: [f32; 3], gq: f64, radius_m: f64) -> Sums {
-        let mut s = Sums::default();
-        if self.nodes.is_empty() {
-            return s;
+    /// The query groups, in tree order: the highest nodes of at most `max_len` points (or
+    /// leaves). Their points tile the tree order.
+    pub fn groups(&self, max_len: usize) -> Vec<Group> {
+        let mut out = Vec::new();
+        let mut stack = Vec::new();
+        if !self.nodes.is_empty() {
+            stack.push(0u32);
         }
+        while let Some(k) = stack.pop() {
+            let node = &self.nodes[k as usize];
+            let len = node.end - node.start;
+            if node.left == LEAF || len as usize <= max_len {
+                out.push(Group { node: k, len });
+            } else {
+                // Left last, so that it is taken first: the groups come out in tree order.
+                stack.push(node.right);
+                stack.push(node.left);
+            }
+        }
+        out
+    }
+
+    /// The ball sums of every point of `group`, in tree order, as `visit(cloud index, sums)`.
+    pub fn group_sums(
+        &self,
+        group: Group,
+        radius_m: f64,
+        scratch: &mut Scratch,
+        mut visit: impl FnMut(usize, &Sums),
+    ) {
         let r2 = radius_m * radius_m;
-        let q64 = [f64::from(q[0]), f64::from(q[1]), f64::from(q[2])];
-        // Median splits keep the depth under 33 for 2^32 points; the DFS stack needs one slot
-        // per level plus one.
-        let mut stack = [0u32; 96];
-        let mut top = 1usize;
-        stack[0] = 0;
-        while top > 0 {
-            top -= 1;
-            let node = &self.nodes[stack[top] as usize];
+        let prefilter = Prefilter::new(r2);
+        let g = &self.nodes[group.node as usize];
+        let qlo = g.lo.map(f64::from);
+        let qhi = g.hi.map(f64::from);
+        // The shared sums are kept about the group's centroid and mean grey.
+        let (c_ref, g_ref) = (g.moments.c, g.moments.g_mean);
+        let mut shared = Sums::default();
+        scratch.crossed.clear();
+        scratch.stack.clear();
+        scratch.stack.push(0);
+        while let Some(k) = scratch.stack.pop() {
+            let node = &self.nodes[k as usize];
+            let lo = node.lo.map(f64::from);
+            let hi = node.hi.map(f64::from);
             let (mut near, mut far) = (0.0f64, 0.0f64);
             for a in 0..3 {
-                let lo = f64::from(node.lo[a]) - q64[a];
-                let hi = f64::from(node.hi[a]) - q64[a];
-                let nearest = if lo > 0.0 {
-                    lo
-                } else if hi < 0.0 {
-                    hi
-                } else {
-                    0.0
-                };
-                near += nearest * nearest;
-                let farthest = lo.abs().max(hi.abs());
-                far += farthest * farthest;
+                let gap = (lo[a] - qhi[a]).max(qlo[a] - hi[a]).max(0.0);
+                near += gap * gap;
+                let span = (hi[a] - qlo[a]).abs().max((qhi[a] - lo[a]).abs());
+                far += span * span;
             }
             if near > r2 {
                 continue;
             }
             if far <= r2 {
-                let m = &node.moments;
-                let n = f64::from(m.n);
-                let e = [m.c[0] - q64[0], m.c[1] - q64[1], m.c[2] - q64[2]];
-                let dg = m.g_mean - gq;
-                s.n += m.n;
-                s.d[0] += n * e[0];
-                s.d[1] += n * e[1];
-                s.d[2] += n * e[2];
-                s.dd[0] += m.m2[0] + n * e[0] * e[0];
-                s.dd[1] += m.m2[1] + n * e[0] * e[1];
-                s.dd[2] += m.m2[2] + n * e[0] * e[2];
-                s.dd[3] += m.m2[3] + n * e[1] * e[1];
-                s.dd[4] += m.m2[4] + n * e[1] * e[2];
-                s.dd[5] += m.m2[5] + n * e[2] * e[2];
-                s.g += n * dg;
-                s.gg += m.g2 + n * dg * dg;
-                continue;
-            }
-            if node.left == LEAF {
-                self.scan(node, q64, gq, r2, &mut s);
-            } else if top + 2 <= stack.len() {
-                stack[top] = node.left;
-                stack[top + 1] = node.right;
-                top += 2;
+                shared.add_moments(&node.moments, c_ref, g_ref);
+            } else if node.left == LEAF {
+                let diagonal2: f64 = (0..3).map(|a| (hi[a] - lo[a]) * (hi[a] - lo[a])).sum();
+                scratch.crossed.push(Crossed {
+                    lo,
+                    hi,
+                    node: k,
+                    compact: diagonal2 <= 4.0 * r2,
+                });
             } else {
-                // Unreachable with median splits; stay correct anyway: test the node's points.
-                self.scan(node, q64, gq, r2, &mut s);
+                scratch.stack.push(node.right);
+                scratch.stack.push(node.left);
             }
         }
-        s
+        for i in g.start as usize..g.end as usize {
+            let q64 = [0, 1, 2].map(|a| f64::from(self.xyz[a][i]));
+            let gq = self.grey[i];
+            let mut s = shared.shifted(
+                [c_ref[0] - q64[0], c_ref[1] - q64[1], c_ref[2] - q64[2]],
+                g_ref - gq,
+            );
+            for leaf in &scratch.crossed {
+                let (mut near, mut far) = (0.0f64, 0.0f64);
+                for a in 0..3 {
+                    let lo = leaf.lo[a] - q64[a];
+                    let hi = leaf.hi[a] - q64[a];
+                    let nearest = lo.max(0.0).max(-hi);
+                    near += nearest * nearest;
+                    let farthest = lo.abs().max(hi.abs());
+                    far += farthest * farthest;
+                }
+                if near > r2 {
+                    continue;
+                }
+                let node = &self.nodes[leaf.node as usize];
+                if far <= r2 {
+                    s.add_moments(&node.moments, q64, gq);
+                } else {
+                    self.scan(leaf, q64, gq, r2, prefilter, &mut s);
+                }
+            }
+            visit(self.order[i] as usize, &s);
+        }
     }
 
-    /// Adds the node's points that pass the exact float64 test, one by one.
+    /// Adds the leaf's points that pass the exact float64 test. One branch-free pass decides
+    /// membership into a bit mask; then only the smaller side is summed: the members, or the
+    /// non-members taken off the leaf's moments.
     #[inline]
-    fn scan(&self, node: &Node, q64: [f64; 3], gq: f64, r2: f64, s: &mut Sums) {
-        for i in node.start as usize..node.end as usize {
-            let p = self.points[i];
-            let d = [
-                f64::from(p[0]) - q64[0],
-                f64::from(p[1]) - q64[1],
-                f64::from(p[2]) - q64[2],
-            ];
-            if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= r2 {
-                s.add_point(d, self.grey[i] - gq);
+    fn scan(
+        &self,
+        leaf: &Crossed,
+        q64: [f64; 3],
+        gq: f64,
+        r2: f64,
+        prefilter: Option<Prefilter>,
+        s: &mut Sums,
+    ) {
+        let node = &self.nodes[leaf.node as usize];
+        let (start, end) = (node.start as usize, node.end as usize);
+        let len = end - start;
+        if len > 64 * MASK_WORDS {
+            // Only a leaf of identical points is this big, and a sphere never crosses it;
+            // stay correct anyway.
+            for i in start..end {
+                let d = self.offset(i, q64);
+                if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= r2 {
+                    s.add_point(d, self.grey[i] - gq);
+                }
+            }
+            return;
+        }
+        let mut masks = [0u64; MASK_WORDS];
+        let mut members = 0;
+        let q32 = [0, 1, 2].map(|a| q64[a] as f32);
+        for (w, mask_word) in masks.iter_mut().enumerate().take(len.div_ceil(64)) {
+            let (from, to) = (start + 64 * w, (start + 64 * w + 64).min(end));
+            let xyz = [0, 1, 2].map(|a| &self.xyz[a][from..to]);
+            let mask = match prefilter {
+                Some(pre) => membership_prefiltered(xyz, q32, q64, r2, pre),
+                None => membership(xyz, q64, r2),
+            };
+            members += mask.count_ones() as usize;
+            *mask_word = mask;
+        }
+        // Taking the non-members off the leaf's moments shifts those over the leaf's extent:
+        // only where that extent is within the ball's scale, so that the cancellation costs
+        // nothing beyond the sums' own rounding (a sparse leaf far wider than the ball is
+        // summed member by member).
+        let complement = 2 * members > len && leaf.compact;
+        let mut part = Sums::default();
+        for (w, &mask) in masks.iter().enumerate().take(len.div_ceil(64)) {
+            let width = (len - 64 * w).min(64);
+            let valid = if width == 64 {
+                u64::MAX
+            } else {
+                (1u64 << width) - 1
+            };
+            let mut bits = if complement { !mask & valid } else { mask };
+            while bits != 0 {
+                let i = start + 64 * w + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                part.add_point(self.offset(i, q64), self.grey[i] - gq);
             }
         }
+        if complement {
+            s.add_moments(&node.moments, q64, gq);
+            s.subtract(&part);
+        } else {
+            s.add(&part);
+        }
+    }
+
+    /// Point `i` (tree order) minus the query.
+    #[inline]
+    fn offset(&self, i: usize, q64: [f64; 3]) -> [f64; 3] {
+        [
+            f64::from(self.xyz[0][i]) - q64[0],
+            f64::from(self.xyz[1][i]) - q64[1],
+            f64::from(self.xyz[2][i]) - q64[2],
+        ]
     }
 
     /// Bytes held (for the memory budget).
     #[cfg(test)]
     pub fn heap_bytes(&self) -> usize {
-        self.points.len() * std::mem::size_of::<[f32; 3]>()
+        3 * self.order.len() * std::mem::size_of::<f32>()
             + self.grey.len() * std::mem::size_of::<f64>()
+            + self.order.len() * std::mem::size_of::<u32>()
             + self.nodes.len() * std::mem::size_of::<Node>()
+    }
+}
+
+/// float32 bounds that settle most points of the float64 test `d² ≤ r²` four at a time.
+///
+/// In float32, `d² = dx² + dy² + dz²` from f32 differences is within a relative 2⁻²¹ of the
+/// exact value (six roundings of 2⁻²⁴, all terms positive; underflow adds at most 1e-44,
+/// nothing against `r² ≥ 1e-30`), and the float64 test's own rounding is 2⁻⁵¹. So a float32
+/// value at most `r²(1 − 2⁻²⁰)` passes the float64 test for sure, one above `r²(1 + 2⁻²⁰)`
+/// fails it for sure, and only the rare point between is tested in float64.
+#[derive(Debug, Clone, Copy)]
+struct Prefilter {
+    sure_in: f32,
+    sure_out: f32,
+}
+
+impl Prefilter {
+    /// None outside float32's comfortable range (the float64 test then does everything).
+    fn new(r2: f64) -> Option<Prefilter> {
+        if !(1e-30..=1e30).contains(&r2) {
+            return None;
+        }
+        let margin = 2f64.powi(-20);
+        let below = r2 * (1.0 - margin);
+        let above = r2 * (1.0 + margin);
+        let mut sure_in = below as f32;
+        if f64::from(sure_in) > below {
+            sure_in = sure_in.next_down();
+        }
+        let mut sure_out = above as f32;
+        if f64::from(sure_out) < above {
+            sure_out = sure_out.next_up();
+        }
+        Some(Prefilter { sure_in, sure_out })
+    }
+}
+
+/// Membership bits (`|p − q|² ≤ r²` in float64) of at most 64 points.
+#[inline]
+fn membership(xyz: [&[f32]; 3], q64: [f64; 3], r2: f64) -> u64 {
+    let mut mask = 0u64;
+    for (bit, ((&x, &y), &z)) in xyz[0].iter().zip(xyz[1]).zip(xyz[2]).enumerate() {
+        let d0 = f64::from(x) - q64[0];
+        let d1 = f64::from(y) - q64[1];
+        let d2 = f64::from(z) - q64[2];
+        mask |= u64::from(d0 * d0 + d1 * d1 + d2 * d2 <= r2) << bit;
+    }
+    mask
+}
+
+/// The same bits as [`membership`], settled in float32 where that is certain.
+#[inline]
+fn membership_prefiltered(
+    xyz: [&[f32]; 3],
+    q32: [f32; 3],
+    q64: [f64; 3],
+    r2: f64,
+    pre: Prefilter,
+) -> u64 {
+    let mut sure = [0u8; 64];
+    let mut maybe = [0u8; 64];
+    for ((((&x, &y), &z), s), m) in xyz[0]
+        .iter()
+        .zip(xyz[1])
+        .zip(xyz[2])
+        .zip(&mut sure)
+        .zip(&mut maybe)
+    {
+        let (dx, dy, dz) = (x - q32[0], y - q32[1], z - q32[2]);
+        let d2 = dx * dx + dy * dy + dz * dz;
+        *s = u8::from(d2 <= pre.sure_in);
+        *m = u8::from(d2 <= pre.sure_out);
+    }
+    let mut mask = pack_bits(&sure);
+    let mut unsure = pack_bits(&maybe) & !mask;
+    while unsure != 0 {
+        let j = unsure.trailing_zeros() as usize;
+        unsure &= unsure - 1;
+        let d0 = f64::from(xyz[0][j]) - q64[0];
+        let d1 = f64::from(xyz[1][j]) - q64[1];
+        let d2 = f64::from(xyz[2][j]) - q64[2];
+        mask |= u64::from(d0 * d0 + d1 * d1 + d2 * d2 <= r2) << j;
+    }
+    mask
+}
+
+/// 64 bytes of 0 or 1 as the bits of a word (byte j → bit j), eight at a time.
+#[inline]
+fn pack_bits(bytes: &[u8; 64]) -> u64 {
+    let mut mask = 0u64;
+    for (k, chunk) in bytes.chunks_exact(8).enumerate() {
+        let mut word = [0u8; 8];
+        word.copy_from_slice(chunk);
+        // Multiplying gathers bit 0 of each byte into the top byte, byte j at bit 56 + j.
+        let gathered = u64::from_le_bytes(word).wrapping_mul(0x0102_0408_1020_4080) >> 56;
+        mask |= gathered << (8 * k);
+    }
+    mask
+}
+
+/// What the build reads.
+struct Input<'a> {
+    points: &'a [[f32; 3]],
+    grey: &'a [f64],
+    leaf_size: usize,
+}
+
+/// Builds the subtree over `order` (whose first point is `start` in tree order), splitting
+/// at the median of the widest axis, moments filled bottom-up; returns its nodes, root first,
+/// children indexed within the returned vector. Big subtrees build their halves in parallel.
+fn build_subtree(input: &Input<'_>, order: &mut [u32], start: usize) -> Vec<Node> {
+    let mut nodes = Vec::with_capacity(2 * order.len() / input.leaf_size + 2);
+    build_into(input, order, start, &mut nodes);
+    nodes
+}
+
+/// Appends the subtree over `order` to `nodes`; returns its root's index.
+fn build_into(input: &Input<'_>, order: &mut [u32], start: usize, nodes: &mut Vec<Node>) -> u32 {
+    let points = input.points;
+    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    for &i in order.iter() {
+        let p = points[i as usize];
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    let index = nodes.len() as u32;
+    let len = order.len();
+    nodes.push(Node {
+        lo,
+        hi,
+        start: start as u32,
+        end: (start + len) as u32,
+        left: LEAF,
+        right: LEAF,
+        moments: Moments::default(),
+    });
+    let extent = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+    // Identical points cannot be split further: they stay one leaf whatever its size.
+    if len <= input.leaf_size || extent.iter().all(|&e| e == 0.0) {
+        nodes[index as usize].moments = leaf_moments(input, order);
+        return index;
+    }
+    let axis = (0..3)
+        .max_by(|&a, &b| extent[a].total_cmp(&extent[b]))
+        .unwrap_or(0);
+    let mid = len / 2;
+    order.select_nth_unstable_by(mid, |&a, &b| {
+        points[a as usize][axis].total_cmp(&points[b as usize][axis])
+    });
+    let (left_half, right_half) = order.split_at_mut(mid);
+    let (left, right) = if len >= PARALLEL_BUILD {
+        let (l, r) = rayon::join(
+            || build_subtree(input, left_half, start),
+            || build_subtree(input, right_half, start + mid),
+        );
+        (append(nodes, l), append(nodes, r))
+    } else {
+        (
+            build_into(input, left_half, start, nodes),
+            build_into(input, right_half, start + mid, nodes),
+        )
+    };
+    let m = combine(
+        &nodes[left as usize].moments,
+        &nodes[right as usize].moments,
+    );
+    let node = &mut nodes[index as usize];
+    node.left = left;
+    node.right = right;
+    node.moments = m;
+    index
+}
+
+/// Appends a subtree built on its own, re-indexing its children; returns its root's index.
+fn append(nodes: &mut Vec<Node>, sub: Vec<Node>) -> u32 {
+    let offset = nodes.len() as u32;
+    nodes.extend(sub.into_iter().map(|mut n| {
+        if n.left != LEAF {
+            n.left += offset;
+            n.right += offset;
+        }
+        n
+    }));
+    offset
+}
+
+/// A leaf's moments from its points (two-pass, about the centroid).
+fn leaf_moments(input: &Input<'_>, order: &[u32]) -> Moments {
+    let n = order.len() as f64;
+    let mut c = [0.0f64; 3];
+    let mut g_mean = 0.0;
+    for &i in order {
+        let p = input.points[i as usize];
+        for a in 0..3 {
+            c[a] += f64::from(p[a]);
+        }
+        g_mean += input.grey[i as usize];
+    }
+    for v in &mut c {
+        *v /= n;
+    }
+    g_mean /= n;
+    let mut m2 = [0.0f64; 6];
+    let mut g2 = 0.0;
+    for &i in order {
+        let p = input.points[i as usize];
+        let d = [
+            f64::from(p[0]) - c[0],
+            f64::from(p[1]) - c[1],
+            f64::from(p[2]) - c[2],
+        ];
+        m2[0] += d[0] * d[0];
+        m2[1] += d[0] * d[1];
+        m2[2] += d[0] * d[2];
+        m2[3] += d[1] * d[1];
+        m2[4] += d[1] * d[2];
+        m2[5] += d[2] * d[2];
+        let dg = input.grey[i as usize] - g_mean;
+        g2 += dg * dg;
+    }
+    Moments {
+        n: order.len() as u32,
+        c,
+        m2,
+        g_mean,
+        g2,
     }
 }
 
@@ -270,60 +657,41 @@ fn combine(a: &Moments, b: &Moments) -> Moments {
     }
 }
 
-/// Builds the subtree over `order[start..end]`, splitting at the median of the widest axis;
-/// returns its index.
-fn build_node(
-    points: &[[f32; 3]],
-    order: &mut [u32],
-    start: usize,
-    leaf_size: usize,
-    nodes: &mut Vec<Node>,
-) -> u32 {
-    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-    for &i in order.iter() {
-        let p = points[i as usize];
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
-    let index = nodes.len() as u32;
-    nodes.push(Node {
-        lo,
-        hi,
-        start: start as u32,
-        end: (start + order.len()) as u32,
-        left: LEAF,
-        right: LEAF,
-        moments: Moments::default(),
-    });
-    let extent = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
-    // Identical points cannot be split further: they stay one leaf whatever its size.
-    if order.len() <= leaf_size || extent.iter().all(|&e| e == 0.0) {
-        return index;
-    }
-    let axis = (0..3)
-        .max_by(|&a, &b| extent[a].total_cmp(&extent[b]))
-        .unwrap_or(0);
-    let mid = order.len() / 2;
-    order.select_nth_unstable_by(mid, |&a, &b| {
-        points[a as usize][axis].total_cmp(&points[b as usize][axis])
-    });
-    let (left_half, right_half) = order.split_at_mut(mid);
-    let left = build_node(points, left_half, start, leaf_size, nodes);
-    let right = build_node(points, right_half, start + mid, leaf_size, nodes);
-    nodes[index as usize].left = left;
-    nodes[index as usize].right = right;
-    index
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    /// Every point's sums through the groups, in cloud order.
+    fn all_sums(tree: &MomentTree, n: usize, r: f64, group: usize) -> Vec<Sums> {
+        let mut out = vec![None; n];
+        let mut scratch = Scratch::default();
+        let mut covered = 0;
+        for g in tree.groups(group) {
+            assert!(g.len as usize <= group.max(tree_leaf_max(tree)));
+            covered += g.len as usize;
+            tree.group_sums(g, r, &mut scratch, |i, s| {
+                assert!(out[i].is_none(), "point {i} visited twice");
+                out[i] = Some(*s);
+            });
+        }
+        assert_eq!(covered, n);
+        out.into_iter()
+            .map(|s| s.expect("every point visited"))
+            .collect()
+    }
+
+    fn tree_leaf_max(tree: &MomentTree) -> usize {
+        tree.nodes
+            .iter()
+            .filter(|n| n.left == LEAF)
+            .map(|n| (n.end - n.start) as usize)
+            .max()
+            .unwrap_or(0)
+    }
+
     #[test]
-    fn ball_sums_equal_point_by_point_sums_and_memory_stays_in_budget() {
-        // A wavy sheet with a grey pattern, and duplicates.
+    fn group_sums_equal_point_by_point_sums_and_memory_stays_in_budget() {
+        // A wavy sheet with a grey pattern, a distant cluster, and duplicates.
         let mut points = Vec::new();
         let mut grey = Vec::new();
         for i in 0..60 {
@@ -333,36 +701,84 @@ mod tests {
                 grey.push(f64::from((i * 7 + j * 3) % 11) / 10.0);
             }
         }
-        points.extend([[0.05, 0.0, 0.05]; 40]);
-        grey.extend([0.3; 40]);
+        for k in 0..50 {
+            points.push([1.0 + 0.001 * k as f32, 0.5, -0.3]);
+            grey.push(0.7);
+        }
+        points.extend([[0.05, 0.0, 0.05]; 300]);
+        grey.extend([0.3; 300]);
         for leaf in [8, 32, 256] {
             let tree = MomentTree::build(&points, &grey, leaf);
             // With the features' outputs, well inside the 64 bytes per point of issue 6.
             assert!(
-                tree.heap_bytes() / points.len() <= 48,
+                tree.heap_bytes() / points.len() <= 40,
                 "{} B/point",
                 tree.heap_bytes() / points.len()
             );
-            for (k, &q) in points.iter().enumerate().step_by(37) {
-                for r in [0.003, 0.01, 0.05] {
-                    let s = tree.ball_sums(q, grey[k], r);
-                    let mut b = Sums::default();
-                    for (p, g) in points.iter().zip(&grey) {
-                        let d = [0, 1, 2].map(|a| f64::from(p[a]) - f64::from(q[a]));
-                        if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= r * r {
-                            b.add_point(d, g - grey[k]);
+            for r in [0.003, 0.01, 0.05, 2.0] {
+                for group in [1, 32, 100] {
+                    let sums = all_sums(&tree, points.len(), r, group);
+                    for (k, (&q, s)) in points.iter().zip(&sums).enumerate() {
+                        let mut b = Sums::default();
+                        for (p, g) in points.iter().zip(&grey) {
+                            let d = [0, 1, 2].map(|a| f64::from(p[a]) - f64::from(q[a]));
+                            if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= r * r {
+                                b.add_point(d, g - grey[k]);
+                            }
                         }
+                        assert_eq!(s.n, b.n, "count at {k}, r {r}, leaf {leaf}");
+                        let scale = r * r * f64::from(b.n);
+                        let close = |x: f64, y: f64, s: f64| (x - y).abs() <= 1e-12 * s;
+                        for a in 0..3 {
+                            assert!(close(s.d[a], b.d[a], r * f64::from(b.n)), "{s:?} {b:?}");
+                        }
+                        for a in 0..6 {
+                            assert!(close(s.dd[a], b.dd[a], scale), "{s:?} {b:?}");
+                        }
+                        assert!(close(s.g, b.g, f64::from(b.n)), "{s:?} {b:?}");
+                        assert!(close(s.gg, b.gg, f64::from(b.n)), "{s:?} {b:?}");
                     }
-                    assert_eq!(s.n, b.n, "count at {k}, r {r}");
-                    let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * (1.0 + y.abs());
-                    for a in 0..3 {
-                        assert!(close(s.d[a], b.d[a]), "{:?} {:?}", s.d, b.d);
-                    }
-                    for a in 0..6 {
-                        assert!(close(s.dd[a], b.dd[a]), "{:?} {:?}", s.dd, b.dd);
-                    }
-                    assert!(close(s.g, b.g) && close(s.gg, b.gg));
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn a_parallel_build_gives_the_same_tree_as_a_serial_one() {
+        // Big enough for the parallel branch: compare with a tree built under one thread.
+        let n = 3 * PARALLEL_BUILD;
+        let points: Vec<[f32; 3]> = (0..n)
+            .map(|k| {
+                let t = k as f32 * 0.37;
+                [t.sin(), (t * 1.3).cos(), (k % 97) as f32 * 0.01]
+            })
+            .collect();
+        let grey: Vec<f64> = (0..n).map(|k| (k % 13) as f64 / 12.0).collect();
+        let parallel = MomentTree::build(&points, &grey, 32);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let serial = pool.install(|| MomentTree::build(&points, &grey, 32));
+        assert_eq!(parallel.order, serial.order);
+        assert_eq!(parallel.nodes.len(), serial.nodes.len());
+        for (a, b) in parallel.nodes.iter().zip(&serial.nodes) {
+            assert_eq!(
+                (a.start, a.end, a.left, a.right),
+                (b.start, b.end, b.left, b.right)
+            );
+            assert_eq!(a.moments.n, b.moments.n);
+        }
+        // Every child range lies within its parent's, and the root covers everything.
+        let root = &parallel.nodes[0];
+        assert_eq!((root.start, root.end), (0, n as u32));
+        for node in &parallel.nodes {
+            if node.left != LEAF {
+                let (l, r) = (
+                    &parallel.nodes[node.left as usize],
+                    &parallel.nodes[node.right as usize],
+                );
+                assert_eq!((l.start, l.end, r.end), (node.start, r.start, node.end));
             }
         }
     }

@@ -1,0 +1,117 @@
+//! Latency of the live preview on a real RealSense frame (issue 6): from a radius change, or a
+//! threshold change, to the frame that shows its result, through the workbench's own jobs and
+//! frame loop (a kittest harness; frames are not rasterised, so this is the CPU side only).
+//!
+//!     cargo bench -p tactile-workbench --bench latency
+//!
+//! Prints the median and the spread of several changes per radius. The first computation of a
+//! cloud builds its index; every later radius change reuses it.
+#![allow(clippy::expect_used, clippy::unwrap_used)] // a benchmark that cannot run should stop loudly
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use egui_kittest::Harness;
+use tactile_workbench::Workbench;
+use tactile_workbench::settings::Settings;
+
+/// A display's frame period: the app repaints at most this often while a job runs.
+const FRAME: Duration = Duration::from_micros(16_667);
+
+/// Steps frames at 60 Hz until the active document shows features at `radius_m`; returns the
+/// time from the change to that frame.
+fn until_shown(h: &mut Harness<'static, Workbench>, radius_m: f64) -> Duration {
+    let started = Instant::now();
+    loop {
+        let frame = Instant::now();
+        h.step();
+        // The first call waits for the cloud to load as well.
+        let shown = h.state().active_document().is_some_and(|doc| {
+            doc.computed
+                .as_ref()
+                .is_some_and(|c| c.key.radius_m == radius_m)
+        });
+        if shown {
+            return started.elapsed();
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(120),
+            "no result at {radius_m}"
+        );
+        // Frames are paced like a display's (a frame loop without pause would take a core
+        // from the computation on this 2-core machine).
+        std::thread::sleep(FRAME.saturating_sub(frame.elapsed()));
+    }
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+fn main() {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/seed-clouds/cup0226_raw.pcd");
+    if !path.exists() {
+        println!("skipped: {} is absent", path.display());
+        return;
+    }
+    let mut bench = Workbench::new(Settings::default(), "latency bench".to_owned());
+    bench.settings.radius_m = 0.05;
+    bench.open_path(&path);
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .with_render_every_step(false)
+        .build_ui_state(|ui, bench: &mut Workbench| bench.ui(ui), bench);
+    let first = until_shown(&mut h, 0.05);
+    println!(
+        "cup0226_raw.pcd, {} points; first result at r = 0.05 (load, index, features): {:.0} ms",
+        h.state().active_document().unwrap().cloud.len(),
+        ms(first)
+    );
+    println!(
+        "| radius m | median ms | min ms | max ms | changes | job ms | of which features ms |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for radius_m in [0.005, 0.01, 0.02, 0.03, 0.05] {
+        let mut times = Vec::new();
+        let mut jobs = Vec::new();
+        for _ in 0..5 {
+            // Away and back, so that every change is a real recomputation.
+            h.state_mut().settings.radius_m = radius_m + 0.001;
+            until_shown(&mut h, radius_m + 0.001);
+            h.state_mut().settings.radius_m = radius_m;
+            times.push(ms(until_shown(&mut h, radius_m)));
+            let doc = h.state().active_document().unwrap();
+            let c = doc.computed.as_ref().unwrap();
+            jobs.push((c.total_s * 1e3, c.features.features_s * 1e3));
+        }
+        jobs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (job_ms, features_ms) = jobs[jobs.len() / 2];
+        times.sort_by(f64::total_cmp);
+        println!(
+            "| {radius_m} | {:.0} | {:.0} | {:.0} | {} | {job_ms:.0} | {features_ms:.0} |",
+            times[times.len() / 2],
+            times[0],
+            times[times.len() - 1],
+            times.len()
+        );
+    }
+    // A threshold change is applied within the frame that makes it.
+    let mut frames = Vec::new();
+    for k in 0..21 {
+        h.state_mut().settings.normal_threshold = 0.1 + 0.01 * f64::from(k);
+        let t = Instant::now();
+        h.step();
+        frames.push(ms(t.elapsed()));
+        let doc = h.state().active_document().unwrap();
+        assert!(doc.labels.is_some(), "labels after a threshold change");
+    }
+    frames.sort_by(f64::total_cmp);
+    println!(
+        "threshold change, the frame that applies it: median {:.1} ms (min {:.1}, max {:.1}, {} changes)",
+        frames[frames.len() / 2],
+        frames[0],
+        frames[frames.len() - 1],
+        frames.len()
+    );
+}
