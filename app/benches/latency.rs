@@ -48,6 +48,12 @@ fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1e3
 }
 
+/// Median, minimum and maximum (sorts `v`, which must not be empty).
+fn spread(v: &mut [f64]) -> (f64, f64, f64) {
+    v.sort_by(f64::total_cmp);
+    (v[v.len() / 2], v[0], v[v.len() - 1])
+}
+
 fn main() {
     let path =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/seed-clouds/cup0226_raw.pcd");
@@ -87,12 +93,9 @@ fn main() {
         }
         jobs.sort_by(|a, b| a.0.total_cmp(&b.0));
         let (job_ms, features_ms) = jobs[jobs.len() / 2];
-        times.sort_by(f64::total_cmp);
+        let (median, min, max) = spread(&mut times);
         println!(
-            "| {radius_m} | {:.0} | {:.0} | {:.0} | {} | {job_ms:.0} | {features_ms:.0} |",
-            times[times.len() / 2],
-            times[0],
-            times[times.len() - 1],
+            "| {radius_m} | {median:.0} | {min:.0} | {max:.0} | {} | {job_ms:.0} | {features_ms:.0} |",
             times.len()
         );
     }
@@ -106,12 +109,9 @@ fn main() {
         let doc = h.state().active_document().unwrap();
         assert!(doc.labels.is_some(), "labels after a threshold change");
     }
-    frames.sort_by(f64::total_cmp);
+    let (median, min, max) = spread(&mut frames);
     println!(
-        "threshold change, the frame that applies it: median {:.1} ms (min {:.1}, max {:.1}, {} changes)",
-        frames[frames.len() / 2],
-        frames[0],
-        frames[frames.len() - 1],
+        "threshold change, the frame that applies it: median {median:.1} ms (min {min:.1}, max {max:.1}, {} changes)",
         frames.len()
     );
 }

@@ -50,6 +50,26 @@ fn harness(dir: &Path) -> Harness<'static, Workbench> {
     common::harness(move |bench| bench.open_any(&dir), false).0
 }
 
+/// Drags a lasso around the square of half side `half` (points) centred on `c`; returns its
+/// outline.
+fn lasso_square(h: &mut Harness<'static, Workbench>, c: egui::Pos2, half: f32) -> [egui::Pos2; 4] {
+    let outline = [
+        c + egui::vec2(-half, -half),
+        c + egui::vec2(half, -half),
+        c + egui::vec2(half, half),
+        c + egui::vec2(-half, half),
+    ];
+    h.drag_at(outline[0]);
+    h.step();
+    for p in &outline[1..] {
+        h.hover_at(*p);
+        h.step();
+    }
+    h.drop_at(outline[3]);
+    h.run_steps(2);
+    outline
+}
+
 fn active_path(h: &Harness<'static, Workbench>) -> String {
     h.state()
         .active_document()
@@ -133,21 +153,8 @@ fn a_lasso_marks_points_undo_redo_and_the_overrides_survive_a_parameter_change()
     h.run_steps(1);
     let rect = h.state().view.view_rect.unwrap();
     let c = rect.center();
-    let outline = [
-        c + egui::vec2(-60.0, -60.0),
-        c + egui::vec2(60.0, -60.0),
-        c + egui::vec2(60.0, 60.0),
-        c + egui::vec2(-60.0, 60.0),
-    ];
     let camera_before = h.state().active_document().unwrap().camera;
-    h.drag_at(outline[0]);
-    h.step();
-    for p in &outline[1..] {
-        h.hover_at(*p);
-        h.step();
-    }
-    h.drop_at(outline[3]);
-    h.run_steps(2);
+    let outline = lasso_square(&mut h, c, 60.0);
     let bench = h.state();
     assert_eq!(
         bench.active_document().unwrap().camera,
@@ -216,20 +223,7 @@ fn a_lasso_marks_points_undo_redo_and_the_overrides_survive_a_parameter_change()
     // Excluding points leaves them out of the features (as the batch does); undo brings
     // them back.
     h.state_mut().annotate.value = Some(tactile_core::dataset::Override::Excluded);
-    let small = [
-        c + egui::vec2(-20.0, -20.0),
-        c + egui::vec2(20.0, -20.0),
-        c + egui::vec2(20.0, 20.0),
-        c + egui::vec2(-20.0, 20.0),
-    ];
-    h.drag_at(small[0]);
-    h.step();
-    for p in &small[1..] {
-        h.hover_at(*p);
-        h.step();
-    }
-    h.drop_at(small[3]);
-    h.run_steps(2);
+    lasso_square(&mut h, c, 20.0);
     settle(&mut h);
     let excluded = h
         .state()

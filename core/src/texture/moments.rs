@@ -259,13 +259,7 @@ impl MomentTree {
             let node = &self.nodes[k as usize];
             let lo = node.lo.map(f64::from);
             let hi = node.hi.map(f64::from);
-            let (mut near, mut far) = (0.0f64, 0.0f64);
-            for a in 0..3 {
-                let gap = (lo[a] - qhi[a]).max(qlo[a] - hi[a]).max(0.0);
-                near += gap * gap;
-                let span = (hi[a] - qlo[a]).abs().max((qhi[a] - lo[a]).abs());
-                far += span * span;
-            }
+            let (near, far) = box_distances(lo, hi, qlo, qhi);
             if near > r2 {
                 continue;
             }
@@ -292,15 +286,7 @@ impl MomentTree {
                 g_ref - gq,
             );
             for leaf in &scratch.crossed {
-                let (mut near, mut far) = (0.0f64, 0.0f64);
-                for a in 0..3 {
-                    let lo = leaf.lo[a] - q64[a];
-                    let hi = leaf.hi[a] - q64[a];
-                    let nearest = lo.max(0.0).max(-hi);
-                    near += nearest * nearest;
-                    let farthest = lo.abs().max(hi.abs());
-                    far += farthest * farthest;
-                }
+                let (near, far) = box_distances(leaf.lo, leaf.hi, q64, q64);
                 if near > r2 {
                     continue;
                 }
@@ -401,6 +387,21 @@ impl MomentTree {
             + self.order.len() * std::mem::size_of::<u32>()
             + self.nodes.len() * std::mem::size_of::<Node>()
     }
+}
+
+/// Squared distances between a box and a query box (a point when `qlo == qhi`): the nearest
+/// pair's and the farthest pair's. By monotone rounding, no pair of points in the boxes computes
+/// (in float64, as `|p − q|²`) a distance below the first or above the second.
+#[inline]
+fn box_distances(lo: [f64; 3], hi: [f64; 3], qlo: [f64; 3], qhi: [f64; 3]) -> (f64, f64) {
+    let (mut near, mut far) = (0.0f64, 0.0f64);
+    for a in 0..3 {
+        let gap = (lo[a] - qhi[a]).max(qlo[a] - hi[a]).max(0.0);
+        near += gap * gap;
+        let span = (hi[a] - qlo[a]).abs().max((qhi[a] - lo[a]).abs());
+        far += span * span;
+    }
+    (near, far)
 }
 
 /// float32 bounds that settle most points of the float64 test `d² ≤ r²` four at a time.
@@ -604,30 +605,18 @@ fn leaf_moments(input: &Input<'_>, order: &[u32]) -> Moments {
         *v /= n;
     }
     g_mean /= n;
-    let mut m2 = [0.0f64; 6];
-    let mut g2 = 0.0;
+    let mut about = Sums::default();
     for &i in order {
         let p = input.points[i as usize];
-        let d = [
-            f64::from(p[0]) - c[0],
-            f64::from(p[1]) - c[1],
-            f64::from(p[2]) - c[2],
-        ];
-        m2[0] += d[0] * d[0];
-        m2[1] += d[0] * d[1];
-        m2[2] += d[0] * d[2];
-        m2[3] += d[1] * d[1];
-        m2[4] += d[1] * d[2];
-        m2[5] += d[2] * d[2];
-        let dg = input.grey[i as usize] - g_mean;
-        g2 += dg * dg;
+        let d = [0, 1, 2].map(|a| f64::from(p[a]) - c[a]);
+        about.add_point(d, input.grey[i as usize] - g_mean);
     }
     Moments {
         n: order.len() as u32,
         c,
-        m2,
+        m2: about.dd,
         g_mean,
-        g2,
+        g2: about.gg,
     }
 }
 

@@ -1,1 +1,0 @@
-<robot name='r'><link name='a'>
