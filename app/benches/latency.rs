@@ -5,7 +5,9 @@
 //!     cargo bench -p tactile-workbench --bench latency
 //!
 //! Prints the median and the spread of several changes per radius. The first computation of a
-//! cloud builds its index; every later radius change reuses it.
+//! cloud builds its index; every later radius change reuses it. Then the CPU time of idle
+//! frames and of threshold changes on cup0226_raw, the demo scene and a million-point sheet:
+//! frames that did O(N) work would grow with the cloud.
 #![allow(clippy::expect_used, clippy::unwrap_used)] // a benchmark that cannot run should stop loudly
 
 use std::path::Path;
@@ -58,16 +60,14 @@ fn main() {
     let path =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/seed-clouds/cup0226_raw.pcd");
     if !path.exists() {
-        println!("skipped: {} is absent", path.display());
+        println!("radius changes skipped: {} is absent", path.display());
+        scale();
         return;
     }
     let mut bench = Workbench::new(Settings::default(), "latency bench".to_owned());
     bench.settings.radius_m = 0.05;
     bench.open_path(&path);
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 800.0))
-        .with_render_every_step(false)
-        .build_ui_state(|ui, bench: &mut Workbench| bench.ui(ui), bench);
+    let mut h = harness(bench);
     let first = until_shown(&mut h, 0.05);
     println!(
         "cup0226_raw.pcd, {} points; first result at r = 0.05 (load, index, features): {:.0} ms",
@@ -99,19 +99,71 @@ fn main() {
             times.len()
         );
     }
+    frame_costs(h, "cup0226_raw.pcd");
+    scale();
+}
+
+/// Idle frames and threshold changes on the demo scene and on a million-point sheet: an idle
+/// frame that did O(N) work would cost ~30 times more on the sheet.
+fn scale() {
+    let dir = tempfile::tempdir().expect("a temporary directory");
+    let sheet = dir.path().join("sheet.ply");
+    tactile_core::io::save(&tactile_core::demo::wavy_sheet(1000, 0.001), &sheet)
+        .expect("the sheet saved");
+    for (name, path) in [("demo scene", None), ("1000 × 1000 sheet", Some(sheet))] {
+        let mut bench = Workbench::new(Settings::default(), "latency bench".to_owned());
+        match &path {
+            Some(p) => {
+                bench.settings.radius_m = 0.0018;
+                bench.open_path(p);
+            }
+            None => bench.open_demo(),
+        }
+        let radius_m = bench.settings.radius_m;
+        let mut h = harness(bench);
+        until_shown(&mut h, radius_m);
+        frame_costs(h, name);
+    }
+}
+
+/// The CPU time of idle frames and of the frame that applies a threshold change.
+fn frame_costs(mut h: Harness<'static, Workbench>, name: &str) {
+    let points = h.state().active_document().unwrap().cloud.len();
+    let mut idle = Vec::new();
+    for _ in 0..31 {
+        let t = Instant::now();
+        h.step();
+        idle.push(ms(t.elapsed()));
+    }
+    let (idle_median, idle_min, idle_max) = spread(&mut idle);
     // A threshold change is applied within the frame that makes it.
     let mut frames = Vec::new();
     for k in 0..21 {
-        h.state_mut().settings.normal_threshold = 0.1 + 0.01 * f64::from(k);
+        let threshold = 0.1 + 0.01 * f64::from(k);
+        h.state_mut().settings.normal_threshold = threshold;
         let t = Instant::now();
         h.step();
         frames.push(ms(t.elapsed()));
         let doc = h.state().active_document().unwrap();
-        assert!(doc.labels.is_some(), "labels after a threshold change");
+        assert!(
+            doc.labels
+                .as_ref()
+                .is_some_and(|l| l.thresholds.normal == threshold),
+            "labels after a threshold change"
+        );
     }
     let (median, min, max) = spread(&mut frames);
     println!(
-        "threshold change, the frame that applies it: median {median:.1} ms (min {min:.1}, max {max:.1}, {} changes)",
+        "{name}, {points} points: idle frame median {idle_median:.2} ms (min {idle_min:.2}, max {idle_max:.2}); \
+         threshold change, the frame that applies it: median {median:.1} ms (min {min:.1}, max {max:.1}, {} changes)",
         frames.len()
     );
+}
+
+/// The workbench in a harness of the tests' size (frames not rasterised).
+fn harness(bench: Workbench) -> Harness<'static, Workbench> {
+    Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .with_render_every_step(false)
+        .build_ui_state(|ui, bench: &mut Workbench| bench.ui(ui), bench)
 }

@@ -308,9 +308,9 @@ fn hovering_a_point_picks_it_and_shows_its_features() {
     h.get_by_label(&format!("{picked} (pinned)"));
 }
 
-#[test]
-fn idle_frames_upload_nothing_and_a_threshold_change_uploads_colours_only() {
-    let mut setup = harness_with(Workbench::open_demo, true);
+/// Idle frames upload nothing and compute nothing; a threshold change is applied in the frame
+/// that makes it (labels equal to the core's, no background job) and uploads colours once.
+fn assert_idle_frames_are_free_and_a_threshold_change_is_one_recolour(setup: &mut Setup) {
     let counters = |rs: &eframe::egui_wgpu::RenderState| {
         let renderer = rs.renderer.read();
         let v = renderer
@@ -321,17 +321,77 @@ fn idle_frames_upload_nothing_and_a_threshold_change_uploads_colours_only() {
     };
     let (p0, c0) = counters(&setup.render_state);
     assert_eq!(p0, 1, "positions uploaded once");
+    let labels_at = |bench: &Workbench| {
+        let doc = bench.active_document().unwrap();
+        (
+            doc.labels.as_ref().unwrap().texture.as_ptr(),
+            doc.colours.as_ref().unwrap().1,
+        )
+    };
+    let before = labels_at(setup.harness.state());
     setup.harness.run_steps(5);
     assert_eq!(
         counters(&setup.render_state),
         (p0, c0),
         "idle frames upload nothing"
     );
+    assert_eq!(
+        labels_at(setup.harness.state()),
+        before,
+        "idle frames neither reclassify nor recolour"
+    );
+
     setup.harness.state_mut().settings.normal_threshold = 0.7;
-    setup.harness.run_steps(2);
+    setup.harness.step();
+    let bench = setup.harness.state();
+    assert!(!bench.busy(), "a threshold change needs no background job");
+    let doc = bench.active_document().unwrap();
+    let features = &doc.computed.as_ref().unwrap().features;
+    let expected = classify(
+        features,
+        &Thresholds {
+            normal: 0.7,
+            variance: bench.settings.variance_threshold,
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        doc.labels.as_ref().unwrap().texture_count,
+        expected.texture_count
+    );
+    // The frame that made the change drew it: its colours went up in that frame, once.
     let (p1, c1) = counters(&setup.render_state);
     assert_eq!(p1, p0, "a recolour does not re-upload positions");
-    assert_eq!(c1, c0 + 1, "exactly one colour upload");
+    assert_eq!(c1, c0 + 1, "the new colours are uploaded in the same frame");
+    setup.harness.run_steps(3);
+    assert_eq!(counters(&setup.render_state), (p1, c1), "and only once");
+}
+
+#[test]
+fn idle_frames_upload_nothing_and_a_threshold_change_uploads_colours_only() {
+    let mut setup = harness_with(Workbench::open_demo, true);
+    assert_idle_frames_are_free_and_a_threshold_change_is_one_recolour(&mut setup);
+}
+
+#[test]
+fn a_million_point_cloud_keeps_idle_frames_free_and_recolours_in_one_frame() {
+    // 1000 × 1000 points 1 mm apart, saved as binary PLY and opened like any file.
+    let cloud = tactile_core::demo::wavy_sheet(1000, 0.001);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("sheet.ply");
+    tactile_core::io::save(&cloud, &path).unwrap();
+    let mut setup = harness_with(
+        |bench| {
+            // About ten neighbours a point: the test is about frames, not the features.
+            bench.settings.radius_m = 0.0018;
+            bench.open_path(&path);
+        },
+        true,
+    );
+    let doc = setup.harness.state().active_document().unwrap();
+    assert_eq!(doc.cloud.len(), 1_000_000);
+    assert!(doc.labels.is_some(), "the sheet was processed");
+    assert_idle_frames_are_free_and_a_threshold_change_is_one_recolour(&mut setup);
 }
 
 #[test]

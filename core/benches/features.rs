@@ -5,29 +5,14 @@
 use std::path::Path;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use tactile_core::cloud::{CloudOrigin, PointCloud};
+use tactile_core::cloud::PointCloud;
 use tactile_core::texture::{
     Control, FeatureParams, Thresholds, UpAxis, classify, compute_features,
 };
 
 /// A 1000 × 1000 wavy sheet with 1 mm spacing and a grey pattern: 1M points.
 fn synthetic_million() -> PointCloud {
-    let n = 1000;
-    let mut positions = Vec::with_capacity(n * n);
-    let mut rgb = Vec::with_capacity(n * n);
-    for i in 0..n {
-        for j in 0..n {
-            let (x, z) = (i as f32 * 0.001, j as f32 * 0.001);
-            positions.push([x, 0.01 * (x * 40.0).sin() * (z * 30.0).cos(), z]);
-            let g = (128.0 + 100.0 * (x * 300.0).sin()) as u8;
-            rgb.push([g, g, g]);
-        }
-    }
-    let origin = CloudOrigin {
-        format: "synthetic".into(),
-        ..CloudOrigin::default()
-    };
-    PointCloud::from_rgb(positions, rgb, origin).expect("valid synthetic cloud")
+    tactile_core::demo::wavy_sheet(1000, 0.001)
 }
 
 fn bench(c: &mut Criterion) {

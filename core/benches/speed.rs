@@ -246,19 +246,7 @@ fn main() {
     }
 
     // Classification of a million points.
-    let million = {
-        let mut p = Vec::with_capacity(1_000_000);
-        let mut rgb = Vec::with_capacity(1_000_000);
-        for i in 0..1000 {
-            for j in 0..1000 {
-                let (x, z) = (i as f32 * 0.001, j as f32 * 0.001);
-                p.push([x, 0.01 * (x * 40.0).sin() * (z * 30.0).cos(), z]);
-                let g = (128.0 + 100.0 * (x * 300.0).sin()) as u8;
-                rgb.push([g, g, g]);
-            }
-        }
-        PointCloud::from_rgb(p, rgb, Default::default()).unwrap()
-    };
+    let million = tactile_core::demo::wavy_sheet(1000, 0.001);
     let before = peak_rss_kib();
     let params = FeatureParams {
         radius_m: 0.005,

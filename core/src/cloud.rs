@@ -149,6 +149,8 @@ pub struct CloudParts {
 #[derive(Debug, Clone)]
 pub struct PointCloud {
     parts: CloudParts,
+    /// Computed once: the viewport asks every frame.
+    bounds: Option<Aabb>,
 }
 
 /// A violated cloud invariant.
@@ -198,17 +200,21 @@ impl PointCloud {
                 parts.grey[i]
             )));
         }
-        Ok(PointCloud { parts })
+        Ok(PointCloud::assemble(parts))
+    }
+
+    /// The cloud of checked parts, its bounds computed.
+    fn assemble(parts: CloudParts) -> Self {
+        let bounds = Aabb::of_points(&parts.positions);
+        PointCloud { parts, bounds }
     }
 
     /// An empty cloud.
     pub fn empty(origin: CloudOrigin) -> Self {
-        PointCloud {
-            parts: CloudParts {
-                origin,
-                ..CloudParts::default()
-            },
-        }
+        PointCloud::assemble(CloudParts {
+            origin,
+            ..CloudParts::default()
+        })
     }
 
     /// A cloud of coloured points; grey values follow from the colours.
@@ -311,9 +317,9 @@ impl PointCloud {
         DisplayName(self.parts.origin.path.as_deref()).to_string()
     }
 
-    /// Bounding box, `None` for an empty cloud.
+    /// Bounding box, `None` for an empty cloud (computed once, when the cloud was made).
     pub fn bounds(&self) -> Option<Aabb> {
-        Aabb::of_points(&self.parts.positions)
+        self.bounds
     }
 
     /// A warning when the coordinates look like they are not in metres (a cloud more than 50 m
@@ -349,28 +355,26 @@ impl PointCloud {
                 values: pick(s.values.len()).map(|i| s.values[i]).collect(),
             })
             .collect();
-        PointCloud {
-            parts: CloudParts {
-                positions,
-                grey,
-                rgb,
-                scalars,
-                grey_source: p.grey_source,
-                origin: p.origin.clone(),
-                nonfinite_dropped: p.nonfinite_dropped,
-            },
-        }
+        PointCloud::assemble(CloudParts {
+            positions,
+            grey,
+            rgb,
+            scalars,
+            grey_source: p.grey_source,
+            origin: p.origin.clone(),
+            nonfinite_dropped: p.nonfinite_dropped,
+        })
     }
 
     /// The same cloud with every position moved by `offset_m`.
     pub fn translated(&self, offset_m: [f32; 3]) -> PointCloud {
-        let mut out = self.clone();
-        for p in &mut out.parts.positions {
+        let mut parts = self.parts.clone();
+        for p in &mut parts.positions {
             for a in 0..3 {
                 p[a] += offset_m[a];
             }
         }
-        out
+        PointCloud::assemble(parts)
     }
 }
 

@@ -259,6 +259,29 @@ pub fn demo_cloud() -> PointCloud {
     DemoScene::default().generate()
 }
 
+/// A wavy sheet of `side × side` points `spacing_m` apart in X and Z, with a grey stripe
+/// pattern: a synthetic cloud of any size for benchmarks and scale tests (1000 × 1000 at 1 mm
+/// is the million-point cloud of issue 6).
+pub fn wavy_sheet(side: usize, spacing_m: f32) -> PointCloud {
+    let mut positions = Vec::with_capacity(side * side);
+    let mut rgb = Vec::with_capacity(side * side);
+    for i in 0..side {
+        for j in 0..side {
+            let (x, z) = (i as f32 * spacing_m, j as f32 * spacing_m);
+            positions.push([x, 0.01 * (x * 40.0).sin() * (z * 30.0).cos(), z]);
+            let g = (128.0 + 100.0 * (x * 300.0).sin()) as u8;
+            rgb.push([g, g, g]);
+        }
+    }
+    let origin = CloudOrigin {
+        format: "wavy sheet".into(),
+        ..CloudOrigin::default()
+    };
+    // One finite position and one colour per point, so the invariants hold.
+    PointCloud::from_rgb(positions, rgb, origin)
+        .unwrap_or_else(|_| PointCloud::empty(CloudOrigin::default()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

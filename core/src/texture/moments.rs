@@ -10,15 +10,22 @@
 //!
 //! Queries go in tree order, a group of nearby points (one small node) at a time, and share one
 //! descent: a node that every point of the group's box reaches entirely is summed once for the
-//! whole group, a node none reaches is dropped once, and only the leaves left over are tested
-//! per query. A crossed leaf is tested in one branch-free pass into a bit mask, and only the
-//! smaller side is summed: the members, or the non-members taken off the leaf's moments. The
-//! mask is settled four points at a time in float32 wherever that is certain, and in float64
-//! for the rare point within 2⁻²⁰ of the sphere (see [`Prefilter`]).
+//! whole group, a node none reaches is dropped once, and only the leaves left over remain.
+//! Those are then sorted once per block of at most eight queries (a leaf's points are ordered
+//! into such compact blocks when the tree is built): with the block's centre c and radius ρ, a
+//! point within r − ρ of c is in every query's ball and one beyond r + ρ in none (triangle
+//! inequality), so the first are summed once for the block and only the band between is
+//! tested per query, in one branch-free pass into a bit mask settled four points at a time in
+//! float32 wherever that is certain, and in float64 for the rare point within 2⁻²⁰ of the
+//! sphere (see [`Prefilter`]). Where a block is too wide for that (ρ ≥ r/2, small radii) its
+//! queries test each crossed leaf by its box and scan it, summing only the smaller side: the
+//! members, or the non-members taken off the leaf's moments.
 //!
 //! Membership is exact: a box is "inside" when its farthest corner passes the same float64
 //! test, and since rounding is monotone (x ≤ y ⇒ fl(x) ≤ fl(y)), every point in it passes too
 //! (likewise "outside" with the nearest corner; likewise for a group's box against a node's).
+//! The float32 shortcuts (box verdicts, the band's bounds, the mask) decide only with margins
+//! that cover their rounding, and leave every other case to the float64 test.
 //! Only the sums' rounding differs from point-by-point accumulation (relative 1e-15).
 
 /// Sums over a ball, relative to the query point and its grey value.
@@ -166,6 +173,10 @@ struct Crossed {
     lo: [f64; 3],
     hi: [f64; 3],
     node: u32,
+    /// The leaf's points `start..end` (tree order), kept here so that a scan of members
+    /// reads no node.
+    start: u32,
+    end: u32,
     /// The leaf's extent is within twice the radius (see [`MomentTree::scan`]).
     compact: bool,
 }
@@ -175,6 +186,69 @@ struct Crossed {
 pub(crate) struct Scratch {
     stack: Vec<u32>,
     crossed: Vec<Crossed>,
+    /// The crossed leaves' float32 boxes as structure of arrays (`lo` x, y, z, `hi` x, y, z),
+    /// so that one query's tests against all of them run four at a time.
+    boxes: [Vec<f32>; 6],
+    /// One query's verdict per crossed leaf (see [`classify_leaves`]).
+    verdicts: Vec<u8>,
+    /// The group's blocks (see [`split_blocks`]).
+    blocks: Vec<(u32, u32)>,
+    /// One block's band points (see [`MomentTree::block_sums`]).
+    band: Band,
+    /// Blocks done by their band, and by their leaves (for the tests).
+    #[cfg(test)]
+    paths: [usize; 2],
+}
+
+/// Points copied out of the tree, as structure of arrays.
+#[derive(Default)]
+struct Band {
+    xyz: [Vec<f32>; 3],
+    grey: Vec<f64>,
+}
+
+impl Band {
+    fn clear(&mut self) {
+        for v in &mut self.xyz {
+            v.clear();
+        }
+        self.grey.clear();
+    }
+}
+
+/// A group's shared sums, about its centroid `c` and mean grey `g`.
+struct Shared {
+    sums: Sums,
+    c: [f64; 3],
+    g: f64,
+}
+
+impl Shared {
+    /// The shared sums about a query.
+    #[inline]
+    fn about(&self, q64: [f64; 3], gq: f64) -> Sums {
+        self.sums.shifted(
+            [self.c[0] - q64[0], self.c[1] - q64[1], self.c[2] - q64[2]],
+            self.g - gq,
+        )
+    }
+}
+
+/// Most queries of a block (see [`MomentTree::block_sums`]).
+const BLOCK: u32 = 8;
+
+/// Splits `start..end` in halves (the lower half the smaller) down to at most [`BLOCK`]
+/// points: the same cuts as the tree's median splits and the leaves' inner order, so each
+/// block is a compact cluster.
+fn split_blocks(start: u32, end: u32, out: &mut Vec<(u32, u32)>) {
+    let len = end - start;
+    if len <= BLOCK {
+        out.push((start, end));
+    } else {
+        let mid = start + len / 2;
+        split_blocks(start, mid, out);
+        split_blocks(mid, end, out);
+    }
 }
 
 const LEAF: u32 = u32::MAX;
@@ -236,7 +310,8 @@ impl MomentTree {
         out
     }
 
-    /// The ball sums of every point of `group`, in tree order, as `visit(cloud index, sums)`.
+    /// The ball sums of every point of `group`, as `visit(cloud index, sums)`: one shared
+    /// descent for the group, then block by block (see the module's doc).
     pub fn group_sums(
         &self,
         group: Group,
@@ -253,6 +328,9 @@ impl MomentTree {
         let (c_ref, g_ref) = (g.moments.c, g.moments.g_mean);
         let mut shared = Sums::default();
         scratch.crossed.clear();
+        for b in &mut scratch.boxes {
+            b.clear();
+        }
         scratch.stack.clear();
         scratch.stack.push(0);
         while let Some(k) = scratch.stack.pop() {
@@ -271,40 +349,202 @@ impl MomentTree {
                     lo,
                     hi,
                     node: k,
+                    start: node.start,
+                    end: node.end,
                     compact: diagonal2 <= 4.0 * r2,
                 });
+                for a in 0..3 {
+                    scratch.boxes[a].push(node.lo[a]);
+                    scratch.boxes[3 + a].push(node.hi[a]);
+                }
             } else {
                 scratch.stack.push(node.right);
                 scratch.stack.push(node.left);
             }
         }
-        for i in g.start as usize..g.end as usize {
-            let q64 = [0, 1, 2].map(|a| f64::from(self.xyz[a][i]));
-            let gq = self.grey[i];
-            let mut s = shared.shifted(
-                [c_ref[0] - q64[0], c_ref[1] - q64[1], c_ref[2] - q64[2]],
-                g_ref - gq,
-            );
+        scratch.verdicts.resize(scratch.crossed.len(), OUTSIDE);
+        let shared = Shared {
+            sums: shared,
+            c: c_ref,
+            g: g_ref,
+        };
+        let mut blocks = std::mem::take(&mut scratch.blocks);
+        blocks.clear();
+        split_blocks(g.start, g.end, &mut blocks);
+        for &(b0, b1) in &blocks {
+            let (b0, b1) = (b0 as usize, b1 as usize);
+            let done = match prefilter {
+                Some(pre) => self.block_sums(b0..b1, radius_m, pre, &shared, scratch, &mut visit),
+                None => false,
+            };
+            #[cfg(test)]
+            {
+                scratch.paths[usize::from(!done)] += 1;
+            }
+            if !done {
+                for i in b0..b1 {
+                    let s = self.sums_by_leaves(i, r2, prefilter, &shared, scratch);
+                    visit(self.order[i] as usize, &s);
+                }
+            }
+        }
+        scratch.blocks = blocks;
+    }
+
+    /// One query's sums from the group's shared sums and its crossed leaves, each leaf
+    /// judged by its box and scanned when the sphere crosses it.
+    fn sums_by_leaves(
+        &self,
+        i: usize,
+        r2: f64,
+        prefilter: Option<Prefilter>,
+        shared: &Shared,
+        scratch: &mut Scratch,
+    ) -> Sums {
+        let q32 = [0, 1, 2].map(|a| self.xyz[a][i]);
+        let q64 = q32.map(f64::from);
+        let gq = self.grey[i];
+        let mut s = shared.about(q64, gq);
+        if let Some(pre) = prefilter {
+            classify_leaves(&scratch.boxes, q32, pre, &mut scratch.verdicts);
+            for (leaf, &verdict) in scratch.crossed.iter().zip(&scratch.verdicts) {
+                match verdict {
+                    OUTSIDE => {}
+                    INSIDE => s.add_moments(&self.nodes[leaf.node as usize].moments, q64, gq),
+                    _ => self.scan(leaf, q64, gq, r2, prefilter, &mut s),
+                }
+            }
+        } else {
             for leaf in &scratch.crossed {
                 let (near, far) = box_distances(leaf.lo, leaf.hi, q64, q64);
                 if near > r2 {
                     continue;
                 }
-                let node = &self.nodes[leaf.node as usize];
                 if far <= r2 {
-                    s.add_moments(&node.moments, q64, gq);
+                    s.add_moments(&self.nodes[leaf.node as usize].moments, q64, gq);
                 } else {
                     self.scan(leaf, q64, gq, r2, prefilter, &mut s);
                 }
             }
+        }
+        s
+    }
+
+    /// The sums of the queries `range` (a block of a few nearby points), visited in order:
+    /// the block's crossed leaves are sorted once against the block's bounding sphere (centre
+    /// c, radius ρ) — by the triangle inequality a point within r − ρ of c is in every
+    /// query's ball and one beyond r + ρ in none — so that the points sure to be in are summed
+    /// once for the block and only those of the band between are tested per query. False
+    /// (nothing visited) when the block is too wide for that (ρ ≥ r / 2).
+    fn block_sums(
+        &self,
+        range: std::ops::Range<usize>,
+        radius_m: f64,
+        pre: Prefilter,
+        shared: &Shared,
+        scratch: &mut Scratch,
+        visit: &mut impl FnMut(usize, &Sums),
+    ) -> bool {
+        let n = range.len() as f64;
+        let mut c = [0.0f64; 3];
+        let mut gm = 0.0;
+        for i in range.clone() {
+            for a in 0..3 {
+                c[a] += f64::from(self.xyz[a][i]);
+            }
+            gm += self.grey[i];
+        }
+        // The centre is a float32 point, so that float32 distances to it are those of
+        // [`Prefilter`]'s bound.
+        let c32 = c.map(|v| (v / n) as f32);
+        let c64 = c32.map(f64::from);
+        gm /= n;
+        let mut rho2 = 0.0f64;
+        for i in range.clone() {
+            let d = self.offset(i, c64);
+            rho2 = rho2.max(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+        }
+        // An upper bound of every query's exact distance to the centre.
+        let rho = rho2.sqrt() * (1.0 + 1e-12);
+        if rho >= 0.5 * radius_m {
+            return false;
+        }
+        let Some(band) = Prefilter::band(radius_m - rho, radius_m + rho) else {
+            return false;
+        };
+        let r2 = radius_m * radius_m;
+        // Points sure to be in every query's ball, about the centre and the block's mean grey.
+        let mut inner = Sums::default();
+        let bp = &mut scratch.band;
+        bp.clear();
+        // The leaves' verdicts for the whole block, from their float32 boxes four at a time.
+        classify_leaves(&scratch.boxes, c32, band, &mut scratch.verdicts);
+        for (leaf, &verdict) in scratch.crossed.iter().zip(&scratch.verdicts) {
+            if verdict == OUTSIDE {
+                continue;
+            }
+            if verdict == INSIDE {
+                inner.add_moments(&self.nodes[leaf.node as usize].moments, c64, gm);
+                continue;
+            }
+            let (start, end) = (leaf.start as usize, leaf.end as usize);
+            for from in (start..end).step_by(64) {
+                let to = (from + 64).min(end);
+                let xyz = [0, 1, 2].map(|a| &self.xyz[a][from..to]);
+                let (mut sure, maybe) = sure_and_maybe(xyz, c32, band);
+                let mut between = maybe & !sure;
+                while sure != 0 {
+                    let j = from + sure.trailing_zeros() as usize;
+                    sure &= sure - 1;
+                    inner.add_point(self.offset(j, c64), self.grey[j] - gm);
+                }
+                while between != 0 {
+                    let j = from + between.trailing_zeros() as usize;
+                    between &= between - 1;
+                    for a in 0..3 {
+                        bp.xyz[a].push(self.xyz[a][j]);
+                    }
+                    bp.grey.push(self.grey[j]);
+                }
+            }
+        }
+        let count = bp.grey.len();
+        for i in range {
+            let q32 = [0, 1, 2].map(|a| self.xyz[a][i]);
+            let q64 = q32.map(f64::from);
+            let gq = self.grey[i];
+            let mut s = shared.about(q64, gq);
+            s.add(&inner.shifted([c64[0] - q64[0], c64[1] - q64[1], c64[2] - q64[2]], gm - gq));
+            let mut part = Sums::default();
+            for from in (0..count).step_by(64) {
+                let to = (from + 64).min(count);
+                let xyz = [0, 1, 2].map(|a| &bp.xyz[a][from..to]);
+                let mut bits = membership_prefiltered(xyz, q32, q64, r2, pre);
+                let gs = &bp.grey[from..to];
+                while bits != 0 {
+                    let j = bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    if j >= gs.len() {
+                        break;
+                    }
+                    let d = [
+                        f64::from(xyz[0][j]) - q64[0],
+                        f64::from(xyz[1][j]) - q64[1],
+                        f64::from(xyz[2][j]) - q64[2],
+                    ];
+                    part.add_point(d, gs[j] - gq);
+                }
+            }
+            s.add(&part);
             visit(self.order[i] as usize, &s);
         }
+        true
     }
 
     /// Adds the leaf's points that pass the exact float64 test. One branch-free pass decides
     /// membership into a bit mask; then only the smaller side is summed: the members, or the
     /// non-members taken off the leaf's moments.
-    #[inline]
+    #[inline(always)]
     fn scan(
         &self,
         leaf: &Crossed,
@@ -314,8 +554,7 @@ impl MomentTree {
         prefilter: Option<Prefilter>,
         s: &mut Sums,
     ) {
-        let node = &self.nodes[leaf.node as usize];
-        let (start, end) = (node.start as usize, node.end as usize);
+        let (start, end) = (leaf.start as usize, leaf.end as usize);
         let len = end - start;
         if len > 64 * MASK_WORDS {
             // Only a leaf of identical points is this big, and a sphere never crosses it;
@@ -347,6 +586,9 @@ impl MomentTree {
         // summed member by member).
         let complement = 2 * members > len && leaf.compact;
         let mut part = Sums::default();
+        // The leaf's own slices, all of one length, so that one test bounds every index.
+        let [xs, ys, zs] = [0, 1, 2].map(|a| &self.xyz[a][start..end]);
+        let gs = &self.grey[start..end];
         for (w, &mask) in masks.iter().enumerate().take(len.div_ceil(64)) {
             let width = (len - 64 * w).min(64);
             let valid = if width == 64 {
@@ -356,13 +598,21 @@ impl MomentTree {
             };
             let mut bits = if complement { !mask & valid } else { mask };
             while bits != 0 {
-                let i = start + 64 * w + bits.trailing_zeros() as usize;
+                let j = 64 * w + bits.trailing_zeros() as usize;
                 bits &= bits - 1;
-                part.add_point(self.offset(i, q64), self.grey[i] - gq);
+                if j >= len {
+                    break;
+                }
+                let d = [
+                    f64::from(xs[j]) - q64[0],
+                    f64::from(ys[j]) - q64[1],
+                    f64::from(zs[j]) - q64[2],
+                ];
+                part.add_point(d, gs[j] - gq);
             }
         }
         if complement {
-            s.add_moments(&node.moments, q64, gq);
+            s.add_moments(&self.nodes[leaf.node as usize].moments, q64, gq);
             s.subtract(&part);
         } else {
             s.add(&part);
@@ -404,6 +654,46 @@ fn box_distances(lo: [f64; 3], hi: [f64; 3], qlo: [f64; 3], qhi: [f64; 3]) -> (f
     (near, far)
 }
 
+/// A crossed leaf none of whose points is in one query's ball.
+const OUTSIDE: u8 = 0;
+/// A crossed leaf all of whose points are in one query's ball.
+const INSIDE: u8 = 1;
+/// A crossed leaf that needs its points tested.
+const SCAN: u8 = 2;
+
+/// A point's verdict on each crossed leaf, from float32 box distances, four leaves at a time:
+/// [`OUTSIDE`] when the box's nearest point is beyond `pre.sure_out`, [`INSIDE`] when its
+/// farthest is within `pre.sure_in`, [`SCAN`] otherwise. With a query's [`Prefilter`] the
+/// bounds are r² with margins of 2⁻²⁰ — where the float64 test of every point in the box is
+/// certain to agree (the box distances are sums of three squares of float32 differences of
+/// float32 values, like a point's) — and [`SCAN`], which tests the points exactly, is right
+/// in every case; with a block's ([`Prefilter::band`]) they are its band's bounds.
+#[inline]
+fn classify_leaves(boxes: &[Vec<f32>; 6], q: [f32; 3], pre: Prefilter, verdicts: &mut [u8]) {
+    let [lx, ly, lz, hx, hy, hz] = boxes;
+    let n = verdicts.len();
+    let (lx, ly, lz, hx, hy, hz) = (&lx[..n], &ly[..n], &lz[..n], &hx[..n], &hy[..n], &hz[..n]);
+    for j in 0..n {
+        let gap = |lo: f32, hi: f32, q: f32| (lo - q).max(q - hi).max(0.0);
+        let span = |lo: f32, hi: f32, q: f32| (hi - q).abs().max((q - lo).abs());
+        let (gx, gy, gz) = (
+            gap(lx[j], hx[j], q[0]),
+            gap(ly[j], hy[j], q[1]),
+            gap(lz[j], hz[j], q[2]),
+        );
+        let (sx, sy, sz) = (
+            span(lx[j], hx[j], q[0]),
+            span(ly[j], hy[j], q[1]),
+            span(lz[j], hz[j], q[2]),
+        );
+        let near = gx * gx + gy * gy + gz * gz;
+        let far = sx * sx + sy * sy + sz * sz;
+        let outside = u8::from(near > pre.sure_out);
+        let inside = u8::from(far <= pre.sure_in);
+        verdicts[j] = SCAN - 2 * outside - inside * (1 - outside);
+    }
+}
+
 /// float32 bounds that settle most points of the float64 test `d² ≤ r²` four at a time.
 ///
 /// In float32, `d² = dx² + dy² + dz²` from f32 differences is within a relative 2⁻²¹ of the
@@ -420,12 +710,25 @@ struct Prefilter {
 impl Prefilter {
     /// None outside float32's comfortable range (the float64 test then does everything).
     fn new(r2: f64) -> Option<Prefilter> {
-        if !(1e-30..=1e30).contains(&r2) {
+        Prefilter::bounds(r2, r2, 2f64.powi(-20))
+    }
+
+    /// float32 bounds for distances to a block's centre: below `sure_in`, a point is within
+    /// `inner` of it (exactly, and by a relative 2⁻²² at least); above `sure_out`, beyond
+    /// `outer` (likewise). Margins of 2⁻¹⁹ over the 2⁻²¹ of float32 distances (see the type's
+    /// doc) leave room for the rounding of `inner` and `outer` themselves.
+    fn band(inner: f64, outer: f64) -> Option<Prefilter> {
+        Prefilter::bounds(inner * inner, outer * outer, 2f64.powi(-19))
+    }
+
+    /// `inner2 (1 − margin)` rounded down and `outer2 (1 + margin)` rounded up to float32.
+    fn bounds(inner2: f64, outer2: f64, margin: f64) -> Option<Prefilter> {
+        let range = 1e-30..=1e30;
+        if !range.contains(&inner2) || !range.contains(&outer2) {
             return None;
         }
-        let margin = 2f64.powi(-20);
-        let below = r2 * (1.0 - margin);
-        let above = r2 * (1.0 + margin);
+        let below = inner2 * (1.0 - margin);
+        let above = outer2 * (1.0 + margin);
         let mut sure_in = below as f32;
         if f64::from(sure_in) > below {
             sure_in = sure_in.next_down();
@@ -460,6 +763,23 @@ fn membership_prefiltered(
     r2: f64,
     pre: Prefilter,
 ) -> u64 {
+    let (mut mask, maybe) = sure_and_maybe(xyz, q32, pre);
+    let mut unsure = maybe & !mask;
+    while unsure != 0 {
+        let j = unsure.trailing_zeros() as usize;
+        unsure &= unsure - 1;
+        let d0 = f64::from(xyz[0][j]) - q64[0];
+        let d1 = f64::from(xyz[1][j]) - q64[1];
+        let d2 = f64::from(xyz[2][j]) - q64[2];
+        mask |= u64::from(d0 * d0 + d1 * d1 + d2 * d2 <= r2) << j;
+    }
+    mask
+}
+
+/// Bits of the (at most 64) points whose float32 squared distance to `q32` is at most
+/// `sure_in`, and of those at most `sure_out`, four at a time.
+#[inline]
+fn sure_and_maybe(xyz: [&[f32]; 3], q32: [f32; 3], pre: Prefilter) -> (u64, u64) {
     let mut sure = [0u8; 64];
     let mut maybe = [0u8; 64];
     for ((((&x, &y), &z), s), m) in xyz[0]
@@ -474,24 +794,16 @@ fn membership_prefiltered(
         *s = u8::from(d2 <= pre.sure_in);
         *m = u8::from(d2 <= pre.sure_out);
     }
-    let mut mask = pack_bits(&sure);
-    let mut unsure = pack_bits(&maybe) & !mask;
-    while unsure != 0 {
-        let j = unsure.trailing_zeros() as usize;
-        unsure &= unsure - 1;
-        let d0 = f64::from(xyz[0][j]) - q64[0];
-        let d1 = f64::from(xyz[1][j]) - q64[1];
-        let d2 = f64::from(xyz[2][j]) - q64[2];
-        mask |= u64::from(d0 * d0 + d1 * d1 + d2 * d2 <= r2) << j;
-    }
-    mask
+    let chunks = xyz[0].len().div_ceil(8);
+    (pack_bits(&sure, chunks), pack_bits(&maybe, chunks))
 }
 
-/// 64 bytes of 0 or 1 as the bits of a word (byte j → bit j), eight at a time.
+/// The first `chunks` eight bytes of 0 or 1 as the bits of a word (byte j → bit j), eight at
+/// a time.
 #[inline]
-fn pack_bits(bytes: &[u8; 64]) -> u64 {
+fn pack_bits(bytes: &[u8; 64], chunks: usize) -> u64 {
     let mut mask = 0u64;
-    for (k, chunk) in bytes.chunks_exact(8).enumerate() {
+    for (k, chunk) in bytes.chunks_exact(8).take(chunks).enumerate() {
         let mut word = [0u8; 8];
         word.copy_from_slice(chunk);
         // Multiplying gathers bit 0 of each byte into the top byte, byte j at bit 56 + j.
@@ -520,14 +832,7 @@ fn build_subtree(input: &Input<'_>, order: &mut [u32], start: usize) -> Vec<Node
 /// Appends the subtree over `order` to `nodes`; returns its root's index.
 fn build_into(input: &Input<'_>, order: &mut [u32], start: usize, nodes: &mut Vec<Node>) -> u32 {
     let points = input.points;
-    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-    for &i in order.iter() {
-        let p = points[i as usize];
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
+    let (lo, hi) = bounding_box(points, order);
     let index = nodes.len() as u32;
     let len = order.len();
     nodes.push(Node {
@@ -542,16 +847,11 @@ fn build_into(input: &Input<'_>, order: &mut [u32], start: usize, nodes: &mut Ve
     let extent = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
     // Identical points cannot be split further: they stay one leaf whatever its size.
     if len <= input.leaf_size || extent.iter().all(|&e| e == 0.0) {
+        order_blocks(points, order);
         nodes[index as usize].moments = leaf_moments(input, order);
         return index;
     }
-    let axis = (0..3)
-        .max_by(|&a, &b| extent[a].total_cmp(&extent[b]))
-        .unwrap_or(0);
-    let mid = len / 2;
-    order.select_nth_unstable_by(mid, |&a, &b| {
-        points[a as usize][axis].total_cmp(&points[b as usize][axis])
-    });
+    let mid = median_split(points, order, extent);
     let (left_half, right_half) = order.split_at_mut(mid);
     let (left, right) = if len >= PARALLEL_BUILD {
         let (l, r) = rayon::join(
@@ -574,6 +874,46 @@ fn build_into(input: &Input<'_>, order: &mut [u32], start: usize, nodes: &mut Ve
     node.right = right;
     node.moments = m;
     index
+}
+
+/// The bounding box of the points `order`.
+fn bounding_box(points: &[[f32; 3]], order: &[u32]) -> ([f32; 3], [f32; 3]) {
+    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    for &i in order {
+        let p = points[i as usize];
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    (lo, hi)
+}
+
+/// Puts the lower half of `order` (by the coordinate of the widest `extent`) first; returns
+/// where the upper half starts (`len / 2`).
+fn median_split(points: &[[f32; 3]], order: &mut [u32], extent: [f32; 3]) -> usize {
+    let axis = (0..3)
+        .max_by(|&a, &b| extent[a].total_cmp(&extent[b]))
+        .unwrap_or(0);
+    let mid = order.len() / 2;
+    order.select_nth_unstable_by(mid, |&a, &b| {
+        points[a as usize][axis].total_cmp(&points[b as usize][axis])
+    });
+    mid
+}
+
+/// Orders a leaf's points by the same median splits as the tree's, down to blocks of at most
+/// [`BLOCK`] points (see [`split_blocks`]).
+fn order_blocks(points: &[[f32; 3]], order: &mut [u32]) {
+    if order.len() <= BLOCK as usize {
+        return;
+    }
+    let (lo, hi) = bounding_box(points, order);
+    let extent = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+    let mid = median_split(points, order, extent);
+    let (left, right) = order.split_at_mut(mid);
+    order_blocks(points, left);
+    order_blocks(points, right);
 }
 
 /// Appends a subtree built on its own, re-indexing its children; returns its root's index.
@@ -650,8 +990,9 @@ fn combine(a: &Moments, b: &Moments) -> Moments {
 mod tests {
     use super::*;
 
-    /// Every point's sums through the groups, in cloud order.
-    fn all_sums(tree: &MomentTree, n: usize, r: f64, group: usize) -> Vec<Sums> {
+    /// Every point's sums through the groups, in cloud order, and how many blocks went by
+    /// their band and by their leaves.
+    fn all_sums(tree: &MomentTree, n: usize, r: f64, group: usize) -> (Vec<Sums>, [usize; 2]) {
         let mut out = vec![None; n];
         let mut scratch = Scratch::default();
         let mut covered = 0;
@@ -664,9 +1005,11 @@ mod tests {
             });
         }
         assert_eq!(covered, n);
-        out.into_iter()
+        let sums = out
+            .into_iter()
             .map(|s| s.expect("every point visited"))
-            .collect()
+            .collect();
+        (sums, scratch.paths)
     }
 
     fn tree_leaf_max(tree: &MomentTree) -> usize {
@@ -706,7 +1049,14 @@ mod tests {
             );
             for r in [0.003, 0.01, 0.05, 2.0] {
                 for group in [1, 32, 100] {
-                    let sums = all_sums(&tree, points.len(), r, group);
+                    let (sums, [by_band, by_leaves]) = all_sums(&tree, points.len(), r, group);
+                    // Both ways are exercised: by the leaves where blocks are wide against
+                    // the radius (ρ ≥ r/2 on this 2 mm grid at 3 mm), by the band elsewhere.
+                    if r < 0.005 {
+                        assert!(by_leaves > by_band, "r {r}: {by_band} / {by_leaves}");
+                    } else {
+                        assert!(by_band > 10 * by_leaves, "r {r}: {by_band} / {by_leaves}");
+                    }
                     for (k, (&q, s)) in points.iter().zip(&sums).enumerate() {
                         let mut b = Sums::default();
                         for (p, g) in points.iter().zip(&grey) {
