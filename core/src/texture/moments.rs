@@ -445,6 +445,9 @@ impl MomentTree {
         scratch: &mut Scratch,
         visit: &mut impl FnMut(usize, &Sums),
     ) -> bool {
+        if range.is_empty() {
+            return true;
+        }
         let n = range.len() as f64;
         let mut c = [0.0f64; 3];
         let mut gm = 0.0;
