@@ -267,18 +267,23 @@ impl MomentTree {
     /// leaves would spend more memory on nodes than the budget of 64 bytes per point allows).
     pub fn build(points: &[[f32; 3]], grey: &[f64], leaf_size: usize) -> MomentTree {
         let leaf_size = leaf_size.max(MIN_LEAF);
-        let mut order: Vec<u32> = (0..points.len() as u32).collect();
+        // The points travel with their indices while the tree is built (16 bytes each, freed
+        // before any query): partitions then compare coordinates in place, not through an
+        // index.
+        let mut items: Vec<Item> = points
+            .iter()
+            .zip(0u32..)
+            .map(|(&p, i)| Item { p, i })
+            .collect();
         let nodes = if points.is_empty() {
             Vec::new()
         } else {
-            let input = Input {
-                points,
-                grey,
-                leaf_size,
-            };
-            build_subtree(&input, &mut order, 0)
+            let input = Input { grey, leaf_size };
+            build_subtree(&input, &mut items, 0)
         };
-        let xyz = [0, 1, 2].map(|a| order.iter().map(|&i| points[i as usize][a]).collect());
+        let xyz = [0, 1, 2].map(|a| items.iter().map(|item| item.p[a]).collect());
+        let order: Vec<u32> = items.iter().map(|item| item.i).collect();
+        drop(items);
         let grey = order.iter().map(|&i| grey[i as usize]).collect();
         MomentTree {
             xyz,
@@ -818,26 +823,31 @@ fn pack_bits(bytes: &[u8; 64], chunks: usize) -> u64 {
 
 /// What the build reads.
 struct Input<'a> {
-    points: &'a [[f32; 3]],
     grey: &'a [f64],
     leaf_size: usize,
 }
 
-/// Builds the subtree over `order` (whose first point is `start` in tree order), splitting
-/// at the median of the widest axis, moments filled bottom-up; returns its nodes, root first,
+/// A point and its cloud index, as the build moves them.
+#[derive(Debug, Clone, Copy)]
+struct Item {
+    p: [f32; 3],
+    i: u32,
+}
+
+/// Builds the subtree over `items` (whose first is `start` in tree order), splitting at the
+/// median of the widest axis, moments filled bottom-up; returns its nodes, root first,
 /// children indexed within the returned vector. Big subtrees build their halves in parallel.
-fn build_subtree(input: &Input<'_>, order: &mut [u32], start: usize) -> Vec<Node> {
-    let mut nodes = Vec::with_capacity(2 * order.len() / input.leaf_size + 2);
-    build_into(input, order, start, &mut nodes);
+fn build_subtree(input: &Input<'_>, items: &mut [Item], start: usize) -> Vec<Node> {
+    let mut nodes = Vec::with_capacity(2 * items.len() / input.leaf_size + 2);
+    build_into(input, items, start, &mut nodes);
     nodes
 }
 
-/// Appends the subtree over `order` to `nodes`; returns its root's index.
-fn build_into(input: &Input<'_>, order: &mut [u32], start: usize, nodes: &mut Vec<Node>) -> u32 {
-    let points = input.points;
-    let (lo, hi) = bounding_box(points, order);
+/// Appends the subtree over `items` to `nodes`; returns its root's index.
+fn build_into(input: &Input<'_>, items: &mut [Item], start: usize, nodes: &mut Vec<Node>) -> u32 {
+    let (lo, hi) = bounding_box(items);
     let index = nodes.len() as u32;
-    let len = order.len();
+    let len = items.len();
     nodes.push(Node {
         lo,
         hi,
@@ -850,12 +860,12 @@ fn build_into(input: &Input<'_>, order: &mut [u32], start: usize, nodes: &mut Ve
     let extent = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
     // Identical points cannot be split further: they stay one leaf whatever its size.
     if len <= input.leaf_size || extent.iter().all(|&e| e == 0.0) {
-        order_blocks(points, order);
-        nodes[index as usize].moments = leaf_moments(input, order);
+        order_blocks(items);
+        nodes[index as usize].moments = leaf_moments(input, items);
         return index;
     }
-    let mid = median_split(points, order, extent);
-    let (left_half, right_half) = order.split_at_mut(mid);
+    let mid = median_split(items, extent);
+    let (left_half, right_half) = items.split_at_mut(mid);
     let (left, right) = if len >= PARALLEL_BUILD {
         let (l, r) = rayon::join(
             || build_subtree(input, left_half, start),
@@ -879,44 +889,41 @@ fn build_into(input: &Input<'_>, order: &mut [u32], start: usize, nodes: &mut Ve
     index
 }
 
-/// The bounding box of the points `order`.
-fn bounding_box(points: &[[f32; 3]], order: &[u32]) -> ([f32; 3], [f32; 3]) {
+/// The bounding box of `items`.
+fn bounding_box(items: &[Item]) -> ([f32; 3], [f32; 3]) {
     let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-    for &i in order {
-        let p = points[i as usize];
+    for item in items {
         for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
+            lo[a] = lo[a].min(item.p[a]);
+            hi[a] = hi[a].max(item.p[a]);
         }
     }
     (lo, hi)
 }
 
-/// Puts the lower half of `order` (by the coordinate of the widest `extent`) first; returns
+/// Puts the lower half of `items` (by the coordinate of the widest `extent`) first; returns
 /// where the upper half starts (`len / 2`).
-fn median_split(points: &[[f32; 3]], order: &mut [u32], extent: [f32; 3]) -> usize {
+fn median_split(items: &mut [Item], extent: [f32; 3]) -> usize {
     let axis = (0..3)
         .max_by(|&a, &b| extent[a].total_cmp(&extent[b]))
         .unwrap_or(0);
-    let mid = order.len() / 2;
-    order.select_nth_unstable_by(mid, |&a, &b| {
-        points[a as usize][axis].total_cmp(&points[b as usize][axis])
-    });
+    let mid = items.len() / 2;
+    items.select_nth_unstable_by(mid, |a, b| a.p[axis].total_cmp(&b.p[axis]));
     mid
 }
 
 /// Orders a leaf's points by the same median splits as the tree's, down to blocks of at most
 /// [`BLOCK`] points (see [`split_blocks`]).
-fn order_blocks(points: &[[f32; 3]], order: &mut [u32]) {
-    if order.len() <= BLOCK as usize {
+fn order_blocks(items: &mut [Item]) {
+    if items.len() <= BLOCK as usize {
         return;
     }
-    let (lo, hi) = bounding_box(points, order);
+    let (lo, hi) = bounding_box(items);
     let extent = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
-    let mid = median_split(points, order, extent);
-    let (left, right) = order.split_at_mut(mid);
-    order_blocks(points, left);
-    order_blocks(points, right);
+    let mid = median_split(items, extent);
+    let (left, right) = items.split_at_mut(mid);
+    order_blocks(left);
+    order_blocks(right);
 }
 
 /// Appends a subtree built on its own, re-indexing its children; returns its root's index.
@@ -933,29 +940,27 @@ fn append(nodes: &mut Vec<Node>, sub: Vec<Node>) -> u32 {
 }
 
 /// A leaf's moments from its points (two-pass, about the centroid).
-fn leaf_moments(input: &Input<'_>, order: &[u32]) -> Moments {
-    let n = order.len() as f64;
+fn leaf_moments(input: &Input<'_>, items: &[Item]) -> Moments {
+    let n = items.len() as f64;
     let mut c = [0.0f64; 3];
     let mut g_mean = 0.0;
-    for &i in order {
-        let p = input.points[i as usize];
+    for item in items {
         for a in 0..3 {
-            c[a] += f64::from(p[a]);
+            c[a] += f64::from(item.p[a]);
         }
-        g_mean += input.grey[i as usize];
+        g_mean += input.grey[item.i as usize];
     }
     for v in &mut c {
         *v /= n;
     }
     g_mean /= n;
     let mut about = Sums::default();
-    for &i in order {
-        let p = input.points[i as usize];
-        let d = [0, 1, 2].map(|a| f64::from(p[a]) - c[a]);
-        about.add_point(d, input.grey[i as usize] - g_mean);
+    for item in items {
+        let d = [0, 1, 2].map(|a| f64::from(item.p[a]) - c[a]);
+        about.add_point(d, input.grey[item.i as usize] - g_mean);
     }
     Moments {
-        n: order.len() as u32,
+        n: items.len() as u32,
         c,
         m2: about.dd,
         g_mean,
