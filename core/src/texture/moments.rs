@@ -167,11 +167,10 @@ pub(crate) struct Group {
     pub len: u32,
 }
 
-/// A leaf that crosses the sphere of some query of a group, boxed in float64.
+/// A leaf that crosses the sphere of some query of a group (its box is in
+/// [`Scratch::boxes`], at the same position).
 #[derive(Debug, Clone, Copy)]
 struct Crossed {
-    lo: [f64; 3],
-    hi: [f64; 3],
     node: u32,
     /// The leaf's points `start..end` (tree order), kept here so that a scan of members
     /// reads no node.
@@ -351,8 +350,6 @@ impl MomentTree {
             } else if node.left == LEAF {
                 let diagonal2: f64 = (0..3).map(|a| (hi[a] - lo[a]) * (hi[a] - lo[a])).sum();
                 scratch.crossed.push(Crossed {
-                    lo,
-                    hi,
                     node: k,
                     start: node.start,
                     end: node.end,
@@ -421,12 +418,14 @@ impl MomentTree {
             }
         } else {
             for leaf in &scratch.crossed {
-                let (near, far) = box_distances(leaf.lo, leaf.hi, q64, q64);
+                let node = &self.nodes[leaf.node as usize];
+                let (lo, hi) = (node.lo.map(f64::from), node.hi.map(f64::from));
+                let (near, far) = box_distances(lo, hi, q64, q64);
                 if near > r2 {
                     continue;
                 }
                 if far <= r2 {
-                    s.add_moments(&self.nodes[leaf.node as usize].moments, q64, gq);
+                    s.add_moments(&node.moments, q64, gq);
                 } else {
                     self.scan(leaf, q64, gq, r2, prefilter, &mut s);
                 }
@@ -499,13 +498,9 @@ impl MomentTree {
             for from in (start..end).step_by(64) {
                 let to = (from + 64).min(end);
                 let xyz = [0, 1, 2].map(|a| &self.xyz[a][from..to]);
-                let (mut sure, maybe) = sure_and_maybe(xyz, c32, band);
+                let (sure, maybe) = sure_and_maybe(xyz, c32, band);
                 let mut between = maybe & !sure;
-                while sure != 0 {
-                    let j = from + sure.trailing_zeros() as usize;
-                    sure &= sure - 1;
-                    inner.add_point(self.offset(j, c64), self.grey[j] - gm);
-                }
+                self.add_bits(sure, from..to, c64, gm, &mut inner);
                 while between != 0 {
                     let j = from + between.trailing_zeros() as usize;
                     between &= between - 1;
@@ -527,21 +522,8 @@ impl MomentTree {
             for from in (0..count).step_by(64) {
                 let to = (from + 64).min(count);
                 let xyz = [0, 1, 2].map(|a| &bp.xyz[a][from..to]);
-                let mut bits = membership_prefiltered(xyz, q32, q64, r2, pre);
-                let gs = &bp.grey[from..to];
-                while bits != 0 {
-                    let j = bits.trailing_zeros() as usize;
-                    bits &= bits - 1;
-                    if j >= gs.len() {
-                        break;
-                    }
-                    let d = [
-                        f64::from(xyz[0][j]) - q64[0],
-                        f64::from(xyz[1][j]) - q64[1],
-                        f64::from(xyz[2][j]) - q64[2],
-                    ];
-                    part.add_point(d, gs[j] - gq);
-                }
+                let bits = membership_prefiltered(xyz, q32, q64, r2, pre);
+                add_bits(bits, xyz, &bp.grey[from..to], q64, gq, &mut part);
             }
             s.add(&part);
             visit(self.order[i] as usize, &s);
@@ -594,30 +576,15 @@ impl MomentTree {
         // summed member by member).
         let complement = 2 * members > len && leaf.compact;
         let mut part = Sums::default();
-        // The leaf's own slices, all of one length, so that one test bounds every index.
-        let [xs, ys, zs] = [0, 1, 2].map(|a| &self.xyz[a][start..end]);
-        let gs = &self.grey[start..end];
         for (w, &mask) in masks.iter().enumerate().take(len.div_ceil(64)) {
-            let width = (len - 64 * w).min(64);
-            let valid = if width == 64 {
+            let (from, to) = (start + 64 * w, (start + 64 * w + 64).min(end));
+            let valid = if to - from == 64 {
                 u64::MAX
             } else {
-                (1u64 << width) - 1
+                (1u64 << (to - from)) - 1
             };
-            let mut bits = if complement { !mask & valid } else { mask };
-            while bits != 0 {
-                let j = 64 * w + bits.trailing_zeros() as usize;
-                bits &= bits - 1;
-                if j >= len {
-                    break;
-                }
-                let d = [
-                    f64::from(xs[j]) - q64[0],
-                    f64::from(ys[j]) - q64[1],
-                    f64::from(zs[j]) - q64[2],
-                ];
-                part.add_point(d, gs[j] - gq);
-            }
+            let bits = if complement { !mask & valid } else { mask };
+            self.add_bits(bits, from..to, q64, gq, &mut part);
         }
         if complement {
             s.add_moments(&self.nodes[leaf.node as usize].moments, q64, gq);
@@ -625,6 +592,21 @@ impl MomentTree {
         } else {
             s.add(&part);
         }
+    }
+
+    /// Adds the points of `range` (tree order, at most 64) whose bits are set, about `q64`
+    /// and grey `gq`.
+    #[inline(always)]
+    fn add_bits(
+        &self,
+        bits: u64,
+        range: std::ops::Range<usize>,
+        q64: [f64; 3],
+        gq: f64,
+        sums: &mut Sums,
+    ) {
+        let xyz = [0, 1, 2].map(|a| &self.xyz[a][range.clone()]);
+        add_bits(bits, xyz, &self.grey[range], q64, gq, sums);
     }
 
     /// Point `i` (tree order) minus the query.
@@ -644,6 +626,33 @@ impl MomentTree {
             + self.grey.len() * std::mem::size_of::<f64>()
             + self.order.len() * std::mem::size_of::<u32>()
             + self.nodes.len() * std::mem::size_of::<Node>()
+    }
+}
+
+/// Adds the points (at most 64; coordinates and grey values given) whose bits are set, about
+/// `q64` and grey `gq`.
+#[inline(always)]
+fn add_bits(
+    mut bits: u64,
+    xyz: [&[f32]; 3],
+    grey: &[f64],
+    q64: [f64; 3],
+    gq: f64,
+    sums: &mut Sums,
+) {
+    while bits != 0 {
+        let j = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        // All slices have one length: one test bounds every index.
+        if j >= grey.len() {
+            break;
+        }
+        let d = [
+            f64::from(xyz[0][j]) - q64[0],
+            f64::from(xyz[1][j]) - q64[1],
+            f64::from(xyz[2][j]) - q64[2],
+        ];
+        sums.add_point(d, grey[j] - gq);
     }
 }
 
