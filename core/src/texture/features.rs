@@ -20,7 +20,7 @@ use crate::cloud::PointCloud;
 use crate::error::Error;
 
 /// Most queries sharing one descent of the tree.
-const GROUP: usize = 32;
+const GROUP: usize = 64;
 
 /// Points per batch (and per cancellation check and progress report).
 const BATCH: usize = 1 << 15;

@@ -207,11 +207,14 @@ struct Band {
 }
 
 impl Band {
-    fn clear(&mut self) {
-        for v in &mut self.xyz {
-            v.clear();
+    /// Makes room for `len` points (written over by [`MomentTree::block_sums`]).
+    fn reserve(&mut self, len: usize) {
+        if self.grey.len() < len {
+            for v in &mut self.xyz {
+                v.resize(len, 0.0);
+            }
+            self.grey.resize(len, 0.0);
         }
-        self.grey.clear();
     }
 }
 
@@ -365,6 +368,8 @@ impl MomentTree {
             }
         }
         scratch.verdicts.resize(scratch.crossed.len(), OUTSIDE);
+        let candidates = scratch.crossed.iter().map(|l| (l.end - l.start) as usize);
+        scratch.band.reserve(candidates.sum());
         let shared = Shared {
             sums: shared,
             c: c_ref,
@@ -482,8 +487,10 @@ impl MomentTree {
         let r2 = radius_m * radius_m;
         // Points sure to be in every query's ball, about the centre and the block's mean grey.
         let mut inner = Sums::default();
+        // The band is written without a branch: every candidate is stored at the band's end,
+        // which moves on past those in the band only (room for them all: `group_sums`).
         let bp = &mut scratch.band;
-        bp.clear();
+        let mut count = 0;
         // The leaves' verdicts for the whole block, from their float32 boxes four at a time.
         classify_leaves(&scratch.boxes, c32, band, &mut scratch.verdicts);
         for (leaf, &verdict) in scratch.crossed.iter().zip(&scratch.verdicts) {
@@ -499,19 +506,24 @@ impl MomentTree {
                 let to = (from + 64).min(end);
                 let xyz = [0, 1, 2].map(|a| &self.xyz[a][from..to]);
                 let (sure, maybe) = sure_and_maybe(xyz, c32, band);
-                let mut between = maybe & !sure;
+                let between = maybe & !sure;
                 self.add_bits(sure, from..to, c64, gm, &mut inner);
-                while between != 0 {
-                    let j = from + between.trailing_zeros() as usize;
-                    between &= between - 1;
-                    for a in 0..3 {
-                        bp.xyz[a].push(self.xyz[a][j]);
-                    }
-                    bp.grey.push(self.grey[j]);
+                let [bx, by, bz] = &mut bp.xyz;
+                let (x, y, z) = (
+                    &self.xyz[0][from..to],
+                    &self.xyz[1][from..to],
+                    &self.xyz[2][from..to],
+                );
+                let g = &self.grey[from..to];
+                for k in 0..g.len() {
+                    bx[count] = x[k];
+                    by[count] = y[k];
+                    bz[count] = z[k];
+                    bp.grey[count] = g[k];
+                    count += ((between >> k) & 1) as usize;
                 }
             }
         }
-        let count = bp.grey.len();
         for i in range {
             let q32 = [0, 1, 2].map(|a| self.xyz[a][i]);
             let q64 = q32.map(f64::from);
