@@ -79,18 +79,17 @@ pub fn sym3_eigen(m: &Sym3) -> Eigen3 {
 /// digits and [`sym3_eigen`] must decide. About ten times cheaper than Jacobi.
 pub fn sym3_smallest(m: &Sym3) -> Option<([f64; 3], [f64; 3])> {
     let [a00, a01, a02, a11, a12, a22] = *m;
-    if !m.iter().all(|v| v.is_finite()) {
-        return None;
-    }
     let p1 = a01 * a01 + a02 * a02 + a12 * a12;
-    let q = (a00 + a11 + a22) / 3.0;
+    let q = (a00 + a11 + a22) * (1.0 / 3.0);
     let (b00, b11, b22) = (a00 - q, a11 - q, a22 - q);
     let p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1;
-    if p2 <= 0.0 {
+    // A NaN or an infinity anywhere makes p2 NaN or infinite.
+    if !p2.is_finite() || p2 <= 0.0 {
         return None;
     }
-    let p = (p2 / 6.0).sqrt();
-    let inv = 1.0 / p;
+    // B = (A − qI) / p with p = √(p2 / 6) has eigenvalues 2 cos(φ + 2πk/3).
+    let inv = (6.0 / p2).sqrt();
+    let p = p2 * inv * (1.0 / 6.0);
     let (c00, c11, c22, c01, c02, c12) = (
         b00 * inv,
         b11 * inv,
@@ -101,11 +100,14 @@ pub fn sym3_smallest(m: &Sym3) -> Option<([f64; 3], [f64; 3])> {
     );
     let det = c00 * (c11 * c22 - c12 * c12) - c01 * (c01 * c22 - c12 * c02)
         + c02 * (c01 * c12 - c11 * c02);
-    let r = (det / 2.0).clamp(-1.0, 1.0);
-    let phi = r.acos() / 3.0;
-    let l2 = q + 2.0 * p * phi.cos();
-    let l0 = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
-    let l1 = 3.0 * q - l2 - l0;
+    let r = (det * 0.5).clamp(-1.0, 1.0);
+    let phi = r.acos() * (1.0 / 3.0);
+    // One sine and cosine for all three: cos(φ ± 2π/3) = −cos φ / 2 ∓ sin φ · √3 / 2.
+    let (sin, cos) = phi.sin_cos();
+    let h = 0.5 * 3f64.sqrt() * sin;
+    let l2 = q + 2.0 * p * cos;
+    let l0 = q + 2.0 * p * (-0.5 * cos - h);
+    let l1 = q + 2.0 * p * (-0.5 * cos + h);
     // (Written so that NaN falls through to Jacobi.)
     let separated = l2 > 0.0 && l1 - l0 >= 1e-2 * l2;
     if !separated {
@@ -123,21 +125,25 @@ pub fn sym3_smallest(m: &Sym3) -> Option<([f64; 3], [f64; 3])> {
             a[0] * b[1] - a[1] * b[0],
         ]
     };
-    let candidates = [
+    let norm2 = |v: &[f64; 3]| v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    let (x, y, z) = (
         cross(rows[0], rows[1]),
         cross(rows[0], rows[2]),
         cross(rows[1], rows[2]),
-    ];
-    let norm2 = |v: &[f64; 3]| v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-    let best = candidates
-        .iter()
-        .copied()
-        .max_by(|a, b| norm2(a).total_cmp(&norm2(b)))?;
-    let n = norm2(&best).sqrt();
-    if n.is_nan() || n <= 0.0 {
+    );
+    let (nx, ny, nz) = (norm2(&x), norm2(&y), norm2(&z));
+    let (best, n2) = if nx >= ny && nx >= nz {
+        (x, nx)
+    } else if ny >= nz {
+        (y, ny)
+    } else {
+        (z, nz)
+    };
+    if n2.is_nan() || n2 <= 0.0 {
         return None;
     }
-    Some(([l0, l1, l2], [best[0] / n, best[1] / n, best[2] / n]))
+    let k = 1.0 / n2.sqrt();
+    Some(([l0, l1, l2], [best[0] * k, best[1] * k, best[2] * k]))
 }
 
 #[cfg(test)]

@@ -261,22 +261,28 @@ impl FeatureIndex {
                 pieces.push((*group, piece));
                 rest = tail;
             }
-            pieces
-                .into_par_iter()
-                .for_each_init(Scratch::default, |scratch, (group, piece)| {
-                    let mut k = 0;
+            pieces.into_par_iter().for_each_init(
+                || (Scratch::default(), Vec::new()),
+                |(scratch, sums), (group, piece)| {
+                    // The group's sums first, then their eigen-solutions one after the
+                    // other: independent, so that their long chains of dependent
+                    // operations overlap instead of waiting in turn between the sums.
+                    sums.clear();
                     tree.group_sums(group, radius_m, scratch, |index, s| {
+                        sums.push((index as u32, *s));
+                    });
+                    for (slot, (index, s)) in piece.iter_mut().zip(sums.iter()) {
                         let (normal, v, is_deg) = finish(s);
-                        piece[k] = PointResult {
-                            index: index as u32,
+                        *slot = PointResult {
+                            index: *index,
                             neighbours: s.n,
                             variance: v as f32,
                             normal: [normal[0] as f32, normal[1] as f32, normal[2] as f32],
                             degenerate: is_deg,
                         };
-                        k += 1;
-                    });
-                });
+                    }
+                },
+            );
             for r in &buffer {
                 let i = r.index as usize;
                 neighbours[i] = r.neighbours;
