@@ -668,6 +668,13 @@ fn add_bits(
     }
 }
 
+/// The larger of two numbers, by a plain comparison: for the finite values of boxes and
+/// queries the same as `f64::max` / `f32::max`, whose NaN rule costs a few instructions more.
+#[inline(always)]
+fn larger<T: PartialOrd>(a: T, b: T) -> T {
+    if a > b { a } else { b }
+}
+
 /// Squared distances between a box and a query box (a point when `qlo == qhi`): the nearest
 /// pair's and the farthest pair's. By monotone rounding, no pair of points in the boxes computes
 /// (in float64, as `|p − q|²`) a distance below the first or above the second.
@@ -675,9 +682,9 @@ fn add_bits(
 fn box_distances(lo: [f64; 3], hi: [f64; 3], qlo: [f64; 3], qhi: [f64; 3]) -> (f64, f64) {
     let (mut near, mut far) = (0.0f64, 0.0f64);
     for a in 0..3 {
-        let gap = (lo[a] - qhi[a]).max(qlo[a] - hi[a]).max(0.0);
+        let gap = larger(larger(lo[a] - qhi[a], qlo[a] - hi[a]), 0.0);
         near += gap * gap;
-        let span = (hi[a] - qlo[a]).abs().max((qhi[a] - lo[a]).abs());
+        let span = larger((hi[a] - qlo[a]).abs(), (qhi[a] - lo[a]).abs());
         far += span * span;
     }
     (near, far)
@@ -703,8 +710,8 @@ fn classify_leaves(boxes: &[Vec<f32>; 6], q: [f32; 3], pre: Prefilter, verdicts:
     let n = verdicts.len();
     let (lx, ly, lz, hx, hy, hz) = (&lx[..n], &ly[..n], &lz[..n], &hx[..n], &hy[..n], &hz[..n]);
     for j in 0..n {
-        let gap = |lo: f32, hi: f32, q: f32| (lo - q).max(q - hi).max(0.0);
-        let span = |lo: f32, hi: f32, q: f32| (hi - q).abs().max((q - lo).abs());
+        let gap = |lo: f32, hi: f32, q: f32| larger(larger(lo - q, q - hi), 0.0);
+        let span = |lo: f32, hi: f32, q: f32| larger((hi - q).abs(), (q - lo).abs());
         let (gx, gy, gz) = (
             gap(lx[j], hx[j], q[0]),
             gap(ly[j], hy[j], q[1]),
@@ -913,10 +920,14 @@ fn build_into(input: &Input<'_>, items: &mut [Item], start: usize, nodes: &mut V
 /// The bounding box of `items`.
 fn bounding_box(items: &[Item]) -> ([f32; 3], [f32; 3]) {
     let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    // Plain comparisons rather than `f32::min`, whose NaN rule costs a few instructions more
+    // each; the result is the same (a NaN coordinate, which a cloud never holds, would be
+    // passed over by both).
     for item in items {
         for a in 0..3 {
-            lo[a] = lo[a].min(item.p[a]);
-            hi[a] = hi[a].max(item.p[a]);
+            let v = item.p[a];
+            lo[a] = if v < lo[a] { v } else { lo[a] };
+            hi[a] = if v > hi[a] { v } else { hi[a] };
         }
     }
     (lo, hi)
