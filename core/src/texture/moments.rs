@@ -487,8 +487,7 @@ impl MomentTree {
         let r2 = radius_m * radius_m;
         // Points sure to be in every query's ball, about the centre and the block's mean grey.
         let mut inner = Sums::default();
-        // The band is written without a branch: every candidate is stored at the band's end,
-        // which moves on past those in the band only (room for them all: `group_sums`).
+        // The band's buffers have room for every candidate (see `group_sums`).
         let bp = &mut scratch.band;
         let mut count = 0;
         // The leaves' verdicts for the whole block, from their float32 boxes four at a time.
@@ -508,20 +507,26 @@ impl MomentTree {
                 let (sure, maybe) = sure_and_maybe(xyz, c32, band);
                 let between = maybe & !sure;
                 self.add_bits(sure, from..to, c64, gm, &mut inner);
+                let n = between.count_ones() as usize;
                 let [bx, by, bz] = &mut bp.xyz;
-                let (x, y, z) = (
-                    &self.xyz[0][from..to],
-                    &self.xyz[1][from..to],
-                    &self.xyz[2][from..to],
-                );
-                let g = &self.grey[from..to];
-                for k in 0..g.len() {
-                    bx[count] = x[k];
-                    by[count] = y[k];
-                    bz[count] = z[k];
-                    bp.grey[count] = g[k];
-                    count += ((between >> k) & 1) as usize;
+                let outputs = bx[count..count + n]
+                    .iter_mut()
+                    .zip(&mut by[count..count + n])
+                    .zip(
+                        bz[count..count + n]
+                            .iter_mut()
+                            .zip(&mut bp.grey[count..count + n]),
+                    );
+                let mut bits = between;
+                for ((ox, oy), (oz, og)) in outputs {
+                    let j = from + bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    *ox = self.xyz[0][j];
+                    *oy = self.xyz[1][j];
+                    *oz = self.xyz[2][j];
+                    *og = self.grey[j];
                 }
+                count += n;
             }
         }
         for i in range {
