@@ -243,15 +243,20 @@ impl DemoScene {
                 rgb.push([g8, g8, g8]);
             }
         }
-        let origin = CloudOrigin {
-            format: "demo scene".into(),
-            ..CloudOrigin::default()
-        };
-        // Every generated value is finite and in range, so the invariants hold; degrade to an
-        // empty cloud rather than panic should that ever change.
-        PointCloud::from_rgb(positions, rgb, origin)
-            .unwrap_or_else(|_| PointCloud::empty(CloudOrigin::default()))
+        generated(positions, rgb, "demo scene")
     }
+}
+
+/// A generated cloud of one colour per position, its origin named `format`. Every generated
+/// value is finite and in range, so the invariants hold; it degrades to an empty cloud rather
+/// than panic should that ever change.
+fn generated(positions: Vec<[f32; 3]>, rgb: Vec<[u8; 3]>, format: &str) -> PointCloud {
+    let origin = CloudOrigin {
+        format: format.into(),
+        ..CloudOrigin::default()
+    };
+    PointCloud::from_rgb(positions, rgb, origin)
+        .unwrap_or_else(|_| PointCloud::empty(CloudOrigin::default()))
 }
 
 /// The default demo scene as a cloud.
@@ -273,13 +278,7 @@ pub fn wavy_sheet(side: usize, spacing_m: f32) -> PointCloud {
             rgb.push([g, g, g]);
         }
     }
-    let origin = CloudOrigin {
-        format: "wavy sheet".into(),
-        ..CloudOrigin::default()
-    };
-    // One finite position and one colour per point, so the invariants hold.
-    PointCloud::from_rgb(positions, rgb, origin)
-        .unwrap_or_else(|_| PointCloud::empty(CloudOrigin::default()))
+    generated(positions, rgb, "wavy sheet")
 }
 
 #[cfg(test)]

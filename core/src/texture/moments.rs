@@ -218,7 +218,8 @@ impl Band {
     }
 }
 
-/// A group's shared sums, about its centroid `c` and mean grey `g`.
+/// Sums shared by several queries, kept about a centre `c` and a grey `g`: a group's (about
+/// its centroid and mean grey) or a block's sure points (about the block's centre).
 struct Shared {
     sums: Sums,
     c: [f64; 3],
@@ -226,7 +227,7 @@ struct Shared {
 }
 
 impl Shared {
-    /// The shared sums about a query.
+    /// The same sums about a query.
     #[inline]
     fn about(&self, q64: [f64; 3], gq: f64) -> Sums {
         self.sums.shifted(
@@ -529,12 +530,17 @@ impl MomentTree {
                 count += n;
             }
         }
+        let inner = Shared {
+            sums: inner,
+            c: c64,
+            g: gm,
+        };
         for i in range {
             let q32 = [0, 1, 2].map(|a| self.xyz[a][i]);
             let q64 = q32.map(f64::from);
             let gq = self.grey[i];
             let mut s = shared.about(q64, gq);
-            s.add(&inner.shifted([c64[0] - q64[0], c64[1] - q64[1], c64[2] - q64[2]], gm - gq));
+            s.add(&inner.about(q64, gq));
             let mut part = Sums::default();
             for from in (0..count).step_by(64) {
                 let to = (from + 64).min(count);
@@ -673,11 +679,18 @@ fn add_bits(
     }
 }
 
-/// The larger of two numbers, by a plain comparison: for the finite values of boxes and
-/// queries the same as `f64::max` / `f32::max`, whose NaN rule costs a few instructions more.
+/// The larger of two numbers, by a plain comparison: for the finite values of points, boxes
+/// and queries the same as `f64::max` / `f32::max`, whose NaN rule costs a few instructions
+/// more.
 #[inline(always)]
 fn larger<T: PartialOrd>(a: T, b: T) -> T {
     if a > b { a } else { b }
+}
+
+/// The smaller of two numbers, likewise (see [`larger`]).
+#[inline(always)]
+fn smaller<T: PartialOrd>(a: T, b: T) -> T {
+    if a < b { a } else { b }
 }
 
 /// Squared distances between a box and a query box (a point when `qlo == qhi`): the nearest
@@ -925,14 +938,11 @@ fn build_into(input: &Input<'_>, items: &mut [Item], start: usize, nodes: &mut V
 /// The bounding box of `items`.
 fn bounding_box(items: &[Item]) -> ([f32; 3], [f32; 3]) {
     let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-    // Plain comparisons rather than `f32::min`, whose NaN rule costs a few instructions more
-    // each; the result is the same (a NaN coordinate, which a cloud never holds, would be
-    // passed over by both).
+    // (A NaN coordinate, which a cloud never holds, would be passed over, as by f32::min.)
     for item in items {
         for a in 0..3 {
-            let v = item.p[a];
-            lo[a] = if v < lo[a] { v } else { lo[a] };
-            hi[a] = if v > hi[a] { v } else { hi[a] };
+            lo[a] = smaller(item.p[a], lo[a]);
+            hi[a] = larger(item.p[a], hi[a]);
         }
     }
     (lo, hi)
