@@ -884,40 +884,83 @@ struct Item {
 /// median of the widest axis, moments filled bottom-up; returns its nodes, root first,
 /// children indexed within the returned vector. Big subtrees build their halves in parallel.
 fn build_subtree(input: &Input<'_>, items: &mut [Item], start: usize) -> Vec<Node> {
-    let mut nodes = Vec::with_capacity(2 * items.len() / input.leaf_size + 2);
+    let mut nodes = Vec::with_capacity(node_count(items.len(), input.leaf_size));
     build_into(input, items, start, &mut nodes);
     nodes
 }
 
+/// The number of nodes of a tree over `len` points, halved down to leaves of at most
+/// `leaf_size` (fewer where identical points end a branch early): so that the nodes' vector is
+/// allocated once, at its final size.
+fn node_count(len: usize, leaf_size: usize) -> usize {
+    // The lengths of one depth's nodes differ by at most one: each depth is a few (length,
+    // how many) pairs, so the count takes a few steps per depth, not one per node.
+    let mut total = 0;
+    let mut depth = vec![(len, 1usize)];
+    while !depth.is_empty() {
+        let mut next: Vec<(usize, usize)> = Vec::with_capacity(3);
+        for (l, k) in depth {
+            total += k;
+            if l > leaf_size {
+                for half in [l / 2, l - l / 2] {
+                    match next.iter_mut().find(|(m, _)| *m == half) {
+                        Some((_, n)) => *n += k,
+                        None => next.push((half, k)),
+                    }
+                }
+            }
+        }
+        depth = next;
+    }
+    total
+}
+
 /// Appends the subtree over `items` to `nodes`; returns its root's index.
+///
+/// Only a leaf's box is taken from its points; an inner node's is the union of its children's
+/// (the same box, without a pass over its points at every depth), and its split axis is the
+/// widest of a sample of its points (see [`sampled_extent`]).
 fn build_into(input: &Input<'_>, items: &mut [Item], start: usize, nodes: &mut Vec<Node>) -> u32 {
-    let (lo, hi) = bounding_box(items);
     let index = nodes.len() as u32;
     let len = items.len();
     nodes.push(Node {
-        lo,
-        hi,
+        lo: [0.0; 3],
+        hi: [0.0; 3],
         start: start as u32,
         end: (start + len) as u32,
         left: LEAF,
         right: LEAF,
         moments: Moments::default(),
     });
-    let extent = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+    let flat = |e: [f32; 3]| e.iter().all(|&e| e == 0.0);
+    let mut spread = [0.0; 3];
+    if len > input.leaf_size {
+        spread = sampled_extent(items);
+        if flat(spread) {
+            // The sample cannot tell identical points from a few outliers: the whole can.
+            spread = extent(bounding_box(&*items));
+        }
+    }
     // Identical points cannot be split further: they stay one leaf whatever its size.
-    if len <= input.leaf_size || extent.iter().all(|&e| e == 0.0) {
+    if len <= input.leaf_size || flat(spread) {
+        let (lo, hi) = bounding_box(&*items);
         order_blocks(items);
-        nodes[index as usize].moments = leaf_moments(input, items);
+        let node = &mut nodes[index as usize];
+        node.lo = lo;
+        node.hi = hi;
+        node.moments = leaf_moments(input, items);
         return index;
     }
-    let mid = median_split(items, extent);
+    let mid = median_split(items, spread);
     let (left_half, right_half) = items.split_at_mut(mid);
     let (left, right) = if len >= PARALLEL_BUILD {
+        // The left half goes straight into `nodes` (which has room for the whole tree), the
+        // right half into a vector of its own at the same time, appended after.
         let (l, r) = rayon::join(
-            || build_subtree(input, left_half, start),
+            || build_into(input, left_half, start, nodes),
             || build_subtree(input, right_half, start + mid),
         );
-        (append(nodes, l), append(nodes, r))
+        (l, append(nodes, r))
     } else {
         (
             build_into(input, left_half, start, nodes),
@@ -928,7 +971,12 @@ fn build_into(input: &Input<'_>, items: &mut [Item], start: usize, nodes: &mut V
         &nodes[left as usize].moments,
         &nodes[right as usize].moments,
     );
+    let (l, r) = (&nodes[left as usize], &nodes[right as usize]);
+    let lo = [0, 1, 2].map(|a| smaller(l.lo[a], r.lo[a]));
+    let hi = [0, 1, 2].map(|a| larger(l.hi[a], r.hi[a]));
     let node = &mut nodes[index as usize];
+    node.lo = lo;
+    node.hi = hi;
     node.left = left;
     node.right = right;
     node.moments = m;
@@ -936,7 +984,7 @@ fn build_into(input: &Input<'_>, items: &mut [Item], start: usize, nodes: &mut V
 }
 
 /// The bounding box of `items`.
-fn bounding_box(items: &[Item]) -> ([f32; 3], [f32; 3]) {
+fn bounding_box<'a>(items: impl IntoIterator<Item = &'a Item>) -> ([f32; 3], [f32; 3]) {
     let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
     // (A NaN coordinate, which a cloud never holds, would be passed over, as by f32::min.)
     for item in items {
@@ -947,6 +995,21 @@ fn bounding_box(items: &[Item]) -> ([f32; 3], [f32; 3]) {
     }
     (lo, hi)
 }
+
+/// The box's extent along each axis.
+fn extent((lo, hi): ([f32; 3], [f32; 3])) -> [f32; 3] {
+    [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]]
+}
+
+/// The extent of at most [`SAMPLE`] of `items`, evenly spaced: enough to pick the widest axis
+/// of a node (its points are in no particular order there, after its parent's split).
+fn sampled_extent(items: &[Item]) -> [f32; 3] {
+    let step = items.len().div_ceil(SAMPLE).max(1);
+    extent(bounding_box(items.iter().step_by(step)))
+}
+
+/// Points whose extent picks a node's split axis (see [`sampled_extent`]).
+const SAMPLE: usize = 256;
 
 /// Puts the lower half of `items` (by the coordinate of the widest `extent`) first; returns
 /// where the upper half starts (`len / 2`).
@@ -965,9 +1028,7 @@ fn order_blocks(items: &mut [Item]) {
     if items.len() <= BLOCK as usize {
         return;
     }
-    let (lo, hi) = bounding_box(items);
-    let extent = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
-    let mid = median_split(items, extent);
+    let mid = median_split(items, extent(bounding_box(&*items)));
     let (left, right) = items.split_at_mut(mid);
     order_blocks(left);
     order_blocks(right);
@@ -1131,6 +1192,53 @@ mod tests {
                         }
                         assert!(close(s.g, b.g, f64::from(b.n)), "{s:?} {b:?}");
                         assert!(close(s.gg, b.gg, f64::from(b.n)), "{s:?} {b:?}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn boxes_are_tight_and_the_nodes_are_allocated_once() {
+        // Distinct points: the node count is exactly `node_count`'s, in one allocation; with
+        // a heap of identical points (one leaf whatever its size) and a few outliers (which a
+        // sample of the points can miss), at most that many.
+        let distinct: Vec<[f32; 3]> = (0..(PARALLEL_BUILD + 4321))
+            .map(|k| {
+                let t = k as f32 * 0.61;
+                [t.sin(), (t * 0.7).cos() * 0.3, (k % 89) as f32 * 0.002]
+            })
+            .collect();
+        let mut heaped = vec![[0.25f32, 0.5, 0.75]; 3000];
+        heaped.extend([[0.3f32, 0.5, 0.75], [0.25, 0.1, 0.75], [0.25, 0.5, 0.0]]);
+        for (points, exact) in [(distinct, true), (heaped, false)] {
+            let grey: Vec<f64> = (0..points.len()).map(|k| (k % 7) as f64 / 6.0).collect();
+            for leaf in [16, 32, 256] {
+                let tree = MomentTree::build(&points, &grey, leaf);
+                let count = node_count(points.len(), leaf);
+                if exact {
+                    assert_eq!(tree.nodes.len(), count, "leaf {leaf}");
+                } else {
+                    assert!(tree.nodes.len() < count, "leaf {leaf}");
+                }
+                assert_eq!(tree.nodes.capacity(), count, "leaf {leaf}: grown after all");
+                for node in &tree.nodes {
+                    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+                    for i in node.start as usize..node.end as usize {
+                        for a in 0..3 {
+                            lo[a] = lo[a].min(tree.xyz[a][i]);
+                            hi[a] = hi[a].max(tree.xyz[a][i]);
+                        }
+                    }
+                    assert_eq!((node.lo, node.hi), (lo, hi), "leaf {leaf}");
+                }
+                // The outliers are split off: no leaf holds more than its size but the heap's.
+                let big = tree.nodes.iter().filter(|n| n.left == LEAF);
+                let big = big.filter(|n| (n.end - n.start) as usize > leaf);
+                for n in big {
+                    let first = [0, 1, 2].map(|a| tree.xyz[a][n.start as usize]);
+                    for i in n.start as usize..n.end as usize {
+                        assert_eq!([0, 1, 2].map(|a| tree.xyz[a][i]), first);
                     }
                 }
             }
