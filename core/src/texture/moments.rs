@@ -944,7 +944,7 @@ fn build_into(input: &Input<'_>, items: &mut [Item], start: usize, nodes: &mut V
     // Identical points cannot be split further: they stay one leaf whatever its size.
     if len <= input.leaf_size || flat(spread) {
         let (lo, hi) = bounding_box(&*items);
-        order_blocks(items);
+        order_blocks(items, extent((lo, hi)));
         let node = &mut nodes[index as usize];
         node.lo = lo;
         node.hi = hi;
@@ -1023,15 +1023,19 @@ fn median_split(items: &mut [Item], extent: [f32; 3]) -> usize {
 }
 
 /// Orders a leaf's points by the same median splits as the tree's, down to blocks of at most
-/// [`BLOCK`] points (see [`split_blocks`]).
-fn order_blocks(items: &mut [Item]) {
+/// [`BLOCK`] points (see [`split_blocks`]); `spread` is their extent.
+fn order_blocks(items: &mut [Item], spread: [f32; 3]) {
     if items.len() <= BLOCK as usize {
         return;
     }
-    let mid = median_split(items, extent(bounding_box(&*items)));
+    let mid = median_split(items, spread);
     let (left, right) = items.split_at_mut(mid);
-    order_blocks(left);
-    order_blocks(right);
+    for half in [left, right] {
+        if half.len() > BLOCK as usize {
+            let spread = extent(bounding_box(&*half));
+            order_blocks(half, spread);
+        }
+    }
 }
 
 /// Appends a subtree built on its own, re-indexing its children; returns its root's index.
