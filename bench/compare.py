@@ -7,7 +7,16 @@ files in one run, and prints a table of times and ratios.
     cargo build --release -p tactile-core
     .venv/bin/python bench/compare.py [--runs 3] [--skip-scipy]
 
-On Debian, Open3D also needs the libusb-1.0-0 package. Medians of --runs runs.
+On Debian, Open3D also needs the libusb-1.0-0 package. Open3D is given its best (fastest) of
+--runs consecutive runs in this process, its median printed beside it; the scipy loop runs
+once; tactile's time is its median of --runs runs, each a fresh process. The peer's best is the
+conservative figure for our ratio.
+
+numpy's transparent huge pages are turned off (NUMPY_MADVISE_HUGEPAGE=0, unless set otherwise)
+before numpy is imported: on this project's virtual machines, faulting in huge pages for the
+peer's ~1 GB of fresh temporaries (the grey values of ~38 million neighbour indices at r = 0.02)
+made its numpy step take anywhere from 0.2 to 9.3 s (over 1.3 s in 9 of 18 runs), against
+0.27-0.45 s in every run without them: a cost of the machine, not of the peer's method.
 """
 import argparse
 import json
@@ -17,7 +26,9 @@ import subprocess
 import sys
 import time
 
-import numpy as np
+os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")
+
+import numpy as np  # noqa: E402 (after the environment it reads at import)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SEED = os.path.join(ROOT, "..", "shared", "data", "seed-clouds")
@@ -25,14 +36,14 @@ TACTILE = os.path.join(ROOT, "target", "release", "tactile")
 CASES = [("cup_1.pcd", 0.05), ("cup0226_raw.pcd", 0.01), ("cup0226_raw.pcd", 0.02), ("cup0226_raw.pcd", 0.05)]
 
 
-def median_time(fn, runs):
+def run_times(fn, runs):
+    """The times of `runs` consecutive runs of fn, sorted."""
     times = []
     for _ in range(runs):
         t = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t)
-    times.sort()
-    return times[len(times) // 2]
+    return sorted(times)
 
 
 def load(path):
@@ -44,21 +55,32 @@ def load(path):
     return pcd, pts, grey
 
 
+# Queries per fixed-radius search call of the peer's variance. One call for all points returns
+# every neighbour index at once (212 million at r = 0.05, 3.4 GB with the distances), and on
+# these machines faulting in that much fresh memory took 33-39 s of the search's time; in
+# chunks the same results come in 8.4-10.3 s (1.5-1.8 s against 1.6-2.3 s at r = 0.02) for any
+# chunk from 2,500 to 40,000 queries.
+CHUNK = 8192
+
+
 def open3d_fast(pcd, pts, grey, r):
-    """estimate_normals (hybrid radius search) + o3d.core.nns fixed-radius variance."""
+    """estimate_normals (radius search) + o3d.core.nns fixed-radius variance, in chunks."""
     import open3d as o3d
     pcd.estimate_normals(o3d.geometry.KDTreeSearchParamRadius(r))
     nns = o3d.core.nns.NearestNeighborSearch(o3d.core.Tensor(pts))
     nns.fixed_radius_index(r)
-    idx, _, splits = nns.fixed_radius_search(o3d.core.Tensor(pts), r)
-    idx = idx.numpy()
-    splits = splits.numpy()
-    g = grey[idx]
-    starts = splits[:-1]
-    counts = np.diff(splits)
-    s1 = np.add.reduceat(g, starts)
-    s2 = np.add.reduceat(g * g, starts)
-    return s2 / counts - (s1 / counts) ** 2
+    variance = np.empty(len(pts))
+    for a in range(0, len(pts), CHUNK):
+        idx, _, splits = nns.fixed_radius_search(o3d.core.Tensor(pts[a:a + CHUNK]), r)
+        idx = idx.numpy()
+        splits = splits.numpy()
+        g = grey[idx]
+        starts = splits[:-1]
+        counts = np.diff(splits)
+        s1 = np.add.reduceat(g, starts)
+        s2 = np.add.reduceat(g * g, starts)
+        variance[a:a + CHUNK] = s2 / counts - (s1 / counts) ** 2
+    return variance
 
 
 def scipy_loop(pts, grey, r):
@@ -89,20 +111,21 @@ def main():
     a = ap.parse_args()
     import open3d as o3d
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, Open3D {o3d.__version__}")
-    print(f"{'cloud':<18} {'radius':>6} {'Open3D s':>9} {'scipy loop s':>12} {'tactile s':>9} {'vs Open3D':>9} {'vs scipy':>9}")
+    print(f"{'cloud':<18} {'radius':>6} {'Open3D s':>9} {'(median)':>9} {'scipy loop s':>12} {'tactile s':>9} {'vs Open3D':>9} {'vs scipy':>9}")
     for name, r in CASES:
         path = os.path.join(SEED, name)
         if not os.path.exists(path):
             print(f"skipped {name}: not found")
             continue
         pcd, pts, grey = load(path)
-        o = median_time(lambda: open3d_fast(pcd, pts, grey, r), a.runs)
-        s = None if a.skip_scipy else median_time(lambda: scipy_loop(pts, grey, r), 1)
+        o_times = run_times(lambda: open3d_fast(pcd, pts, grey, r), a.runs)
+        o, o_median = o_times[0], o_times[len(o_times) // 2]
+        s = None if a.skip_scipy else run_times(lambda: scipy_loop(pts, grey, r), 1)[0]
         # The whole extraction as reported by the CLI (tree + features; load excluded, as above).
         t = sorted(tactile(path, r) for _ in range(a.runs))[a.runs // 2]
         s_txt = f"{s:12.2f}" if s is not None else f"{'-':>12}"
         vs_s = f"{s / t:8.0f}x" if s is not None else f"{'-':>9}"
-        print(f"{name:<18} {r:>6} {o:9.3f} {s_txt} {t:9.3f} {o / t:8.1f}x {vs_s}")
+        print(f"{name:<18} {r:>6} {o:9.3f} {o_median:9.3f} {s_txt} {t:9.3f} {o / t:8.1f}x {vs_s}")
         sys.stdout.flush()
 
 
