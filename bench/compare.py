@@ -58,7 +58,7 @@ def load(path):
 # Queries per fixed-radius search call of the peer's variance. One call for all points returns
 # every neighbour index at once (212 million at r = 0.05, 3.4 GB with the distances), and on
 # these machines faulting in that much fresh memory took 33-39 s of the search's time; in
-# chunks the same results come in 8.4-10.3 s (1.5-1.8 s against 1.6-2.3 s at r = 0.02) for any
+# chunks the same results come in 8.4-10.3 s (1.5-1.8 s against 1.8-4.2 s at r = 0.02) for any
 # chunk from 2,500 to 40,000 queries.
 CHUNK = 8192
 
