@@ -46,6 +46,10 @@ def run_times(fn, runs):
     return sorted(times)
 
 
+def median(times):
+    return sorted(times)[len(times) // 2]
+
+
 def load(path):
     import open3d as o3d
     pcd = o3d.io.read_point_cloud(path)
@@ -119,10 +123,10 @@ def main():
             continue
         pcd, pts, grey = load(path)
         o_times = run_times(lambda: open3d_fast(pcd, pts, grey, r), a.runs)
-        o, o_median = o_times[0], o_times[len(o_times) // 2]
+        o, o_median = o_times[0], median(o_times)
         s = None if a.skip_scipy else run_times(lambda: scipy_loop(pts, grey, r), 1)[0]
         # The whole extraction as reported by the CLI (tree + features; load excluded, as above).
-        t = sorted(tactile(path, r) for _ in range(a.runs))[a.runs // 2]
+        t = median([tactile(path, r) for _ in range(a.runs)])
         s_txt = f"{s:12.2f}" if s is not None else f"{'-':>12}"
         vs_s = f"{s / t:8.0f}x" if s is not None else f"{'-':>9}"
         print(f"{name:<18} {r:>6} {o:9.3f} {o_median:9.3f} {s_txt} {t:9.3f} {o / t:8.1f}x {vs_s}")
