@@ -7,10 +7,11 @@ files in one run, and prints a table of times and ratios.
     cargo build --release -p tactile-core
     .venv/bin/python bench/compare.py [--runs 3] [--skip-scipy]
 
-On Debian, Open3D also needs the libusb-1.0-0 package. Open3D is given its best (fastest) of
---runs consecutive runs in this process, its median printed beside it; the scipy loop runs
-once; tactile's time is its median of --runs runs, each a fresh process. The peer's best is the
-conservative figure for our ratio.
+On Debian, Open3D also needs the libusb-1.0-0 package. Both are measured the same way: Open3D's
+best (fastest) of --runs consecutive runs in this process, tactile's best of --runs runs in one
+process (`tactile extract --repeat`); the ratio divides the two. Beside each, the less
+favourable figure: Open3D's median, and tactile's median of --runs fresh processes (each paying
+its page faults and thread start). The scipy loop runs once.
 
 numpy's transparent huge pages are turned off (NUMPY_MADVISE_HUGEPAGE=0, unless set otherwise)
 before numpy is imported: on this project's virtual machines, faulting in huge pages for the
@@ -102,8 +103,11 @@ def scipy_loop(pts, grey, r):
     return out
 
 
-def tactile(path, r):
-    out = subprocess.run([TACTILE, "extract", path, "--radius", str(r), "--json"], check=True, capture_output=True, text=True)
+def tactile(path, r, repeat=1):
+    """The whole extraction as the CLI reports it (tree + features; load excluded, as above): the
+    fastest of `repeat` runs in one process."""
+    args = [TACTILE, "extract", path, "--radius", str(r), "--json", "--repeat", str(repeat)]
+    out = subprocess.run(args, check=True, capture_output=True, text=True)
     s = json.loads(out.stdout)["seconds"]
     return s["tree"] + s["features"]
 
@@ -115,7 +119,7 @@ def main():
     a = ap.parse_args()
     import open3d as o3d
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, Open3D {o3d.__version__}")
-    print(f"{'cloud':<18} {'radius':>6} {'Open3D s':>9} {'(median)':>9} {'scipy loop s':>12} {'tactile s':>9} {'vs Open3D':>9} {'vs scipy':>9}")
+    print(f"{'cloud':<18} {'radius':>6} {'Open3D s':>9} {'(median)':>9} {'scipy loop s':>12} {'tactile s':>9} {'(fresh)':>9} {'vs Open3D':>9} {'vs scipy':>9}")
     for name, r in CASES:
         path = os.path.join(SEED, name)
         if not os.path.exists(path):
@@ -125,11 +129,11 @@ def main():
         o_times = run_times(lambda: open3d_fast(pcd, pts, grey, r), a.runs)
         o, o_median = o_times[0], median(o_times)
         s = None if a.skip_scipy else run_times(lambda: scipy_loop(pts, grey, r), 1)[0]
-        # The whole extraction as reported by the CLI (tree + features; load excluded, as above).
-        t = median([tactile(path, r) for _ in range(a.runs)])
+        t = tactile(path, r, a.runs)
+        t_fresh = median([tactile(path, r) for _ in range(a.runs)])
         s_txt = f"{s:12.2f}" if s is not None else f"{'-':>12}"
         vs_s = f"{s / t:8.0f}x" if s is not None else f"{'-':>9}"
-        print(f"{name:<18} {r:>6} {o:9.3f} {o_median:9.3f} {s_txt} {t:9.3f} {o / t:8.1f}x {vs_s}")
+        print(f"{name:<18} {r:>6} {o:9.3f} {o_median:9.3f} {s_txt} {t:9.3f} {t_fresh:9.3f} {o / t:8.1f}x {vs_s}")
         sys.stdout.flush()
 
 

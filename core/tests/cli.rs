@@ -87,6 +87,27 @@ fn demo_extract_json_and_labelled_ply() {
     }
     assert_eq!(json["radius_m"], 0.05);
     assert_eq!(json["leaf_size"], 32);
+    assert_eq!(json["runs"], 1);
+
+    // Repeated for a benchmark: the same results, and the run count reported.
+    let again: serde_json::Value =
+        serde_json::from_str(&ok(&["extract", s(&demo), "--repeat", "3", "--json"])).unwrap();
+    assert_eq!(again["runs"], 3);
+    for key in [
+        "points",
+        "texture_points",
+        "degenerate_points",
+        "mean_neighbors",
+    ] {
+        assert_eq!(again[key], json[key], "{key}");
+    }
+    for key in ["tree", "features"] {
+        assert!(again["seconds"][key].as_f64().unwrap() > 0.0, "{key}");
+    }
+    let text = ok(&["extract", s(&demo), "--repeat", "2"]);
+    assert!(text.contains("(the fastest of 2 runs)"), "{text}");
+    let err = fails(&["extract", s(&demo), "--repeat", "0"]);
+    assert!(err.contains("--repeat must be at least 1"), "{err}");
 
     // The PLY has the documented properties, in order, and the input's points in input order.
     let bytes = std::fs::read(&out).unwrap();

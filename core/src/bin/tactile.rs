@@ -124,6 +124,10 @@ enum Command {
         /// Print one JSON object
         #[arg(long)]
         json: bool,
+        /// Run the extraction (tree and features) N times in this process and report the
+        /// fastest run's seconds: for benchmarks, measured warm like a peer timed in one process
+        #[arg(long, value_name = "N", default_value_t = 1)]
+        repeat: usize,
     },
     /// Preprocess (paper §3.1.2): translate, pass-through crop, plane and outlier removal
     Crop {
@@ -467,7 +471,11 @@ fn run(cli: Cli) -> Result<()> {
             up,
             out,
             json,
+            repeat,
         } => {
+            if repeat == 0 {
+                bail!("--repeat must be at least 1 (got 0)");
+            }
             let params = FeatureParams {
                 radius_m: radius,
                 leaf_size,
@@ -491,7 +499,14 @@ fn run(cli: Cli) -> Result<()> {
             if let Some(w) = cloud.units_warning() {
                 eprintln!("tactile: warning: {w}");
             }
-            let features = texture::compute_features(&cloud, &params, Control::default())?;
+            let mut features = texture::compute_features(&cloud, &params, Control::default())?;
+            for _ in 1..repeat {
+                // The same input gives the same features; only the timings differ.
+                let again = texture::compute_features(&cloud, &params, Control::default())?;
+                if again.tree_s + again.features_s < features.tree_s + features.features_s {
+                    features = again;
+                }
+            }
             let t = Instant::now();
             let labels = texture::classify(&features, &thresholds)?;
             let classify_s = t.elapsed().as_secs_f64();
@@ -500,7 +515,8 @@ fn run(cli: Cli) -> Result<()> {
                     .map_err(|p| tactile_core::Error::format(out, p))?;
                 io::atomic::write(out, &bytes)?;
             }
-            let summary = export::Summary::new(&cloud, &features, &labels, load_s, classify_s);
+            let mut summary = export::Summary::new(&cloud, &features, &labels, load_s, classify_s);
+            summary.runs = repeat;
             if json {
                 return print_json(&summary);
             }
@@ -524,8 +540,13 @@ fn run(cli: Cli) -> Result<()> {
                 summary.mean_neighbors
             );
             let s = summary.seconds;
+            let fastest = if repeat > 1 {
+                format!(" (the fastest of {repeat} runs)")
+            } else {
+                String::new()
+            };
             println!(
-                "seconds: load {:.3}, tree {:.3}, features {:.3}, classify {:.4}",
+                "seconds: load {:.3}, tree {:.3}, features {:.3}{fastest}, classify {:.4}",
                 s.load, s.tree, s.features, s.classify
             );
             if let Some(out) = out {

@@ -161,6 +161,8 @@ pub struct Summary {
     pub mean_neighbors: f64,
     /// Timings.
     pub seconds: Seconds,
+    /// Extractions timed; `seconds.tree` and `seconds.features` are the fastest one's.
+    pub runs: usize,
 }
 
 /// Wall-clock seconds of each stage.
@@ -208,6 +210,7 @@ impl Summary {
                 features: features.features_s,
                 classify: classify_s,
             },
+            runs: 1,
         }
     }
 }

@@ -263,7 +263,7 @@ pub(crate) const MIN_LEAF: usize = 16;
 const MASK_WORDS: usize = 4;
 
 /// Subtrees at least this big are built in parallel.
-const PARALLEL_BUILD: usize = 1 << 14;
+const PARALLEL_BUILD: usize = 1 << 12;
 
 impl MomentTree {
     /// Builds the tree with at most `leaf_size` points per leaf (at least [`MIN_LEAF`]: smaller
