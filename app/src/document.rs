@@ -187,9 +187,17 @@ pub fn compute(
     } else {
         features.tree_s = 0.0;
     }
-    let abs_ny_histogram = Histogram::abs_ny(&features);
-    let variance_histogram = Histogram::log_variance(&features);
-    let variance_range = crate::colouring::variance_range(&features);
+    // The colour range (two selections) beside the histograms (a logarithm a point), on the
+    // second core: both are on the path from a radius change to the frame that shows it.
+    let (abs_ny_histogram, variance_histogram, variance_range) = std::thread::scope(|s| {
+        let range = s.spawn(|| crate::colouring::variance_range(&features));
+        let abs_ny = Histogram::abs_ny(&features);
+        let variance = Histogram::log_variance(&features);
+        range
+            .join()
+            .map(|range| (abs_ny, variance, range))
+            .map_err(|_| format!("{}: the colour range failed", features.cloud_name))
+    })?;
     Ok(Computed {
         key,
         features,

@@ -53,15 +53,14 @@ impl Histogram {
 
     /// log10 of the positive variances, over their range (zeros are left out).
     pub fn log_variance(features: &Features) -> Histogram {
-        let logs = || {
-            features
-                .variance
-                .iter()
-                .filter(|v| **v > 0.0)
-                .map(|v| f64::from(*v).log10())
-        };
-        let lo = logs().fold(f64::INFINITY, f64::min);
-        let hi = logs().fold(f64::NEG_INFINITY, f64::max);
+        // The range from the extreme variances (log10 is monotone), so that the logarithm is
+        // taken once a point, in the binning pass, not three times: on a live radius change
+        // this histogram is on the path to the frame that shows the result.
+        let positive = features.variance.iter().filter(|v| **v > 0.0);
+        let (min_v, max_v) = positive.fold((f32::INFINITY, 0.0f32), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        });
+        let (lo, hi) = (f64::from(min_v).log10(), f64::from(max_v).log10());
         let (lo, hi) = if lo.is_finite() {
             (lo.floor().min(-6.0), hi.ceil().max(lo + 1.0))
         } else {
@@ -77,5 +76,61 @@ impl Histogram {
     /// Right edge of the last bin.
     pub fn max_x(&self) -> f64 {
         self.min_x + self.bin_width * self.counts.len() as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tactile_core::texture::{Control, FeatureParams, compute_features};
+
+    /// The range and bins as first written: the logarithm of every positive variance, its
+    /// lowest and highest for the range.
+    fn three_pass(features: &Features) -> Histogram {
+        let logs: Vec<Option<f64>> = features
+            .variance
+            .iter()
+            .map(|&v| (v > 0.0).then(|| f64::from(v).log10()))
+            .collect();
+        let positive = || logs.iter().flatten().copied();
+        let (lo, hi) = match (positive().reduce(f64::min), positive().reduce(f64::max)) {
+            (Some(lo), Some(hi)) => (lo.floor().min(-6.0), hi.ceil().max(lo + 1.0)),
+            _ => (-6.0, 0.0),
+        };
+        Histogram::build(logs.into_iter(), lo, hi)
+    }
+
+    #[test]
+    fn log_variance_bins_as_three_passes_did() {
+        let cloud = tactile_core::demo::demo_cloud();
+        let params = FeatureParams {
+            radius_m: 0.01,
+            ..FeatureParams::default()
+        };
+        let mut features =
+            compute_features(&cloud, &params, Control::default()).expect("demo features");
+        let same = |f: &Features| {
+            let (a, b) = (Histogram::log_variance(f), three_pass(f));
+            assert_eq!(
+                (a.min_x, a.bin_width, a.left_out),
+                (b.min_x, b.bin_width, b.left_out)
+            );
+            assert_eq!(a.counts, b.counts);
+            a
+        };
+        let h = same(&features);
+        assert!(
+            h.counts.iter().filter(|&&c| c > 0).count() > 5,
+            "{:?}",
+            h.counts
+        );
+        // Zeros are left out; a single positive value; none at all.
+        features.variance[..100].fill(0.0);
+        same(&features);
+        features.variance.fill(0.0);
+        features.variance[7] = 0.25;
+        same(&features);
+        features.variance.fill(0.0);
+        assert_eq!(same(&features).left_out, features.variance.len());
     }
 }

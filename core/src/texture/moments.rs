@@ -15,9 +15,13 @@
 //! into such compact blocks when the tree is built): with the block's centre c and radius ρ, a
 //! point within r − ρ of c is in every query's ball and one beyond r + ρ in none (triangle
 //! inequality), so the first are summed once for the block and only the band between is
-//! tested per query, in one branch-free pass into a bit mask settled four points at a time in
-//! float32 wherever that is certain, and in float64 for the rare point within 2⁻²⁰ of the
-//! sphere (see [`Prefilter`]). Where a block is too wide for that (ρ ≥ r/2, small radii) its
+//! tested for each query. On a CPU with AVX-512 the band is passed once for all the block's
+//! queries, a float64 lane each (the exact test and the masked sums of eight queries in one
+//! register each, [`band_sums`]); elsewhere query by query, in one branch-free pass into a bit
+//! mask settled four points at a time in float32 wherever that is certain, and in float64 for
+//! the rare point within 2⁻²⁰ of the sphere (see [`Prefilter`]), then the members summed. Both
+//! give the same bits (see [`BandKernel`]). Where a block is too wide for that (ρ ≥ r/2, small
+//! radii) its
 //! queries test each crossed leaf by its box and scan it, summing only the smaller side: the
 //! members, or the non-members taken off the leaf's moments.
 //!
@@ -194,28 +198,76 @@ pub(crate) struct Scratch {
     blocks: Vec<(u32, u32)>,
     /// One block's band points (see [`MomentTree::block_sums`]).
     band: Band,
+    /// How the band is summed.
+    pub kernel: BandKernel,
     /// Blocks done by their band, and by their leaves (for the tests).
     #[cfg(test)]
     paths: [usize; 2],
 }
 
-/// Points copied out of the tree, as structure of arrays.
+/// Points copied out of the tree, as structure of arrays: their coordinates in float64 for
+/// [`BandKernel::Lanes`], in float32 for [`BandKernel::PerQuery`] (only one is written).
 #[derive(Default)]
 struct Band {
-    xyz: [Vec<f32>; 3],
+    xyz: [Vec<f64>; 3],
+    xyz32: [Vec<f32>; 3],
     grey: Vec<f64>,
 }
 
 impl Band {
-    /// Makes room for `len` points (written over by [`MomentTree::block_sums`]).
-    fn reserve(&mut self, len: usize) {
+    /// Makes room for `len` points (written over by [`MomentTree::block_sums`]) in the
+    /// coordinates `kernel` reads.
+    fn reserve(&mut self, len: usize, kernel: BandKernel) {
         if self.grey.len() < len {
-            for v in &mut self.xyz {
-                v.resize(len, 0.0);
-            }
             self.grey.resize(len, 0.0);
         }
+        match kernel {
+            BandKernel::Lanes(_) if self.xyz[0].len() < len => {
+                for v in &mut self.xyz {
+                    v.resize(len, 0.0);
+                }
+            }
+            BandKernel::PerQuery if self.xyz32[0].len() < len => {
+                for v in &mut self.xyz32 {
+                    v.resize(len, 0.0);
+                }
+            }
+            _ => {}
+        }
     }
+}
+
+/// Copies the points of `from..` (tree order) whose bits are set to `out` and `out_grey` from
+/// `count` on, the coordinates converted by `convert`; returns how many.
+#[inline(always)]
+fn copy_points<T>(
+    tree: (&[Vec<f32>; 3], &[f64]),
+    bits: u64,
+    from: usize,
+    (out, out_grey): (&mut [Vec<T>; 3], &mut [f64]),
+    count: usize,
+    convert: impl Fn(f32) -> T,
+) -> usize {
+    let n = bits.count_ones() as usize;
+    let [ox, oy, oz] = out;
+    let outputs = ox[count..count + n]
+        .iter_mut()
+        .zip(&mut oy[count..count + n])
+        .zip(
+            oz[count..count + n]
+                .iter_mut()
+                .zip(&mut out_grey[count..count + n]),
+        );
+    let mut bits = bits;
+    for ((x, y), (z, g)) in outputs {
+        let j = from + bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        *x = convert(tree.0[0][j]);
+        *y = convert(tree.0[1][j]);
+        *z = convert(tree.0[2][j]);
+        *g = tree.1[j];
+    }
+    n
 }
 
 /// Sums shared by several queries, kept about a centre `c` and a grey `g`: a group's (about
@@ -237,8 +289,192 @@ impl Shared {
     }
 }
 
+/// The queries of one block, one per lane (float64 coordinates and grey values); lanes past
+/// the block's queries are NaN, which no distance test passes.
+struct Lanes {
+    xyz: [[f64; LANES]; 3],
+    grey: [f64; LANES],
+}
+
+impl Lanes {
+    fn empty() -> Lanes {
+        Lanes {
+            xyz: [[f64::NAN; LANES]; 3],
+            grey: [f64::NAN; LANES],
+        }
+    }
+}
+
+/// [`Sums`] of every lane of a [`Lanes`], as structure of arrays.
+#[derive(Clone, Copy)]
+struct LaneSums {
+    n: [u32; LANES],
+    d: [[f64; LANES]; 3],
+    dd: [[f64; LANES]; 6],
+    g: [f64; LANES],
+    gg: [f64; LANES],
+}
+
+impl LaneSums {
+    /// Lane `l`'s sums.
+    fn lane(&self, l: usize) -> Sums {
+        Sums {
+            n: self.n[l],
+            d: self.d.map(|v| v[l]),
+            dd: self.dd.map(|v| v[l]),
+            g: self.g[l],
+            gg: self.gg[l],
+        }
+    }
+}
+
+/// How a block's band is tested and summed (the same bits either way).
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum BandKernel {
+    /// All the block's queries at once, a float64 lane each ([`band_sums`]): one AVX-512
+    /// register holds the eight.
+    Lanes(pulp::Arch),
+    /// One query at a time: a float32 pass into a bit mask, then the members' sums. Faster
+    /// without AVX-512: with AVX2 the lanes take two registers a sum and spill (one thread,
+    /// cup0226_raw, r = 0.02: 0.166 s against 0.145 s this way).
+    PerQuery,
+}
+
+impl BandKernel {
+    /// The faster kernel for this CPU (detected at run time).
+    pub fn detect() -> BandKernel {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let arch = pulp::Arch::new();
+            if matches!(arch, pulp::Arch::V4(_)) {
+                return BandKernel::Lanes(arch);
+            }
+        }
+        BandKernel::PerQuery
+    }
+}
+
+impl Default for BandKernel {
+    fn default() -> BandKernel {
+        BandKernel::detect()
+    }
+}
+
+/// [`band_sums`] as an operation that [`pulp::Arch::dispatch`] compiles for each instruction
+/// set.
+struct BandSums<'a> {
+    band: &'a Band,
+    count: usize,
+    queries: &'a Lanes,
+    r2: f64,
+}
+
+impl pulp::WithSimd for BandSums<'_> {
+    type Output = LaneSums;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, simd: S) -> LaneSums {
+        let (band, count, q, r2) = (self.band, self.count, self.queries, self.r2);
+        // One vector of eight lanes on AVX-512; eight scalars otherwise (only in the tests).
+        if S::F64_LANES == LANES {
+            band_sums::<S, 1>(simd, band, count, q, r2)
+        } else {
+            band_sums::<S, LANES>(simd, band, count, q, r2)
+        }
+    }
+}
+
+/// The sums over the first `count` points of `band` that are in each query's ball, point by
+/// point in the band's order — the float64 test `|p − q|² ≤ r²` and the same additions as
+/// [`add_bits`] for each query, but every band point tested and summed for all the block's
+/// queries at once, a lane each, in `K` vectors of [`LANES`]` / K` lanes (one on AVX-512,
+/// eight scalars in the tests). A lane whose query's ball does not hold the point keeps its sums as they were, so
+/// each lane's sums are bit for bit those of adding its members only.
+#[inline(always)]
+fn band_sums<S: pulp::Simd, const K: usize>(
+    simd: S,
+    band: &Band,
+    count: usize,
+    q: &Lanes,
+    r2: f64,
+) -> LaneSums {
+    let load = |v: &[f64; LANES]| -> [S::f64s; K] {
+        let (head, _) = S::as_simd_f64s(v);
+        std::array::from_fn(|k| head[k])
+    };
+    let store = |v: [S::f64s; K]| -> [f64; LANES] {
+        let mut out = [0.0; LANES];
+        let (head, _) = S::as_mut_simd_f64s(&mut out);
+        head.copy_from_slice(&v);
+        out
+    };
+    let (qx, qy, qz, qg) = (
+        load(&q.xyz[0]),
+        load(&q.xyz[1]),
+        load(&q.xyz[2]),
+        load(&q.grey),
+    );
+    let zero = [simd.splat_f64s(0.0); K];
+    let one = simd.splat_f64s(1.0);
+    let r2s = simd.splat_f64s(r2);
+    // The running sums as locals, so that they stay in registers.
+    let mut n = zero;
+    let (mut d0s, mut d1s, mut d2s) = (zero, zero, zero);
+    let (mut d00, mut d01, mut d02) = (zero, zero, zero);
+    let (mut d11, mut d12, mut d22) = (zero, zero, zero);
+    let (mut gs, mut ggs) = (zero, zero);
+    let [bx, by, bz] = &band.xyz;
+    let points = bx[..count]
+        .iter()
+        .zip(&by[..count])
+        .zip(bz[..count].iter().zip(&band.grey[..count]));
+    for ((&x, &y), (&z, &g)) in points {
+        let px = simd.splat_f64s(x);
+        let py = simd.splat_f64s(y);
+        let pz = simd.splat_f64s(z);
+        let pg = simd.splat_f64s(g);
+        for k in 0..K {
+            let d0 = simd.sub_f64s(px, qx[k]);
+            let d1 = simd.sub_f64s(py, qy[k]);
+            let d2 = simd.sub_f64s(pz, qz[k]);
+            let dg = simd.sub_f64s(pg, qg[k]);
+            let (x0, x1, x2) = (
+                simd.mul_f64s(d0, d0),
+                simd.mul_f64s(d1, d1),
+                simd.mul_f64s(d2, d2),
+            );
+            let dist2 = simd.add_f64s(simd.add_f64s(x0, x1), x2);
+            let inside = simd.less_than_or_equal_f64s(dist2, r2s);
+            let add = |sum, term| simd.select_f64s(inside, simd.add_f64s(sum, term), sum);
+            n[k] = add(n[k], one);
+            d0s[k] = add(d0s[k], d0);
+            d1s[k] = add(d1s[k], d1);
+            d2s[k] = add(d2s[k], d2);
+            d00[k] = add(d00[k], x0);
+            d01[k] = add(d01[k], simd.mul_f64s(d0, d1));
+            d02[k] = add(d02[k], simd.mul_f64s(d0, d2));
+            d11[k] = add(d11[k], x1);
+            d12[k] = add(d12[k], simd.mul_f64s(d1, d2));
+            d22[k] = add(d22[k], x2);
+            gs[k] = add(gs[k], dg);
+            ggs[k] = add(ggs[k], simd.mul_f64s(dg, dg));
+        }
+    }
+    LaneSums {
+        // Counts of at most a band's length, exact in float64.
+        n: store(n).map(|v| v as u32),
+        d: [store(d0s), store(d1s), store(d2s)],
+        dd: [d00, d01, d02, d11, d12, d22].map(store),
+        g: store(gs),
+        gg: store(ggs),
+    }
+}
+
 /// Most queries of a block (see [`MomentTree::block_sums`]).
 const BLOCK: u32 = 8;
+
+/// Lanes of [`band_sums`]: one per query of a block.
+const LANES: usize = BLOCK as usize;
 
 /// Splits `start..end` in halves (the lower half the smaller) down to at most [`BLOCK`]
 /// points: the same cuts as the tree's median splits and the leaves' inner order, so each
@@ -370,7 +606,7 @@ impl MomentTree {
         }
         scratch.verdicts.resize(scratch.crossed.len(), OUTSIDE);
         let candidates = scratch.crossed.iter().map(|l| (l.end - l.start) as usize);
-        scratch.band.reserve(candidates.sum());
+        scratch.band.reserve(candidates.sum(), scratch.kernel);
         let shared = Shared {
             sums: shared,
             c: c_ref,
@@ -489,6 +725,7 @@ impl MomentTree {
         // Points sure to be in every query's ball, about the centre and the block's mean grey.
         let mut inner = Sums::default();
         // The band's buffers have room for every candidate (see `group_sums`).
+        let kernel = scratch.kernel;
         let bp = &mut scratch.band;
         let mut count = 0;
         // The leaves' verdicts for the whole block, from their float32 boxes four at a time.
@@ -508,26 +745,17 @@ impl MomentTree {
                 let (sure, maybe) = sure_and_maybe(xyz, c32, band);
                 let between = maybe & !sure;
                 self.add_bits(sure, from..to, c64, gm, &mut inner);
-                let n = between.count_ones() as usize;
-                let [bx, by, bz] = &mut bp.xyz;
-                let outputs = bx[count..count + n]
-                    .iter_mut()
-                    .zip(&mut by[count..count + n])
-                    .zip(
-                        bz[count..count + n]
-                            .iter_mut()
-                            .zip(&mut bp.grey[count..count + n]),
-                    );
-                let mut bits = between;
-                for ((ox, oy), (oz, og)) in outputs {
-                    let j = from + bits.trailing_zeros() as usize;
-                    bits &= bits - 1;
-                    *ox = self.xyz[0][j];
-                    *oy = self.xyz[1][j];
-                    *oz = self.xyz[2][j];
-                    *og = self.grey[j];
-                }
-                count += n;
+                let tree = (&self.xyz, &self.grey[..]);
+                count += match kernel {
+                    BandKernel::Lanes(_) => {
+                        let out = (&mut bp.xyz, &mut bp.grey[..]);
+                        copy_points(tree, between, from, out, count, f64::from)
+                    }
+                    BandKernel::PerQuery => {
+                        let out = (&mut bp.xyz32, &mut bp.grey[..]);
+                        copy_points(tree, between, from, out, count, |v| v)
+                    }
+                };
             }
         }
         let inner = Shared {
@@ -535,20 +763,41 @@ impl MomentTree {
             c: c64,
             g: gm,
         };
-        for i in range {
-            let q32 = [0, 1, 2].map(|a| self.xyz[a][i]);
-            let q64 = q32.map(f64::from);
-            let gq = self.grey[i];
+        let mut queries = Lanes::empty();
+        for (l, i) in range.clone().enumerate() {
+            for a in 0..3 {
+                queries.xyz[a][l] = f64::from(self.xyz[a][i]);
+            }
+            queries.grey[l] = self.grey[i];
+        }
+        let parts = match kernel {
+            BandKernel::Lanes(arch) => Some(arch.dispatch(BandSums {
+                band: bp,
+                count,
+                queries: &queries,
+                r2,
+            })),
+            BandKernel::PerQuery => None,
+        };
+        for (l, i) in range.enumerate() {
+            let q64 = [0, 1, 2].map(|a| queries.xyz[a][l]);
+            let gq = queries.grey[l];
             let mut s = shared.about(q64, gq);
             s.add(&inner.about(q64, gq));
-            let mut part = Sums::default();
-            for from in (0..count).step_by(64) {
-                let to = (from + 64).min(count);
-                let xyz = [0, 1, 2].map(|a| &bp.xyz[a][from..to]);
-                let bits = membership_prefiltered(xyz, q32, q64, r2, pre);
-                add_bits(bits, xyz, &bp.grey[from..to], q64, gq, &mut part);
+            match &parts {
+                Some(parts) => s.add(&parts.lane(l)),
+                None => {
+                    let q32 = [0, 1, 2].map(|a| self.xyz[a][i]);
+                    let mut part = Sums::default();
+                    for from in (0..count).step_by(64) {
+                        let to = (from + 64).min(count);
+                        let xyz = [0, 1, 2].map(|a| &bp.xyz32[a][from..to]);
+                        let bits = membership_prefiltered(xyz, q32, q64, r2, pre);
+                        add_bits(bits, xyz, &bp.grey[from..to], q64, gq, &mut part);
+                    }
+                    s.add(&part);
+                }
             }
-            s.add(&part);
             visit(self.order[i] as usize, &s);
         }
         true
@@ -1113,8 +1362,22 @@ mod tests {
     /// Every point's sums through the groups, in cloud order, and how many blocks went by
     /// their band and by their leaves.
     fn all_sums(tree: &MomentTree, n: usize, r: f64, group: usize) -> (Vec<Sums>, [usize; 2]) {
+        all_sums_by(tree, n, r, group, BandKernel::detect())
+    }
+
+    /// [`all_sums`] with the band summed by `kernel`.
+    fn all_sums_by(
+        tree: &MomentTree,
+        n: usize,
+        r: f64,
+        group: usize,
+        kernel: BandKernel,
+    ) -> (Vec<Sums>, [usize; 2]) {
         let mut out = vec![None; n];
-        let mut scratch = Scratch::default();
+        let mut scratch = Scratch {
+            kernel,
+            ..Scratch::default()
+        };
         let mut covered = 0;
         for g in tree.groups(group) {
             assert!(g.len as usize <= group.max(tree_leaf_max(tree)));
@@ -1196,6 +1459,73 @@ mod tests {
                         }
                         assert!(close(s.g, b.g, f64::from(b.n)), "{s:?} {b:?}");
                         assert!(close(s.gg, b.gg, f64::from(b.n)), "{s:?} {b:?}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// Every kernel this CPU can run, the per-query one first.
+    fn kernels() -> Vec<(&'static str, BandKernel)> {
+        let mut k = vec![
+            ("per query", BandKernel::PerQuery),
+            ("lanes, scalar", BandKernel::Lanes(pulp::Arch::Scalar)),
+        ];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if let Some(v4) = pulp::x86::V4::try_new() {
+                k.push(("lanes, AVX-512", BandKernel::Lanes(pulp::Arch::V4(v4))));
+            }
+        }
+        k
+    }
+
+    #[test]
+    fn every_band_kernel_gives_the_same_bits() {
+        // A noisy wavy sheet (the band's points at every distance from the sphere), with
+        // duplicates, so that blocks of one to eight queries all occur.
+        let mut points = Vec::new();
+        let mut grey = Vec::new();
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut noise = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32 - 0.5
+        };
+        for i in 0..70 {
+            for j in 0..70 {
+                let (x, z) = (i as f32 * 0.0021, j as f32 * 0.0019);
+                points.push([
+                    x + 0.0004 * noise(),
+                    0.01 * (x * 40.0).sin() + 0.0005 * noise(),
+                    z,
+                ]);
+                grey.push(f64::from(noise() + 0.5));
+            }
+        }
+        points.extend([[0.07, 0.0, 0.07]; 40]);
+        grey.extend([0.25; 40]);
+        let found = kernels();
+        println!(
+            "kernels: {:?}",
+            found.iter().map(|k| k.0).collect::<Vec<_>>()
+        );
+        let bits = |s: &Sums| {
+            let mut v = vec![u64::from(s.n), s.g.to_bits(), s.gg.to_bits()];
+            v.extend(s.d.map(f64::to_bits));
+            v.extend(s.dd.map(f64::to_bits));
+            v
+        };
+        for leaf in [16, 32] {
+            let tree = MomentTree::build(&points, &grey, leaf);
+            for r in [0.006, 0.02, 0.05] {
+                let (first, [by_band, _]) = all_sums_by(&tree, points.len(), r, 64, found[0].1);
+                assert!(by_band > 0, "r {r}: no block went by its band");
+                for &(name, kernel) in &found[1..] {
+                    let (sums, _) = all_sums_by(&tree, points.len(), r, 64, kernel);
+                    for (k, (a, b)) in first.iter().zip(&sums).enumerate() {
+                        assert_eq!(bits(a), bits(b), "{name}, point {k}, r {r}, leaf {leaf}");
                     }
                 }
             }
