@@ -154,15 +154,43 @@ mod tests {
     proptest! {
         #[test]
         fn the_closed_form_agrees_with_jacobi_where_it_answers(m in proptest::array::uniform6(-1.0f64..1.0)) {
-            if let Some((values, v)) = sym3_smallest(&m) {
-                let e = sym3_eigen(&m);
-                for k in 0..3 {
-                    prop_assert!((values[k] - e.values[k]).abs() <= 1e-12 * e.values[2].abs().max(1e-300));
-                }
-                let dot: f64 = (0..3).map(|k| v[k] * e.vectors[0][k]).sum();
-                prop_assert!((dot.abs() - 1.0).abs() < 1e-10, "{dot}");
-            }
+            closed_form_agrees(&m)?;
         }
+    }
+
+    /// The closed form's values within 1e-12 of the largest eigenvalue's magnitude (for an
+    /// indefinite matrix the algebraically largest can be near zero while the others are not)
+    /// and its vector along Jacobi's.
+    fn closed_form_agrees(m: &Sym3) -> Result<(), TestCaseError> {
+        if let Some((values, v)) = sym3_smallest(m) {
+            let e = sym3_eigen(m);
+            let scale = e.values.iter().fold(1e-300f64, |a, b| a.max(b.abs()));
+            for k in 0..3 {
+                prop_assert!(
+                    (values[k] - e.values[k]).abs() <= 1e-12 * scale,
+                    "{values:?} {:?}",
+                    e.values
+                );
+            }
+            let dot: f64 = (0..3).map(|k| v[k] * e.vectors[0][k]).sum();
+            prop_assert!((dot.abs() - 1.0).abs() < 1e-10, "{dot}");
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn the_closed_form_agrees_on_an_indefinite_matrix_with_a_small_top_eigenvalue() {
+        // Found by the property test above (which then scaled by the largest signed value).
+        let m = [
+            -0.7955769563474384,
+            0.1721342086551163,
+            0.08875836093215997,
+            -0.9780123592878924,
+            0.8035085595876895,
+            -0.7292644586449131,
+        ];
+        assert!(sym3_smallest(&m).is_some(), "the closed form answers here");
+        closed_form_agrees(&m).expect("agrees");
     }
 
     fn apply(m: &Sym3, x: [f64; 3]) -> [f64; 3] {

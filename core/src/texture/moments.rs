@@ -11,18 +11,19 @@
 //! Queries go in tree order, a group of nearby points (one small node) at a time, and share one
 //! descent: a node that every point of the group's box reaches entirely is summed once for the
 //! whole group, a node none reaches is dropped once, and only the leaves left over remain.
-//! Those are then sorted once per block of at most eight queries (a leaf's points are ordered
-//! into such compact blocks when the tree is built): with the block's centre c and radius ρ, a
+//! Those are then sorted once per block of nearby queries (a leaf's points are ordered into
+//! compact blocks of eight when the tree is built): with the block's centre c and radius ρ, a
 //! point within r − ρ of c is in every query's ball and one beyond r + ρ in none (triangle
 //! inequality), so the first are summed once for the block and only the band between is
-//! tested for each query. On a CPU with AVX-512 the band is passed once for all the block's
-//! queries, a float64 lane each (the exact test and the masked sums of eight queries in one
-//! register each, [`band_sums`]); elsewhere query by query, in one branch-free pass into a bit
-//! mask settled four points at a time in float32 wherever that is certain, and in float64 for
-//! the rare point within 2⁻²⁰ of the sphere (see [`Prefilter`]), then the members summed. Both
-//! give the same bits (see [`BandKernel`]). Where a block is too wide for that (ρ ≥ r/2, small
-//! radii) its
-//! queries test each crossed leaf by its box and scan it, summing only the smaller side: the
+//! tested for each query. On a CPU with AVX-512 blocks have up to 32 queries and the band is
+//! passed once per eight of them, a float64 lane each (the exact test and the masked sums of
+//! eight queries in one register each, [`band_sums`]); elsewhere blocks have up to eight and
+//! the band is taken query by query, in one branch-free pass into a bit mask settled four
+//! points at a time in float32 wherever that is certain, and in float64 for the rare point
+//! within 2⁻²⁰ of the sphere (see [`Prefilter`]), then the members summed. Both find the same
+//! members (see [`BandKernel`]). A block too wide for that (ρ ≥ r/2, small radii) is halved
+//! down to eight queries, and then its queries test each crossed leaf by its box and scan it,
+//! summing only the smaller side: the
 //! members, or the non-members taken off the leaf's moments.
 //!
 //! Membership is exact: a box is "inside" when its farthest corner passes the same float64
@@ -328,7 +329,8 @@ impl LaneSums {
     }
 }
 
-/// How a block's band is tested and summed (the same bits either way).
+/// How a block's band is tested and summed: the same members either way, and the same sums to
+/// their rounding (the blocks differ, so do the sure points' partial sums).
 #[derive(Debug, Clone, Copy)]
 pub(crate) enum BandKernel {
     /// All the block's queries at once, a float64 lane each ([`band_sums`]): one AVX-512
@@ -341,6 +343,14 @@ pub(crate) enum BandKernel {
 }
 
 impl BandKernel {
+    /// The most queries of a block (see [`MomentTree::block_sums`]).
+    fn block_len(self) -> u32 {
+        match self {
+            BandKernel::Lanes(_) => LANES as u32,
+            BandKernel::PerQuery => BLOCK,
+        }
+    }
+
     /// The faster kernel for this CPU (detected at run time).
     pub fn detect() -> BandKernel {
         #[cfg(target_arch = "x86_64")]
@@ -366,6 +376,8 @@ struct BandSums<'a> {
     band: &'a Band,
     count: usize,
     queries: &'a Lanes,
+    /// How many lanes hold a query.
+    len: usize,
     r2: f64,
 }
 
@@ -374,70 +386,62 @@ impl pulp::WithSimd for BandSums<'_> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, simd: S) -> LaneSums {
-        let (band, count, q, r2) = (self.band, self.count, self.queries, self.r2);
-        // One vector of eight lanes on AVX-512; eight scalars otherwise (only in the tests).
-        if S::F64_LANES == LANES {
-            band_sums::<S, 1>(simd, band, count, q, r2)
-        } else {
-            band_sums::<S, LANES>(simd, band, count, q, r2)
-        }
+        band_sums(simd, self.band, self.count, self.queries, self.len, self.r2)
     }
 }
 
 /// The sums over the first `count` points of `band` that are in each query's ball, point by
 /// point in the band's order — the float64 test `|p − q|² ≤ r²` and the same additions as
-/// [`add_bits`] for each query, but every band point tested and summed for all the block's
-/// queries at once, a lane each, in `K` vectors of [`LANES`]` / K` lanes (one on AVX-512,
-/// eight scalars in the tests). A lane whose query's ball does not hold the point keeps its sums as they were, so
-/// each lane's sums are bit for bit those of adding its members only.
+/// [`add_bits`] for each query, but every band point tested and summed for several of the
+/// block's queries at once, a lane each: one pass over the band per vector of lanes that
+/// holds a query (two passes of eight lanes on AVX-512 for a block of 9–16 queries, one for
+/// up to 8), so that the twelve running sums of a pass stay in registers. A lane whose query's
+/// ball does not hold the point keeps its sums as they were, so each lane's sums are bit for
+/// bit those of adding its members only.
 #[inline(always)]
-fn band_sums<S: pulp::Simd, const K: usize>(
+fn band_sums<S: pulp::Simd>(
     simd: S,
     band: &Band,
     count: usize,
     q: &Lanes,
+    queries: usize,
     r2: f64,
 ) -> LaneSums {
-    let load = |v: &[f64; LANES]| -> [S::f64s; K] {
-        let (head, _) = S::as_simd_f64s(v);
-        std::array::from_fn(|k| head[k])
+    let mut out = LaneSums {
+        n: [0; LANES],
+        d: [[0.0; LANES]; 3],
+        dd: [[0.0; LANES]; 6],
+        g: [0.0; LANES],
+        gg: [0.0; LANES],
     };
-    let store = |v: [S::f64s; K]| -> [f64; LANES] {
-        let mut out = [0.0; LANES];
-        let (head, _) = S::as_mut_simd_f64s(&mut out);
-        head.copy_from_slice(&v);
-        out
-    };
-    let (qx, qy, qz, qg) = (
-        load(&q.xyz[0]),
-        load(&q.xyz[1]),
-        load(&q.xyz[2]),
-        load(&q.grey),
-    );
-    let zero = [simd.splat_f64s(0.0); K];
+    let width = S::F64_LANES;
+    let zero = simd.splat_f64s(0.0);
     let one = simd.splat_f64s(1.0);
     let r2s = simd.splat_f64s(r2);
-    // The running sums as locals, so that they stay in registers.
-    let mut n = zero;
-    let (mut d0s, mut d1s, mut d2s) = (zero, zero, zero);
-    let (mut d00, mut d01, mut d02) = (zero, zero, zero);
-    let (mut d11, mut d12, mut d22) = (zero, zero, zero);
-    let (mut gs, mut ggs) = (zero, zero);
     let [bx, by, bz] = &band.xyz;
-    let points = bx[..count]
-        .iter()
-        .zip(&by[..count])
-        .zip(bz[..count].iter().zip(&band.grey[..count]));
-    for ((&x, &y), (&z, &g)) in points {
-        let px = simd.splat_f64s(x);
-        let py = simd.splat_f64s(y);
-        let pz = simd.splat_f64s(z);
-        let pg = simd.splat_f64s(g);
-        for k in 0..K {
-            let d0 = simd.sub_f64s(px, qx[k]);
-            let d1 = simd.sub_f64s(py, qy[k]);
-            let d2 = simd.sub_f64s(pz, qz[k]);
-            let dg = simd.sub_f64s(pg, qg[k]);
+    for start in (0..queries.min(LANES)).step_by(width) {
+        let lanes = start..(start + width).min(LANES);
+        let load = |v: &[f64; LANES]| simd.partial_load_f64s(&v[lanes.clone()]);
+        let (qx, qy, qz, qg) = (
+            load(&q.xyz[0]),
+            load(&q.xyz[1]),
+            load(&q.xyz[2]),
+            load(&q.grey),
+        );
+        let mut n = zero;
+        let (mut d0s, mut d1s, mut d2s) = (zero, zero, zero);
+        let (mut d00, mut d01, mut d02) = (zero, zero, zero);
+        let (mut d11, mut d12, mut d22) = (zero, zero, zero);
+        let (mut gs, mut ggs) = (zero, zero);
+        let points = bx[..count]
+            .iter()
+            .zip(&by[..count])
+            .zip(bz[..count].iter().zip(&band.grey[..count]));
+        for ((&x, &y), (&z, &g)) in points {
+            let d0 = simd.sub_f64s(simd.splat_f64s(x), qx);
+            let d1 = simd.sub_f64s(simd.splat_f64s(y), qy);
+            let d2 = simd.sub_f64s(simd.splat_f64s(z), qz);
+            let dg = simd.sub_f64s(simd.splat_f64s(g), qg);
             let (x0, x1, x2) = (
                 simd.mul_f64s(d0, d0),
                 simd.mul_f64s(d1, d1),
@@ -446,47 +450,59 @@ fn band_sums<S: pulp::Simd, const K: usize>(
             let dist2 = simd.add_f64s(simd.add_f64s(x0, x1), x2);
             let inside = simd.less_than_or_equal_f64s(dist2, r2s);
             let add = |sum, term| simd.select_f64s(inside, simd.add_f64s(sum, term), sum);
-            n[k] = add(n[k], one);
-            d0s[k] = add(d0s[k], d0);
-            d1s[k] = add(d1s[k], d1);
-            d2s[k] = add(d2s[k], d2);
-            d00[k] = add(d00[k], x0);
-            d01[k] = add(d01[k], simd.mul_f64s(d0, d1));
-            d02[k] = add(d02[k], simd.mul_f64s(d0, d2));
-            d11[k] = add(d11[k], x1);
-            d12[k] = add(d12[k], simd.mul_f64s(d1, d2));
-            d22[k] = add(d22[k], x2);
-            gs[k] = add(gs[k], dg);
-            ggs[k] = add(ggs[k], simd.mul_f64s(dg, dg));
+            n = add(n, one);
+            d0s = add(d0s, d0);
+            d1s = add(d1s, d1);
+            d2s = add(d2s, d2);
+            d00 = add(d00, x0);
+            d01 = add(d01, simd.mul_f64s(d0, d1));
+            d02 = add(d02, simd.mul_f64s(d0, d2));
+            d11 = add(d11, x1);
+            d12 = add(d12, simd.mul_f64s(d1, d2));
+            d22 = add(d22, x2);
+            gs = add(gs, dg);
+            ggs = add(ggs, simd.mul_f64s(dg, dg));
+        }
+        let put = |to: &mut [f64; LANES], v| simd.partial_store_f64s(&mut to[lanes.clone()], v);
+        let mut counts = [0.0; LANES];
+        put(&mut counts, n);
+        for (to, v) in out.d.iter_mut().zip([d0s, d1s, d2s]) {
+            put(to, v);
+        }
+        for (to, v) in out.dd.iter_mut().zip([d00, d01, d02, d11, d12, d22]) {
+            put(to, v);
+        }
+        put(&mut out.g, gs);
+        put(&mut out.gg, ggs);
+        // Counts of at most a band's length, exact in float64.
+        for l in lanes.clone() {
+            out.n[l] = counts[l] as u32;
         }
     }
-    LaneSums {
-        // Counts of at most a band's length, exact in float64.
-        n: store(n).map(|v| v as u32),
-        d: [store(d0s), store(d1s), store(d2s)],
-        dd: [d00, d01, d02, d11, d12, d22].map(store),
-        g: store(gs),
-        gg: store(ggs),
-    }
+    out
 }
 
-/// Most queries of a block (see [`MomentTree::block_sums`]).
+/// The leaves' inner order goes down to blocks of at most this many points, and the
+/// per-query kernel's blocks (and the lanes kernel's smallest) have as many queries (see
+/// [`MomentTree::block_sums`]).
 const BLOCK: u32 = 8;
 
-/// Lanes of [`band_sums`]: one per query of a block.
-const LANES: usize = BLOCK as usize;
+/// Lanes of [`band_sums`]: one per query of a block, whose queries the lanes kernel takes
+/// up to 32 at a time (its band is then wider, but the block's own work — the crossed leaves'
+/// tests, the sure points' sums — is shared by four times as many queries).
+const LANES: usize = 32;
 
-/// Splits `start..end` in halves (the lower half the smaller) down to at most [`BLOCK`]
-/// points: the same cuts as the tree's median splits and the leaves' inner order, so each
-/// block is a compact cluster.
-fn split_blocks(start: u32, end: u32, out: &mut Vec<(u32, u32)>) {
+/// Splits `start..end` in halves (the lower half the smaller) down to at most `max` points:
+/// the same cuts as the tree's median splits and the leaves' inner order (which goes down to
+/// [`BLOCK`]), so each block is a compact cluster.
+fn split_blocks(start: u32, end: u32, max: u32, out: &mut Vec<(u32, u32)>) {
     let len = end - start;
-    if len <= BLOCK {
+    if len <= max {
         out.push((start, end));
     } else {
         let mid = start + len / 2;
-        split_blocks(start, mid, out);
-        split_blocks(mid, end, out);
+        split_blocks(start, mid, max, out);
+        split_blocks(mid, end, max, out);
     }
 }
 
@@ -614,13 +630,22 @@ impl MomentTree {
         };
         let mut blocks = std::mem::take(&mut scratch.blocks);
         blocks.clear();
-        split_blocks(g.start, g.end, &mut blocks);
-        for &(b0, b1) in &blocks {
+        split_blocks(g.start, g.end, scratch.kernel.block_len(), &mut blocks);
+        // Taken as a stack, in order: a block too wide for its band is halved (the same cuts
+        // as the leaves' inner order) down to [`BLOCK`] before its queries go by the leaves.
+        blocks.reverse();
+        while let Some((b0, b1)) = blocks.pop() {
             let (b0, b1) = (b0 as usize, b1 as usize);
             let done = match prefilter {
                 Some(pre) => self.block_sums(b0..b1, radius_m, pre, &shared, scratch, &mut visit),
                 None => false,
             };
+            if !done && b1 - b0 > BLOCK as usize {
+                let mid = (b0 + (b1 - b0) / 2) as u32;
+                blocks.push((mid, b1 as u32));
+                blocks.push((b0 as u32, mid));
+                continue;
+            }
             #[cfg(test)]
             {
                 scratch.paths[usize::from(!done)] += 1;
@@ -775,6 +800,7 @@ impl MomentTree {
                 band: bp,
                 count,
                 queries: &queries,
+                len: range.len(),
                 r2,
             })),
             BandKernel::PerQuery => None,
@@ -1481,9 +1507,9 @@ mod tests {
     }
 
     #[test]
-    fn every_band_kernel_gives_the_same_bits() {
+    fn every_band_kernel_gives_the_same_sums() {
         // A noisy wavy sheet (the band's points at every distance from the sphere), with
-        // duplicates, so that blocks of one to eight queries all occur.
+        // duplicates, so that blocks of every size occur.
         let mut points = Vec::new();
         let mut grey = Vec::new();
         let mut state = 0x2545_f491_4f6c_dd1du64;
@@ -1517,15 +1543,44 @@ mod tests {
             v.extend(s.dd.map(f64::to_bits));
             v
         };
-        for leaf in [16, 32] {
+        for leaf in [16, 32, 64] {
             let tree = MomentTree::build(&points, &grey, leaf);
             for r in [0.006, 0.02, 0.05] {
-                let (first, [by_band, _]) = all_sums_by(&tree, points.len(), r, 64, found[0].1);
+                let (per_query, [by_band, _]) = all_sums_by(&tree, points.len(), r, 64, found[0].1);
                 assert!(by_band > 0, "r {r}: no block went by its band");
+                let mut first_lanes: Option<Vec<Sums>> = None;
                 for &(name, kernel) in &found[1..] {
-                    let (sums, _) = all_sums_by(&tree, points.len(), r, 64, kernel);
-                    for (k, (a, b)) in first.iter().zip(&sums).enumerate() {
-                        assert_eq!(bits(a), bits(b), "{name}, point {k}, r {r}, leaf {leaf}");
+                    let (sums, [lane_blocks, _]) = all_sums_by(&tree, points.len(), r, 64, kernel);
+                    // Blocks of up to 32 queries, so fewer blocks than the per-query 8.
+                    assert!(
+                        lane_blocks < by_band,
+                        "{name}, r {r}: {lane_blocks} / {by_band}"
+                    );
+                    // The same members; the sums to rounding (the blocks' shared sums are
+                    // taken over other blocks than the per-query kernel's).
+                    for (k, (a, b)) in per_query.iter().zip(&sums).enumerate() {
+                        assert_eq!(a.n, b.n, "{name}, point {k}, r {r}, leaf {leaf}");
+                        let n = f64::from(a.n);
+                        let close = |x: f64, y: f64, s: f64| (x - y).abs() <= 1e-12 * s;
+                        for i in 0..3 {
+                            assert!(close(a.d[i], b.d[i], r * n), "{name}: {a:?} {b:?}");
+                        }
+                        for i in 0..6 {
+                            assert!(close(a.dd[i], b.dd[i], r * r * n), "{name}: {a:?} {b:?}");
+                        }
+                        assert!(
+                            close(a.g, b.g, n) && close(a.gg, b.gg, n),
+                            "{name}: {a:?} {b:?}"
+                        );
+                    }
+                    // Every lanes kernel, the same bits.
+                    match &first_lanes {
+                        None => first_lanes = Some(sums),
+                        Some(first) => {
+                            for (k, (a, b)) in first.iter().zip(&sums).enumerate() {
+                                assert_eq!(bits(a), bits(b), "{name}, point {k}, r {r}");
+                            }
+                        }
                     }
                 }
             }
