@@ -333,8 +333,8 @@ impl LaneSums {
 /// their rounding (the blocks differ, so do the sure points' partial sums).
 #[derive(Debug, Clone, Copy)]
 pub(crate) enum BandKernel {
-    /// All the block's queries at once, a float64 lane each ([`band_sums`]): one AVX-512
-    /// register holds the eight.
+    /// Blocks of up to 32 queries, their band passed once per eight of them, a float64 lane
+    /// each ([`band_sums`]): one AVX-512 register holds the eight.
     Lanes(pulp::Arch),
     /// One query at a time: a float32 pass into a bit mask, then the members' sums. Faster
     /// without AVX-512: with AVX2 the lanes take two registers a sum and spill (one thread,
@@ -394,8 +394,8 @@ impl pulp::WithSimd for BandSums<'_> {
 /// point in the band's order — the float64 test `|p − q|² ≤ r²` and the same additions as
 /// [`add_bits`] for each query, but every band point tested and summed for several of the
 /// block's queries at once, a lane each: one pass over the band per vector of lanes that
-/// holds a query (two passes of eight lanes on AVX-512 for a block of 9–16 queries, one for
-/// up to 8), so that the twelve running sums of a pass stay in registers. A lane whose query's
+/// holds a query (on AVX-512 one pass of eight lanes for a block of up to eight queries, four
+/// for 25–32), so that the twelve running sums of a pass stay in registers. A lane whose query's
 /// ball does not hold the point keeps its sums as they were, so each lane's sums are bit for
 /// bit those of adding its members only.
 #[inline(always)]
