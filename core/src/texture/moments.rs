@@ -15,9 +15,11 @@
 //! compact blocks of eight when the tree is built): with the block's centre c and radius ρ, a
 //! point within r − ρ of c is in every query's ball and one beyond r + ρ in none (triangle
 //! inequality), so the first are summed once for the block and only the band between is
-//! tested for each query. On a CPU with AVX-512 blocks have up to 32 queries and the band is
-//! passed once per eight of them, a float64 lane each (the exact test and the masked sums of
-//! eight queries in one register each, [`band_sums`]); elsewhere blocks have up to eight and
+//! tested for each query. On a CPU with AVX-512 blocks have up to 32 queries, their crossed
+//! leaves are sorted eight points at a time ([`GatherV4`]: masked sums of the sure points,
+//! the band packed by compress), and the band is passed once per eight of the queries, a
+//! float64 lane each (the exact test and the masked sums of eight queries in one register
+//! each, [`band_sums`]); elsewhere blocks have up to eight and
 //! the band is taken query by query, in one branch-free pass into a bit mask settled four
 //! points at a time in float32 wherever that is certain, and in float64 for the rare point
 //! within 2⁻²⁰ of the sphere (see [`Prefilter`]), then the members summed. Both find the same
@@ -195,6 +197,9 @@ pub(crate) struct Scratch {
     boxes: [Vec<f32>; 6],
     /// One query's verdict per crossed leaf (see [`classify_leaves`]).
     verdicts: Vec<u8>,
+    /// A block's crossed leaves to scan, as point ranges (see [`GatherV4`]).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    ranges: Vec<(u32, u32)>,
     /// The group's blocks (see [`split_blocks`]).
     blocks: Vec<(u32, u32)>,
     /// One block's band points (see [`MomentTree::block_sums`]).
@@ -269,6 +274,188 @@ fn copy_points<T>(
         *g = tree.1[j];
     }
     n
+}
+
+/// The twelve running sums of a vector of lanes — count, Σd, Σddᵀ, Σδg, Σδg² — for
+/// [`band_sums`] (a query a lane) and [`GatherV4`] (a point a lane).
+#[derive(Clone, Copy)]
+struct VectorSums<T> {
+    n: T,
+    d: [T; 3],
+    dd: [T; 6],
+    g: T,
+    gg: T,
+}
+
+impl<T: Copy> VectorSums<T> {
+    fn splat(zero: T) -> VectorSums<T> {
+        VectorSums {
+            n: zero,
+            d: [zero; 3],
+            dd: [zero; 6],
+            g: zero,
+            gg: zero,
+        }
+    }
+}
+
+/// Adds, in the lanes that `mask` sets, one offset `d` (whose squares are given) and grey
+/// offset `dg` to `sums`; the other lanes keep their sums.
+#[inline(always)]
+fn add_masked<S: pulp::Simd>(
+    simd: S,
+    sums: &mut VectorSums<S::f64s>,
+    mask: S::m64s,
+    d: [S::f64s; 3],
+    squares: [S::f64s; 3],
+    dg: S::f64s,
+) {
+    let add = |sum, term| simd.select_f64s(mask, simd.add_f64s(sum, term), sum);
+    sums.n = add(sums.n, simd.splat_f64s(1.0));
+    sums.d = [
+        add(sums.d[0], d[0]),
+        add(sums.d[1], d[1]),
+        add(sums.d[2], d[2]),
+    ];
+    sums.dd = [
+        add(sums.dd[0], squares[0]),
+        add(sums.dd[1], simd.mul_f64s(d[0], d[1])),
+        add(sums.dd[2], simd.mul_f64s(d[0], d[2])),
+        add(sums.dd[3], squares[1]),
+        add(sums.dd[4], simd.mul_f64s(d[1], d[2])),
+        add(sums.dd[5], squares[2]),
+    ];
+    sums.g = add(sums.g, dg);
+    sums.gg = add(sums.gg, simd.mul_f64s(dg, dg));
+}
+
+/// Points gathered eight at a time by [`GatherV4`] (and the band's room beyond its points).
+const GATHER: usize = 8;
+
+/// A block's pass over its group's crossed leaves on AVX-512, the same as the loop of
+/// [`MomentTree::block_sums`] but eight points at a time: a leaf all inside the block's
+/// sphere adds its moments; a crossed one has each point's float64 distance to the block's
+/// centre taken, the points sure to be in every ball added (masked) to the sure sums and the
+/// band's points compressed into the band. Returns the sure sums about the centre and the
+/// band's length.
+#[cfg(target_arch = "x86_64")]
+struct GatherV4<'a> {
+    v4: pulp::x86::V4,
+    tree: &'a MomentTree,
+    /// The crossed leaves' point ranges to scan.
+    ranges: &'a [(u32, u32)],
+    centre: ([f64; 3], f64),
+    bounds: Prefilter,
+    band: &'a mut Band,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl pulp::WithSimd for GatherV4<'_> {
+    type Output = (Sums, usize);
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> (Sums, usize) {
+        use pulp::{Simd, b8, f32x8, f64x8};
+        let v4 = self.v4;
+        let (c, gm) = self.centre;
+        let zero = v4.splat_f64x8(0.0);
+        let cs = c.map(|v| v4.splat_f64x8(v));
+        let gms = v4.splat_f64x8(gm);
+        let sure_in = v4.splat_f64x8(f64::from(self.bounds.sure_in));
+        let sure_out = v4.splat_f64x8(f64::from(self.bounds.sure_out));
+        let mut acc = VectorSums::splat(zero);
+        let mut count = 0usize;
+        let [tx, ty, tz] = &self.tree.xyz;
+        let grey = &self.tree.grey;
+        let [bxs, bys, bzs] = &mut self.band.xyz;
+        let bgs = &mut self.band.grey;
+        for &(start, end) in self.ranges {
+            let (start, end) = (start as usize, end as usize);
+            for from in (start..end).step_by(GATHER) {
+                let len = (end - from).min(GATHER);
+                // Eight points read even past the leaf's end (the next leaf's, masked off
+                // below), padded only at the end of the tree.
+                let (x, y, z, g) = match (
+                    tx.get(from..from + GATHER),
+                    ty.get(from..from + GATHER),
+                    tz.get(from..from + GATHER),
+                    grey.get(from..from + GATHER),
+                ) {
+                    (Some(x), Some(y), Some(z), Some(g)) => (
+                        pulp::cast::<[f32; 8], f32x8>(x.try_into().unwrap_or([0.0; 8])),
+                        pulp::cast::<[f32; 8], f32x8>(y.try_into().unwrap_or([0.0; 8])),
+                        pulp::cast::<[f32; 8], f32x8>(z.try_into().unwrap_or([0.0; 8])),
+                        pulp::cast::<[f64; 8], f64x8>(g.try_into().unwrap_or([0.0; 8])),
+                    ),
+                    _ => {
+                        let pad32 = |v: &[f32]| {
+                            let mut a = [0.0f32; GATHER];
+                            a[..len].copy_from_slice(&v[from..from + len]);
+                            pulp::cast::<[f32; 8], f32x8>(a)
+                        };
+                        let mut ga = [0.0f64; GATHER];
+                        ga[..len].copy_from_slice(&grey[from..from + len]);
+                        (pad32(tx), pad32(ty), pad32(tz), pulp::cast(ga))
+                    }
+                };
+                let (x, y, z) = (
+                    v4.convert_f32x8_to_f64x8(x),
+                    v4.convert_f32x8_to_f64x8(y),
+                    v4.convert_f32x8_to_f64x8(z),
+                );
+                let valid = if len == GATHER {
+                    0xff
+                } else {
+                    (1u8 << len) - 1
+                };
+                let e0 = v4.sub_f64s(x, cs[0]);
+                let e1 = v4.sub_f64s(y, cs[1]);
+                let e2 = v4.sub_f64s(z, cs[2]);
+                let (x0, x1, x2) = (
+                    v4.mul_f64s(e0, e0),
+                    v4.mul_f64s(e1, e1),
+                    v4.mul_f64s(e2, e2),
+                );
+                let d2 = v4.add_f64s(v4.add_f64s(x0, x1), x2);
+                let sure = v4.cmp_le_f64x8(d2, sure_in).0 & valid;
+                let between = v4.cmp_le_f64x8(d2, sure_out).0 & valid & !sure;
+                // Both steps run whatever the masks (an empty one adds or stores nothing):
+                // branches on them mispredict, which cost more (one thread, r = 0.05).
+                let dg = v4.sub_f64s(g, gms);
+                add_masked(v4, &mut acc, b8(sure), [e0, e1, e2], [x0, x1, x2], dg);
+                let pack = |v: f64x8| -> [f64; 8] {
+                    pulp::cast(v4.avx512f._mm512_maskz_compress_pd(between, pulp::cast(v)))
+                };
+                // The band has room for every candidate and [`GATHER`] more (see
+                // `group_sums`), so these are always there.
+                let room = (
+                    bxs.get_mut(count..count + GATHER),
+                    bys.get_mut(count..count + GATHER),
+                    bzs.get_mut(count..count + GATHER),
+                    bgs.get_mut(count..count + GATHER),
+                );
+                if let (Some(bx), Some(by), Some(bz), Some(bg)) = room {
+                    bx.copy_from_slice(&pack(x));
+                    by.copy_from_slice(&pack(y));
+                    bz.copy_from_slice(&pack(z));
+                    bg.copy_from_slice(&pack(g));
+                    count += between.count_ones() as usize;
+                } else {
+                    debug_assert!(false, "the band was reserved too small");
+                }
+            }
+        }
+        let total = |a| v4.reduce_sum_f64s(a);
+        let sure = Sums {
+            // A count of points, exact in float64.
+            n: total(acc.n) as u32,
+            d: acc.d.map(total),
+            dd: acc.dd.map(total),
+            g: total(acc.g),
+            gg: total(acc.gg),
+        };
+        (sure, count)
+    }
 }
 
 /// Sums shared by several queries, kept about a centre `c` and a grey `g`: a group's (about
@@ -416,7 +603,6 @@ fn band_sums<S: pulp::Simd>(
     };
     let width = S::F64_LANES;
     let zero = simd.splat_f64s(0.0);
-    let one = simd.splat_f64s(1.0);
     let r2s = simd.splat_f64s(r2);
     let [bx, by, bz] = &band.xyz;
     for start in (0..queries.min(LANES)).step_by(width) {
@@ -428,11 +614,7 @@ fn band_sums<S: pulp::Simd>(
             load(&q.xyz[2]),
             load(&q.grey),
         );
-        let mut n = zero;
-        let (mut d0s, mut d1s, mut d2s) = (zero, zero, zero);
-        let (mut d00, mut d01, mut d02) = (zero, zero, zero);
-        let (mut d11, mut d12, mut d22) = (zero, zero, zero);
-        let (mut gs, mut ggs) = (zero, zero);
+        let mut acc = VectorSums::splat(zero);
         let points = bx[..count]
             .iter()
             .zip(&by[..count])
@@ -449,31 +631,19 @@ fn band_sums<S: pulp::Simd>(
             );
             let dist2 = simd.add_f64s(simd.add_f64s(x0, x1), x2);
             let inside = simd.less_than_or_equal_f64s(dist2, r2s);
-            let add = |sum, term| simd.select_f64s(inside, simd.add_f64s(sum, term), sum);
-            n = add(n, one);
-            d0s = add(d0s, d0);
-            d1s = add(d1s, d1);
-            d2s = add(d2s, d2);
-            d00 = add(d00, x0);
-            d01 = add(d01, simd.mul_f64s(d0, d1));
-            d02 = add(d02, simd.mul_f64s(d0, d2));
-            d11 = add(d11, x1);
-            d12 = add(d12, simd.mul_f64s(d1, d2));
-            d22 = add(d22, x2);
-            gs = add(gs, dg);
-            ggs = add(ggs, simd.mul_f64s(dg, dg));
+            add_masked(simd, &mut acc, inside, [d0, d1, d2], [x0, x1, x2], dg);
         }
         let put = |to: &mut [f64; LANES], v| simd.partial_store_f64s(&mut to[lanes.clone()], v);
         let mut counts = [0.0; LANES];
-        put(&mut counts, n);
-        for (to, v) in out.d.iter_mut().zip([d0s, d1s, d2s]) {
+        put(&mut counts, acc.n);
+        for (to, v) in out.d.iter_mut().zip(acc.d) {
             put(to, v);
         }
-        for (to, v) in out.dd.iter_mut().zip([d00, d01, d02, d11, d12, d22]) {
+        for (to, v) in out.dd.iter_mut().zip(acc.dd) {
             put(to, v);
         }
-        put(&mut out.g, gs);
-        put(&mut out.gg, ggs);
+        put(&mut out.g, acc.g);
+        put(&mut out.gg, acc.gg);
         // Counts of at most a band's length, exact in float64.
         for l in lanes.clone() {
             out.n[l] = counts[l] as u32;
@@ -622,7 +792,9 @@ impl MomentTree {
         }
         scratch.verdicts.resize(scratch.crossed.len(), OUTSIDE);
         let candidates = scratch.crossed.iter().map(|l| (l.end - l.start) as usize);
-        scratch.band.reserve(candidates.sum(), scratch.kernel);
+        scratch
+            .band
+            .reserve(candidates.sum::<usize>() + GATHER, scratch.kernel);
         let shared = Shared {
             sums: shared,
             c: c_ref,
@@ -755,32 +927,66 @@ impl MomentTree {
         let mut count = 0;
         // The leaves' verdicts for the whole block, from their float32 boxes four at a time.
         classify_leaves(&scratch.boxes, c32, band, &mut scratch.verdicts);
-        for (leaf, &verdict) in scratch.crossed.iter().zip(&scratch.verdicts) {
-            if verdict == OUTSIDE {
-                continue;
-            }
-            if verdict == INSIDE {
-                inner.add_moments(&self.nodes[leaf.node as usize].moments, c64, gm);
-                continue;
-            }
-            let (start, end) = (leaf.start as usize, leaf.end as usize);
-            for from in (start..end).step_by(64) {
-                let to = (from + 64).min(end);
-                let xyz = [0, 1, 2].map(|a| &self.xyz[a][from..to]);
-                let (sure, maybe) = sure_and_maybe(xyz, c32, band);
-                let between = maybe & !sure;
-                self.add_bits(sure, from..to, c64, gm, &mut inner);
-                let tree = (&self.xyz, &self.grey[..]);
-                count += match kernel {
-                    BandKernel::Lanes(_) => {
-                        let out = (&mut bp.xyz, &mut bp.grey[..]);
-                        copy_points(tree, between, from, out, count, f64::from)
+        #[cfg(target_arch = "x86_64")]
+        let gathered = match kernel {
+            BandKernel::Lanes(pulp::Arch::V4(v4)) => {
+                scratch.ranges.clear();
+                for (leaf, &verdict) in scratch.crossed.iter().zip(&scratch.verdicts) {
+                    match verdict {
+                        OUTSIDE => {}
+                        INSIDE => {
+                            inner.add_moments(&self.nodes[leaf.node as usize].moments, c64, gm)
+                        }
+                        _ => scratch.ranges.push((leaf.start, leaf.end)),
                     }
-                    BandKernel::PerQuery => {
-                        let out = (&mut bp.xyz32, &mut bp.grey[..]);
-                        copy_points(tree, between, from, out, count, |v| v)
-                    }
-                };
+                }
+                Some(pulp::Simd::vectorize(
+                    v4,
+                    GatherV4 {
+                        v4,
+                        tree: self,
+                        ranges: &scratch.ranges,
+                        centre: (c64, gm),
+                        bounds: band,
+                        band: bp,
+                    },
+                ))
+            }
+            _ => None,
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let gathered = None;
+        if let Some((sums, n)) = gathered {
+            inner.add(&sums);
+            count = n;
+        } else {
+            for (leaf, &verdict) in scratch.crossed.iter().zip(&scratch.verdicts) {
+                if verdict == OUTSIDE {
+                    continue;
+                }
+                if verdict == INSIDE {
+                    inner.add_moments(&self.nodes[leaf.node as usize].moments, c64, gm);
+                    continue;
+                }
+                let (start, end) = (leaf.start as usize, leaf.end as usize);
+                for from in (start..end).step_by(64) {
+                    let to = (from + 64).min(end);
+                    let xyz = [0, 1, 2].map(|a| &self.xyz[a][from..to]);
+                    let (sure, maybe) = sure_and_maybe(xyz, c32, band);
+                    let between = maybe & !sure;
+                    self.add_bits(sure, from..to, c64, gm, &mut inner);
+                    let tree = (&self.xyz, &self.grey[..]);
+                    count += match kernel {
+                        BandKernel::Lanes(_) => {
+                            let out = (&mut bp.xyz, &mut bp.grey[..]);
+                            copy_points(tree, between, from, out, count, f64::from)
+                        }
+                        BandKernel::PerQuery => {
+                            let out = (&mut bp.xyz32, &mut bp.grey[..]);
+                            copy_points(tree, between, from, out, count, |v| v)
+                        }
+                    };
+                }
             }
         }
         let inner = Shared {
@@ -1537,18 +1743,12 @@ mod tests {
             "kernels: {:?}",
             found.iter().map(|k| k.0).collect::<Vec<_>>()
         );
-        let bits = |s: &Sums| {
-            let mut v = vec![u64::from(s.n), s.g.to_bits(), s.gg.to_bits()];
-            v.extend(s.d.map(f64::to_bits));
-            v.extend(s.dd.map(f64::to_bits));
-            v
-        };
         for leaf in [16, 32, 64] {
             let tree = MomentTree::build(&points, &grey, leaf);
             for r in [0.006, 0.02, 0.05] {
                 let (per_query, [by_band, _]) = all_sums_by(&tree, points.len(), r, 64, found[0].1);
                 assert!(by_band > 0, "r {r}: no block went by its band");
-                let mut first_lanes: Option<Vec<Sums>> = None;
+                let mut lanes_blocks = None;
                 for &(name, kernel) in &found[1..] {
                     let (sums, [lane_blocks, _]) = all_sums_by(&tree, points.len(), r, 64, kernel);
                     // Blocks of up to 32 queries, so fewer blocks than the per-query 8.
@@ -1573,15 +1773,13 @@ mod tests {
                             "{name}: {a:?} {b:?}"
                         );
                     }
-                    // Every lanes kernel, the same bits.
-                    match &first_lanes {
-                        None => first_lanes = Some(sums),
-                        Some(first) => {
-                            for (k, (a, b)) in first.iter().zip(&sums).enumerate() {
-                                assert_eq!(bits(a), bits(b), "{name}, point {k}, r {r}");
-                            }
-                        }
-                    }
+                    // Every lanes kernel, the same blocks (on AVX-512 the sure points are
+                    // summed eight at a time, so their sums differ in rounding only).
+                    assert_eq!(
+                        *lanes_blocks.get_or_insert(lane_blocks),
+                        lane_blocks,
+                        "{name}, r {r}"
+                    );
                 }
             }
         }
