@@ -12,7 +12,8 @@
 //! descent: a node that every point of the group's box reaches entirely is summed once for the
 //! whole group, a node none reaches is dropped once, and only the leaves left over remain.
 //! Those are then sorted once per block of nearby queries (a leaf's points are ordered into
-//! compact blocks of eight when the tree is built): with the block's centre c and radius ρ, a
+//! compact blocks of eight when the tree is built, nodes and blocks cut at multiples of eight
+//! points, see [`cut`]): with the block's centre c and radius ρ, a
 //! point within r − ρ of c is in every query's ball and one beyond r + ρ in none (triangle
 //! inequality), so the first are summed once for the block and only the band between is
 //! tested for each query. On a CPU with AVX-512 blocks have up to 32 queries, their crossed
@@ -663,16 +664,30 @@ const BLOCK: u32 = 8;
 const LANES: usize = 32;
 
 /// Splits `start..end` in halves (the lower half the smaller) down to at most `max` points:
-/// the same cuts as the tree's median splits and the leaves' inner order (which goes down to
+/// the same cuts ([`cut`]) as the tree's splits and the leaves' inner order (which goes down to
 /// [`BLOCK`]), so each block is a compact cluster.
 fn split_blocks(start: u32, end: u32, max: u32, out: &mut Vec<(u32, u32)>) {
     let len = end - start;
     if len <= max {
         out.push((start, end));
     } else {
-        let mid = start + len / 2;
+        let mid = start + cut(len as usize) as u32;
         split_blocks(start, mid, max, out);
         split_blocks(mid, end, max, out);
+    }
+}
+
+/// Where a run of `len` points is cut in two, for the tree, the leaves' inner order and the
+/// blocks alike: at a multiple of [`BLOCK`] (the lower part the smaller, by at most eight)
+/// where both parts hold at least that many, so that every node and block of a cloud whose
+/// size is a multiple of eight is too and the lanes' passes of eight queries are full; in
+/// the middle below that.
+fn cut(len: usize) -> usize {
+    let block = BLOCK as usize;
+    if len >= 2 * block {
+        block * (len / (2 * block))
+    } else {
+        len / 2
     }
 }
 
@@ -813,7 +828,7 @@ impl MomentTree {
                 None => false,
             };
             if !done && b1 - b0 > BLOCK as usize {
-                let mid = (b0 + (b1 - b0) / 2) as u32;
+                let mid = (b0 + cut(b1 - b0)) as u32;
                 blocks.push((mid, b1 as u32));
                 blocks.push((b0 as u32, mid));
                 continue;
@@ -1383,7 +1398,7 @@ fn node_count(len: usize, leaf_size: usize) -> usize {
         for (l, k) in depth {
             total += k;
             if l > leaf_size {
-                for half in [l / 2, l - l / 2] {
+                for half in [cut(l), l - cut(l)] {
                     match next.iter_mut().find(|(m, _)| *m == half) {
                         Some((_, n)) => *n += k,
                         None => next.push((half, k)),
@@ -1492,18 +1507,18 @@ fn sampled_extent(items: &[Item]) -> [f32; 3] {
 /// Points whose extent picks a node's split axis (see [`sampled_extent`]).
 const SAMPLE: usize = 256;
 
-/// Puts the lower half of `items` (by the coordinate of the widest `extent`) first; returns
-/// where the upper half starts (`len / 2`).
+/// Puts the lower part of `items` (by the coordinate of the widest `extent`) first; returns
+/// where the upper part starts ([`cut`]).
 fn median_split(items: &mut [Item], extent: [f32; 3]) -> usize {
     let axis = (0..3)
         .max_by(|&a, &b| extent[a].total_cmp(&extent[b]))
         .unwrap_or(0);
-    let mid = items.len() / 2;
+    let mid = cut(items.len());
     items.select_nth_unstable_by(mid, |a, b| a.p[axis].total_cmp(&b.p[axis]));
     mid
 }
 
-/// Orders a leaf's points by the same median splits as the tree's, down to blocks of at most
+/// Orders a leaf's points by the same splits as the tree's, down to blocks of at most
 /// [`BLOCK`] points (see [`split_blocks`]); `spread` is their extent.
 fn order_blocks(items: &mut [Item], spread: [f32; 3]) {
     if items.len() <= BLOCK as usize {
@@ -1751,9 +1766,10 @@ mod tests {
                 let mut lanes_blocks = None;
                 for &(name, kernel) in &found[1..] {
                     let (sums, [lane_blocks, _]) = all_sums_by(&tree, points.len(), r, 64, kernel);
-                    // Blocks of up to 32 queries, so fewer blocks than the per-query 8.
+                    // Blocks of up to 32 queries, so fewer blocks than the per-query 8 (at
+                    // the smallest radius as many: all are too wide and halved to eight).
                     assert!(
-                        lane_blocks < by_band,
+                        lane_blocks < by_band || (r < 0.01 && lane_blocks == by_band),
                         "{name}, r {r}: {lane_blocks} / {by_band}"
                     );
                     // The same members; the sums to rounding (the blocks' shared sums are
@@ -1826,6 +1842,47 @@ mod tests {
                     let first = [0, 1, 2].map(|a| tree.xyz[a][n.start as usize]);
                     for i in n.start as usize..n.end as usize {
                         assert_eq!([0, 1, 2].map(|a| tree.xyz[a][i]), first);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn nodes_and_blocks_come_in_whole_eights() {
+        // A cloud of 8k points (k not a power of two): every node, every leaf's inner block
+        // and every block of every group is a multiple of eight points, so the lanes' passes
+        // are full; with 8k + 5 points, all but the nodes on one path.
+        assert_eq!(
+            (cut(40), cut(48), cut(56), cut(15), cut(9)),
+            (16, 24, 24, 7, 4)
+        );
+        for extra in [0usize, 5] {
+            let len = 8 * 1237 + extra;
+            let points: Vec<[f32; 3]> = (0..len)
+                .map(|k| {
+                    let t = k as f32 * 0.37;
+                    [t.sin(), (t * 1.3).cos(), (k % 101) as f32 * 0.003]
+                })
+                .collect();
+            let grey = vec![0.5; len];
+            for leaf in [16, 32, 48] {
+                let tree = MomentTree::build(&points, &grey, leaf);
+                let odd = tree.nodes.iter().filter(|n| (n.end - n.start) % 8 != 0);
+                let depth = (len as f64).log2().ceil() as usize;
+                assert!(
+                    odd.count() <= if extra == 0 { 0 } else { depth },
+                    "leaf {leaf}, {len} points"
+                );
+                for group in tree.groups(64) {
+                    let g = &tree.nodes[group.node as usize];
+                    let mut blocks = Vec::new();
+                    split_blocks(g.start, g.end, LANES as u32, &mut blocks);
+                    let mut inner = Vec::new();
+                    split_blocks(g.start, g.end, BLOCK, &mut inner);
+                    if (g.end - g.start).is_multiple_of(8) {
+                        assert!(blocks.iter().all(|&(a, b)| (b - a) % 8 == 0), "{blocks:?}");
+                        assert!(inner.iter().all(|&(a, b)| b - a == BLOCK), "{inner:?}");
                     }
                 }
             }
