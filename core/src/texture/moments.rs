@@ -24,7 +24,7 @@
 //! the band is taken query by query, in one branch-free pass into a bit mask settled four
 //! points at a time in float32 wherever that is certain, and in float64 for the rare point
 //! within 2⁻²⁰ of the sphere (see [`Prefilter`]), then the members summed. Both find the same
-//! members (see [`BandKernel`]). A block too wide for that (ρ ≥ r/2, small radii) is halved
+//! members (see [`BandKernel`]). A block too wide for that (ρ ≥ 0.7 r, small radii) is halved
 //! down to eight queries, and then its queries test each crossed leaf by its box and scan it,
 //! summing only the smaller side: the
 //! members, or the non-members taken off the leaf's moments.
@@ -691,6 +691,13 @@ fn cut(len: usize) -> usize {
     }
 }
 
+/// A block goes by its band only while its radius ρ is below this fraction of the ball's
+/// (and then the sure points' radius r − ρ is at least 0.3 r). Wider, its band would hold
+/// most of its crossed leaves' points, and the leaves' own box tests do better. Measured
+/// against 0.5 (session 11, two threads, cup0226_raw): r = 0.005 9 %, r = 0.01 16 % faster on
+/// AVX-512 (8 % without), the same at r ≥ 0.02; 0.35 was slower, 0.8 and 0.9 the same as 0.7.
+const WIDEST: f64 = 0.7;
+
 const LEAF: u32 = u32::MAX;
 
 /// Smallest leaf the tree uses.
@@ -893,7 +900,7 @@ impl MomentTree {
     /// c, radius ρ) — by the triangle inequality a point within r − ρ of c is in every
     /// query's ball and one beyond r + ρ in none — so that the points sure to be in are summed
     /// once for the block and only those of the band between are tested per query. False
-    /// (nothing visited) when the block is too wide for that (ρ ≥ r / 2).
+    /// (nothing visited) when the block is too wide for that (ρ ≥ [`WIDEST`] r).
     fn block_sums(
         &self,
         range: std::ops::Range<usize>,
@@ -927,7 +934,7 @@ impl MomentTree {
         }
         // An upper bound of every query's exact distance to the centre.
         let rho = rho2.sqrt() * (1.0 + 1e-12);
-        if rho >= 0.5 * radius_m {
+        if rho >= WIDEST * radius_m {
             return false;
         }
         let Some(band) = Prefilter::band(radius_m - rho, radius_m + rho) else {
@@ -1681,7 +1688,7 @@ mod tests {
                 for group in [1, 32, 100] {
                     let (sums, [by_band, by_leaves]) = all_sums(&tree, points.len(), r, group);
                     // Both ways are exercised: by the leaves where blocks are wide against
-                    // the radius (ρ ≥ r/2 on this 2 mm grid at 3 mm), by the band elsewhere.
+                    // the radius (ρ ≥ 0.7 r on this 2 mm grid at 3 mm), by the band elsewhere.
                     if r < 0.005 {
                         assert!(by_leaves > by_band, "r {r}: {by_band} / {by_leaves}");
                     } else {
