@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::eigen::{sym3_eigen, sym3_smallest};
+use super::eigen::{Sym3, sym3_eigen, sym3_smallest_many};
 use super::moments::{MomentTree, Scratch, Sums};
 use super::params::{FeatureParams, UpAxis};
 use crate::cloud::PointCloud;
@@ -262,23 +262,26 @@ impl FeatureIndex {
                 rest = tail;
             }
             pieces.into_par_iter().for_each_init(
-                || (Scratch::default(), Vec::new()),
-                |(scratch, sums), (group, piece)| {
-                    // The group's sums first, then their eigen-solutions one after the
-                    // other: independent, so that their long chains of dependent
-                    // operations overlap instead of waiting in turn between the sums.
+                || (Scratch::default(), Vec::new(), Vec::new(), Vec::new()),
+                |(scratch, sums, covariances, closed), (group, piece)| {
+                    // The group's sums first, then their eigen-solutions, several at a time
+                    // (see [`sym3_smallest_many`]).
                     sums.clear();
                     tree.group_sums(group, radius_m, scratch, |index, s| {
                         sums.push((index as u32, *s));
                     });
-                    for (slot, (index, s)) in piece.iter_mut().zip(sums.iter()) {
-                        let (normal, v, is_deg) = finish(s);
+                    covariances.clear();
+                    covariances.extend(sums.iter().map(|(_, s)| covariance(s)));
+                    sym3_smallest_many(covariances, closed);
+                    let each = piece.iter_mut().zip(sums.iter()).zip(covariances.iter());
+                    for (((slot, (index, s)), c), closed) in each.zip(closed.iter()) {
+                        let normal = unit_normal(s.n, c, closed);
                         *slot = PointResult {
                             index: *index,
                             neighbours: s.n,
-                            variance: v as f32,
-                            normal: [normal[0] as f32, normal[1] as f32, normal[2] as f32],
-                            degenerate: is_deg,
+                            variance: grey_variance(s) as f32,
+                            normal: normal.map_or([0.0; 3], |n| n.map(|v| v as f32)),
+                            degenerate: normal.is_none(),
                         };
                     }
                 },
@@ -314,36 +317,40 @@ impl FeatureIndex {
     }
 }
 
-/// Normal, variance and degeneracy from the neighbourhood sums.
-fn finish(s: &Sums) -> ([f64; 3], f64, bool) {
-    if s.n == 0 {
-        return ([0.0; 3], 0.0, true);
-    }
-    let inv = 1.0 / f64::from(s.n);
+/// The covariance of a neighbourhood from its sums (zero for an empty one).
+fn covariance(s: &Sums) -> Sym3 {
+    let inv = 1.0 / f64::from(s.n.max(1));
     let m = [s.d[0] * inv, s.d[1] * inv, s.d[2] * inv];
-    let c = [
+    [
         s.dd[0] * inv - m[0] * m[0],
         s.dd[1] * inv - m[0] * m[1],
         s.dd[2] * inv - m[0] * m[2],
         s.dd[3] * inv - m[1] * m[1],
         s.dd[4] * inv - m[1] * m[2],
         s.dd[5] * inv - m[2] * m[2],
-    ];
+    ]
+}
+
+/// The grey variance of a neighbourhood from its sums (zero for an empty one).
+fn grey_variance(s: &Sums) -> f64 {
+    let inv = 1.0 / f64::from(s.n.max(1));
     let mg = s.g * inv;
-    let variance = (s.gg * inv - mg * mg).max(0.0);
-    if s.n < 3 {
-        return ([0.0; 3], variance, true);
+    (s.gg * inv - mg * mg).max(0.0)
+}
+
+/// The unit normal of a neighbourhood of `n` points with covariance `c`, given the closed
+/// form's answer for `c` ([`sym3_smallest_many`]); `None` when it is degenerate.
+fn unit_normal(n: u32, c: &Sym3, closed: &Option<([f64; 3], [f64; 3])>) -> Option<[f64; 3]> {
+    if n < 3 {
+        return None;
     }
     // The closed form where the smallest eigenvalue is well separated (it is then never
     // degenerate); Jacobi, slower and accurate to a few ulps, everywhere else.
-    if let Some((_, normal)) = sym3_smallest(&c) {
-        return (normal, variance, false);
+    if let Some((_, normal)) = closed {
+        return Some(*normal);
     }
-    let e = sym3_eigen(&c);
-    if degenerate_by_eigenvalues(e.values) {
-        return ([0.0; 3], variance, true);
-    }
-    (e.vectors[0], variance, false)
+    let e = sym3_eigen(c);
+    (!degenerate_by_eigenvalues(e.values)).then_some(e.vectors[0])
 }
 
 #[cfg(test)]
