@@ -174,7 +174,7 @@ impl FeatureIndex {
             });
         }
         let t0 = Instant::now();
-        let grey: Vec<f64> = (0..n).map(|i| cloud.grey_f64(i)).collect();
+        let grey: Vec<f64> = (0..n).into_par_iter().map(|i| cloud.grey_f64(i)).collect();
         let tree = MomentTree::build(cloud.positions(), &grey, leaf_size);
         Ok(FeatureIndex {
             tree,

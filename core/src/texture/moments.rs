@@ -36,6 +36,8 @@
 //! that cover their rounding, and leave every other case to the float64 test.
 //! Only the sums' rounding differs from point-by-point accumulation (relative 1e-15).
 
+use rayon::prelude::*;
+
 /// Sums over a ball, relative to the query point and its grey value.
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct Sums {
@@ -205,6 +207,8 @@ pub(crate) struct Scratch {
     blocks: Vec<(u32, u32)>,
     /// One block's band points (see [`MomentTree::block_sums`]).
     band: Band,
+    /// One block's queries and their sums over the band, as lanes (see [`band_sums`]).
+    lanes: Box<(Lanes, LaneSums)>,
     /// How the band is summed.
     pub kernel: BandKernel,
     /// Blocks done by their band, and by their leaves (for the tests).
@@ -446,14 +450,28 @@ impl pulp::WithSimd for GatherV4<'_> {
                 }
             }
         }
-        let total = |a| v4.reduce_sum_f64s(a);
+        // (Each sum by a call of `v4`, not through a closure, which would not be compiled
+        // for AVX-512.)
+        let [d0, d1, d2] = acc.d;
+        let [m0, m1, m2, m3, m4, m5] = acc.dd;
         let sure = Sums {
             // A count of points, exact in float64.
-            n: total(acc.n) as u32,
-            d: acc.d.map(total),
-            dd: acc.dd.map(total),
-            g: total(acc.g),
-            gg: total(acc.gg),
+            n: v4.reduce_sum_f64s(acc.n) as u32,
+            d: [
+                v4.reduce_sum_f64s(d0),
+                v4.reduce_sum_f64s(d1),
+                v4.reduce_sum_f64s(d2),
+            ],
+            dd: [
+                v4.reduce_sum_f64s(m0),
+                v4.reduce_sum_f64s(m1),
+                v4.reduce_sum_f64s(m2),
+                v4.reduce_sum_f64s(m3),
+                v4.reduce_sum_f64s(m4),
+                v4.reduce_sum_f64s(m5),
+            ],
+            g: v4.reduce_sum_f64s(acc.g),
+            gg: v4.reduce_sum_f64s(acc.gg),
         };
         (sure, count)
     }
@@ -494,8 +512,14 @@ impl Lanes {
     }
 }
 
+impl Default for Lanes {
+    fn default() -> Lanes {
+        Lanes::empty()
+    }
+}
+
 /// [`Sums`] of every lane of a [`Lanes`], as structure of arrays.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Default)]
 struct LaneSums {
     n: [u32; LANES],
     d: [[f64; LANES]; 3],
@@ -567,14 +591,24 @@ struct BandSums<'a> {
     /// How many lanes hold a query.
     len: usize,
     r2: f64,
+    /// Where the sums go (in place: a block's are some 3 kB).
+    out: &'a mut LaneSums,
 }
 
 impl pulp::WithSimd for BandSums<'_> {
-    type Output = LaneSums;
+    type Output = ();
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, simd: S) -> LaneSums {
-        band_sums(simd, self.band, self.count, self.queries, self.len, self.r2)
+    fn with_simd<S: pulp::Simd>(self, simd: S) {
+        band_sums(
+            simd,
+            self.band,
+            self.count,
+            self.queries,
+            self.len,
+            self.r2,
+            self.out,
+        );
     }
 }
 
@@ -585,7 +619,8 @@ impl pulp::WithSimd for BandSums<'_> {
 /// holds a query (on AVX-512 one pass of eight lanes for a block of up to eight queries, four
 /// for 25–32), so that the twelve running sums of a pass stay in registers. A lane whose query's
 /// ball does not hold the point keeps its sums as they were, so each lane's sums are bit for
-/// bit those of adding its members only.
+/// bit those of adding its members only. Into `out`'s first `queries` lanes (the rest as
+/// they were, up to a whole vector's worth).
 #[inline(always)]
 fn band_sums<S: pulp::Simd>(
     simd: S,
@@ -594,14 +629,8 @@ fn band_sums<S: pulp::Simd>(
     q: &Lanes,
     queries: usize,
     r2: f64,
-) -> LaneSums {
-    let mut out = LaneSums {
-        n: [0; LANES],
-        d: [[0.0; LANES]; 3],
-        dd: [[0.0; LANES]; 6],
-        g: [0.0; LANES],
-        gg: [0.0; LANES],
-    };
+    out: &mut LaneSums,
+) {
     let width = S::F64_LANES;
     let zero = simd.splat_f64s(0.0);
     let r2s = simd.splat_f64s(r2);
@@ -650,7 +679,6 @@ fn band_sums<S: pulp::Simd>(
             out.n[l] = counts[l] as u32;
         }
     }
-    out
 }
 
 /// The leaves' inner order goes down to blocks of at most this many points, and the
@@ -717,10 +745,12 @@ impl MomentTree {
         // The points travel with their indices while the tree is built (16 bytes each, freed
         // before any query): partitions then compare coordinates in place, not through an
         // index.
+        // (In parallel, as every pass over the whole cloud here: on two cores, done one after
+        // the other they were a fifth of the build.)
         let mut items: Vec<Item> = points
-            .iter()
-            .zip(0u32..)
-            .map(|(&p, i)| Item { p, i })
+            .par_iter()
+            .enumerate()
+            .map(|(i, &p)| Item { p, i: i as u32 })
             .collect();
         let nodes = if points.is_empty() {
             Vec::new()
@@ -728,10 +758,10 @@ impl MomentTree {
             let input = Input { grey, leaf_size };
             build_subtree(&input, &mut items, 0)
         };
-        let xyz = [0, 1, 2].map(|a| items.iter().map(|item| item.p[a]).collect());
-        let order: Vec<u32> = items.iter().map(|item| item.i).collect();
+        let xyz = [0, 1, 2].map(|a| items.par_iter().map(|item| item.p[a]).collect());
+        let order: Vec<u32> = items.par_iter().map(|item| item.i).collect();
         drop(items);
-        let grey = order.iter().map(|&i| grey[i as usize]).collect();
+        let grey = order.par_iter().map(|&i| grey[i as usize]).collect();
         MomentTree {
             xyz,
             grey,
@@ -1016,7 +1046,7 @@ impl MomentTree {
             c: c64,
             g: gm,
         };
-        let mut queries = Lanes::empty();
+        let (queries, lane_sums) = &mut *scratch.lanes;
         for (l, i) in range.clone().enumerate() {
             for a in 0..3 {
                 queries.xyz[a][l] = f64::from(self.xyz[a][i]);
@@ -1024,13 +1054,17 @@ impl MomentTree {
             queries.grey[l] = self.grey[i];
         }
         let parts = match kernel {
-            BandKernel::Lanes(arch) => Some(arch.dispatch(BandSums {
-                band: bp,
-                count,
-                queries: &queries,
-                len: range.len(),
-                r2,
-            })),
+            BandKernel::Lanes(arch) => {
+                arch.dispatch(BandSums {
+                    band: bp,
+                    count,
+                    queries,
+                    len: range.len(),
+                    r2,
+                    out: lane_sums,
+                });
+                Some(&*lane_sums)
+            }
             BandKernel::PerQuery => None,
         };
         for (l, i) in range.enumerate() {
