@@ -1555,8 +1555,38 @@ fn median_split(items: &mut [Item], extent: [f32; 3]) -> usize {
         .max_by(|&a, &b| extent[a].total_cmp(&extent[b]))
         .unwrap_or(0);
     let mid = cut(items.len());
-    items.select_nth_unstable_by(mid, |a, b| a.p[axis].total_cmp(&b.p[axis]));
+    if items.len() <= RANK_SORT {
+        rank_sort(items, axis);
+    } else {
+        items.select_nth_unstable_by(mid, |a, b| a.p[axis].total_cmp(&b.p[axis]));
+    }
     mid
+}
+
+/// Slices up to this long are split by [`rank_sort`].
+const RANK_SORT: usize = 32;
+
+/// Sorts at most [`RANK_SORT`] items by their coordinate on `axis` (in `f32::total_cmp`'s
+/// order, ties by position), each moved once to its rank, counted against all the others.
+/// The leaves' inner order splits thousands of slices of 16 and 32 points: there a selection
+/// ends in an insertion sort whose moves were a fifth of the tree's build (one thread); the
+/// counts are branch-free comparisons of integer keys, which the compiler vectorises.
+fn rank_sort(items: &mut [Item], axis: usize) {
+    let n = items.len().min(RANK_SORT);
+    // The float's bits as a signed integer in the same order as `total_cmp`.
+    let mut keys = [0i32; RANK_SORT];
+    for (key, item) in keys.iter_mut().zip(&items[..n]) {
+        let bits = item.p[axis].to_bits() as i32;
+        *key = bits ^ (((bits >> 31) as u32) >> 1) as i32;
+    }
+    let keys = &keys[..n];
+    let mut sorted = [Item { p: [0.0; 3], i: 0 }; RANK_SORT];
+    for (i, (&key, item)) in keys.iter().zip(&items[..n]).enumerate() {
+        let before = keys[..i].iter().filter(|&&k| k <= key).count();
+        let after = keys[i + 1..].iter().filter(|&&k| k < key).count();
+        sorted[before + after] = *item;
+    }
+    items[..n].copy_from_slice(&sorted[..n]);
 }
 
 /// Orders a leaf's points by the same splits as the tree's, down to blocks of at most
@@ -1927,6 +1957,40 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn rank_sort_is_a_stable_sort_by_total_order(
+            values in proptest::collection::vec(
+                proptest::prop_oneof![
+                    (-1.0f32..1.0),
+                    proptest::strategy::Just(0.0f32),
+                    proptest::strategy::Just(-0.0f32),
+                    proptest::strategy::Just(0.25f32),
+                    proptest::strategy::Just(-7.5f32),
+                    proptest::strategy::Just(f32::MIN_POSITIVE),
+                ],
+                0..=RANK_SORT,
+            ),
+            axis in 0usize..3,
+        ) {
+            // Ties (and −0 against +0) included: the order is a stable sort's by `total_cmp`.
+            let mut items: Vec<Item> = values
+                .iter()
+                .zip(0u32..)
+                .map(|(&v, i)| {
+                    let mut p = [i as f32; 3];
+                    p[axis] = v;
+                    Item { p, i }
+                })
+                .collect();
+            let mut expected = items.clone();
+            expected.sort_by(|a, b| a.p[axis].total_cmp(&b.p[axis]));
+            rank_sort(&mut items, axis);
+            let order = |v: &[Item]| v.iter().map(|it| it.i).collect::<Vec<_>>();
+            proptest::prop_assert_eq!(order(&items), order(&expected));
         }
     }
 
