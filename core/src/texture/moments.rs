@@ -533,8 +533,8 @@ impl LaneSums {
     fn lane(&self, l: usize) -> Sums {
         Sums {
             n: self.n[l],
-            d: self.d.map(|v| v[l]),
-            dd: self.dd.map(|v| v[l]),
+            d: self.d.each_ref().map(|v| v[l]),
+            dd: self.dd.each_ref().map(|v| v[l]),
             g: self.g[l],
             gg: self.gg[l],
         }
