@@ -19,8 +19,10 @@ use super::params::{FeatureParams, UpAxis};
 use crate::cloud::PointCloud;
 use crate::error::Error;
 
-/// Most queries sharing one descent of the tree.
-const GROUP: usize = 64;
+/// Most queries sharing one descent of the tree (groups are the highest nodes up to this
+/// size: ~76 points on cup0226_raw). 128 against 64 (half as many descents, a few more crossed
+/// leaves each): two threads, r = 0.02 −3 %, r = 0.05 −4 %, elsewhere the same.
+const GROUP: usize = 128;
 
 /// Points per batch (and per cancellation check and progress report).
 const BATCH: usize = 1 << 15;
