@@ -1041,6 +1041,9 @@ impl MomentTree {
                 }
             }
         }
+        // The group's shared sums join the block's sure ones about the centre, once for the
+        // block: each query then shifts one set of sums, not two.
+        inner.add(&shared.about(c64, gm));
         let inner = Shared {
             sums: inner,
             c: c64,
@@ -1070,8 +1073,7 @@ impl MomentTree {
         for (l, i) in range.enumerate() {
             let q64 = [0, 1, 2].map(|a| queries.xyz[a][l]);
             let gq = queries.grey[l];
-            let mut s = shared.about(q64, gq);
-            s.add(&inner.about(q64, gq));
+            let mut s = inner.about(q64, gq);
             match &parts {
                 Some(parts) => s.add(&parts.lane(l)),
                 None => {
