@@ -1056,6 +1056,13 @@ impl MomentTree {
             }
             queries.grey[l] = self.grey[i];
         }
+        // The lanes past this block's queries, which an earlier block may have filled.
+        for l in range.len()..LANES {
+            for a in 0..3 {
+                queries.xyz[a][l] = f64::NAN;
+            }
+            queries.grey[l] = f64::NAN;
+        }
         let parts = match kernel {
             BandKernel::Lanes(arch) => {
                 arch.dispatch(BandSums {
