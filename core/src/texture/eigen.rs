@@ -93,8 +93,9 @@ pub fn sym3_smallest(m: &Sym3) -> Option<([f64; 3], [f64; 3])> {
 /// [−2, 2], the smallest in [−2, −1]. That one is found by Newton's method from
 /// β = −1 − √((2 − det B) / 3), below it (the cubic there is −t³ < 0 with t = √((2 − det B) / 3)),
 /// where the cubic is increasing and concave, so that every step stays below the root and
-/// comes closer; [`NEWTON_STEPS`] steps reach it to rounding for every det B (the slowest
-/// case, det B = −2, from 0.155 away: 1.6e-2, 1.7e-4, 2e-8, 3e-16). The other two follow from
+/// comes closer; five steps reach it to rounding for every det B (the slowest case,
+/// det B = −2, from 0.155 away: 1.6e-2, 1.7e-4, 2e-8, 3e-16, the fifth settling the last ulp;
+/// a unit test fails with four). The other two follow from
 /// it: β₁ + β₂ = −β₀ and β₁β₂ = β₀² − 3. The eigenvector is the best-conditioned cross product
 /// of two rows of A − λ₀I. Lane by lane the same operations in the same order whatever the
 /// instruction set or a matrix's position, so a matrix's answer never depends on its neighbours.
