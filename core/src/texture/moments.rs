@@ -305,7 +305,10 @@ impl<T: Copy> VectorSums<T> {
 }
 
 /// Adds, in the lanes that `mask` sets, one offset `d` (whose squares are given) and grey
-/// offset `dg` to `sums`; the other lanes keep their sums.
+/// offset `dg` to `sums`; the other lanes keep their sums. The cross products and the grey
+/// square are added by a fused multiply-add where the instruction set has one (AVX-512: one
+/// masked instruction each, where a product and a masked add were two; one rounding instead
+/// of two), by a product and an add elsewhere.
 #[inline(always)]
 fn add_masked<S: pulp::Simd>(
     simd: S,
@@ -316,6 +319,7 @@ fn add_masked<S: pulp::Simd>(
     dg: S::f64s,
 ) {
     let add = |sum, term| simd.select_f64s(mask, simd.add_f64s(sum, term), sum);
+    let mul_add = |sum, a, b| simd.select_f64s(mask, simd.mul_add_e_f64s(a, b, sum), sum);
     sums.n = add(sums.n, simd.splat_f64s(1.0));
     sums.d = [
         add(sums.d[0], d[0]),
@@ -324,14 +328,14 @@ fn add_masked<S: pulp::Simd>(
     ];
     sums.dd = [
         add(sums.dd[0], squares[0]),
-        add(sums.dd[1], simd.mul_f64s(d[0], d[1])),
-        add(sums.dd[2], simd.mul_f64s(d[0], d[2])),
+        mul_add(sums.dd[1], d[0], d[1]),
+        mul_add(sums.dd[2], d[0], d[2]),
         add(sums.dd[3], squares[1]),
-        add(sums.dd[4], simd.mul_f64s(d[1], d[2])),
+        mul_add(sums.dd[4], d[1], d[2]),
         add(sums.dd[5], squares[2]),
     ];
     sums.g = add(sums.g, dg);
-    sums.gg = add(sums.gg, simd.mul_f64s(dg, dg));
+    sums.gg = mul_add(sums.gg, dg, dg);
 }
 
 /// Points gathered eight at a time by [`GatherV4`] (and the band's room beyond its points).
@@ -613,13 +617,14 @@ impl pulp::WithSimd for BandSums<'_> {
 }
 
 /// The sums over the first `count` points of `band` that are in each query's ball, point by
-/// point in the band's order — the float64 test `|p − q|² ≤ r²` and the same additions as
-/// [`add_bits`] for each query, but every band point tested and summed for several of the
+/// point in the band's order — the float64 test `|p − q|² ≤ r²` and the additions of
+/// [`add_bits`] (the products fused, see [`add_masked`]) for each query, but every band point
+/// tested and summed for several of the
 /// block's queries at once, a lane each: one pass over the band per vector of lanes that
 /// holds a query (on AVX-512 one pass of eight lanes for a block of up to eight queries, four
 /// for 25–32), so that the twelve running sums of a pass stay in registers. A lane whose query's
 /// ball does not hold the point keeps its sums as they were, so each lane's sums are bit for
-/// bit those of adding its members only. Into `out`'s first `queries` lanes (the rest as
+/// bit those of adding its members only (in the band's order, with the same kernel). Into `out`'s first `queries` lanes (the rest as
 /// they were, up to a whole vector's worth).
 #[inline(always)]
 fn band_sums<S: pulp::Simd>(
