@@ -186,6 +186,14 @@ fn main() {
         "{:<18} {:>8} {:>7} {:>11} {:>11} {:>9} {:>8}",
         "cloud", "points", "radius", "neighbours", "baseline s", "ours s", "ratio"
     );
+    // One untimed run first, so that the first case does not pay for the thread pool's start
+    // and the allocator's first growth alone (cup_1 took 8 ms that way against 3-4 ms warm).
+    let warm = FeatureParams {
+        radius_m: 0.05,
+        leaf_size: 32,
+        up: UpAxis::Y,
+    };
+    compute_features(&cup, &warm, Control::default()).unwrap();
     let mut plot = Vec::new();
     let cases: Vec<(&str, &PointCloud, f64)> = std::iter::once(("cup_1.pcd", &cup, 0.05))
         .chain(
