@@ -619,13 +619,13 @@ impl pulp::WithSimd for BandSums<'_> {
 /// The sums over the first `count` points of `band` that are in each query's ball, point by
 /// point in the band's order — the float64 test `|p − q|² ≤ r²` and the additions of
 /// [`add_bits`] (the products fused, see [`add_masked`]) for each query, but every band point
-/// tested and summed for several of the
-/// block's queries at once, a lane each: one pass over the band per vector of lanes that
-/// holds a query (on AVX-512 one pass of eight lanes for a block of up to eight queries, four
-/// for 25–32), so that the twelve running sums of a pass stay in registers. A lane whose query's
-/// ball does not hold the point keeps its sums as they were, so each lane's sums are bit for
-/// bit those of adding its members only (in the band's order, with the same kernel). Into `out`'s first `queries` lanes (the rest as
-/// they were, up to a whole vector's worth).
+/// tested and summed for several of the block's queries at once, a lane each: one pass over
+/// the band per vector of lanes that holds a query (on AVX-512 one pass of eight lanes for a
+/// block of up to eight queries, four for 25–32), so that the twelve running sums of a pass
+/// stay in registers. A lane whose query's ball does not hold the point keeps its sums as they
+/// were, so each lane's sums are bit for bit those of adding its members only (in the band's
+/// order, with the same kernel). Into `out`'s first `queries` lanes (the rest as they were, up
+/// to a whole vector's worth).
 #[inline(always)]
 fn band_sums<S: pulp::Simd>(
     simd: S,
