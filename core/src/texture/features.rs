@@ -8,7 +8,7 @@
 //! - degenerate ⇔ `|N| < 3`, or `λ1 − λ0 < 1e-3 · λ2`, or `λ2 = 0`: the normal is undefined,
 //!   stored as `[0, 0, 0]` with abs_ny 0.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -26,16 +26,6 @@ const GROUP: usize = 128;
 
 /// Points per batch (and per cancellation check and progress report).
 const BATCH: usize = 1 << 15;
-
-/// One point's results, before they are put in cloud order.
-#[derive(Debug, Clone, Copy, Default)]
-struct PointResult {
-    index: u32,
-    neighbours: u32,
-    variance: f32,
-    normal: [f32; 3],
-    degenerate: bool,
-}
 
 /// Per-point features of a cloud, structure of arrays, in the cloud's point order.
 #[derive(Debug, Clone)]
@@ -229,19 +219,14 @@ impl FeatureIndex {
         let n = self.len;
         let tree_s = self.build_s;
         let t1 = Instant::now();
-        let mut normals = vec![[0.0f32; 3]; n];
-        let mut abs_ny = vec![0.0f32; n];
-        let mut variance = vec![0.0f32; n];
-        let mut neighbours = vec![0u32; n];
-        let mut degenerate = vec![false; n];
+        let out = SharedOutputs::new(n);
         let up = params.up.index();
         let radius_m = params.radius_m;
 
         // Queries go in tree order, a group of nearby points per shared descent, a batch of
-        // groups at a time: each batch's results land in a small buffer first and are then put
-        // in cloud order, so the extra memory stays bounded whatever the cloud's size.
+        // groups at a time (cancellable between batches); each thread puts its results in
+        // cloud order as it goes.
         let groups = tree.groups(GROUP);
-        let mut buffer: Vec<PointResult> = Vec::new();
         let mut done = 0usize;
         let mut g0 = 0usize;
         while g0 < groups.len() {
@@ -254,18 +239,9 @@ impl FeatureIndex {
                 len += groups[g1].len as usize;
                 g1 += 1;
             }
-            buffer.clear();
-            buffer.resize(len, PointResult::default());
-            let mut pieces = Vec::with_capacity(g1 - g0);
-            let mut rest = buffer.as_mut_slice();
-            for group in &groups[g0..g1] {
-                let (piece, tail) = rest.split_at_mut(group.len as usize);
-                pieces.push((*group, piece));
-                rest = tail;
-            }
-            pieces.into_par_iter().for_each_init(
+            groups[g0..g1].par_iter().for_each_init(
                 || (Scratch::default(), Vec::new(), Vec::new(), Vec::new()),
-                |(scratch, sums, covariances, closed), (group, piece)| {
+                |(scratch, sums, covariances, closed), &group| {
                     // The group's sums first, then their eigen-solutions, several at a time
                     // (see [`sym3_smallest_many`]).
                     sums.clear();
@@ -275,41 +251,41 @@ impl FeatureIndex {
                     covariances.clear();
                     covariances.extend(sums.iter().map(|(_, s)| covariance(s)));
                     sym3_smallest_many(covariances, closed);
-                    let each = piece.iter_mut().zip(sums.iter()).zip(covariances.iter());
-                    for (((slot, (index, s)), c), closed) in each.zip(closed.iter()) {
+                    let each = sums.iter().zip(covariances.iter()).zip(closed.iter());
+                    for (((index, s), c), closed) in each {
                         let normal = unit_normal(s.n, c, closed);
-                        *slot = PointResult {
-                            index: *index,
-                            neighbours: s.n,
-                            variance: grey_variance(s) as f32,
-                            normal: normal.map_or([0.0; 3], |n| n.map(|v| v as f32)),
-                            degenerate: normal.is_none(),
-                        };
+                        out.put(
+                            *index as usize,
+                            s.n,
+                            grey_variance(s) as f32,
+                            normal.map(|n| n.map(|v| v as f32)),
+                            up,
+                        );
                     }
                 },
             );
-            for r in &buffer {
-                let i = r.index as usize;
-                neighbours[i] = r.neighbours;
-                variance[i] = r.variance;
-                degenerate[i] = r.degenerate;
-                if !r.degenerate {
-                    normals[i] = r.normal;
-                    abs_ny[i] = r.normal[up].abs();
-                }
-            }
             done += len;
             if let Some(p) = control.progress {
                 p(done, n);
             }
             g0 = g1;
         }
-        Ok(Features {
+        let SharedOutputs {
             normals,
             abs_ny,
             variance,
             neighbours,
             degenerate,
+        } = out;
+        Ok(Features {
+            normals: normals
+                .into_iter()
+                .map(|n| n.map(|a| f32::from_bits(a.into_inner())))
+                .collect(),
+            abs_ny: floats(abs_ny),
+            variance: floats(variance),
+            neighbours: neighbours.into_iter().map(AtomicU32::into_inner).collect(),
+            degenerate: degenerate.into_iter().map(AtomicBool::into_inner).collect(),
             params: *params,
             grey_informative: self.grey_informative,
             cloud_name: self.cloud_name.clone(),
@@ -317,6 +293,61 @@ impl FeatureIndex {
             features_s: t1.elapsed().as_secs_f64(),
         })
     }
+}
+
+/// The outputs of [`FeatureIndex::features`] as the threads fill them, in cloud order: every
+/// point's slots are written once, by the thread that computed it (relaxed atomic stores,
+/// plain stores on x86), while its results are still in that thread's cache.
+struct SharedOutputs {
+    normals: Vec<[AtomicU32; 3]>,
+    abs_ny: Vec<AtomicU32>,
+    variance: Vec<AtomicU32>,
+    neighbours: Vec<AtomicU32>,
+    degenerate: Vec<AtomicBool>,
+}
+
+impl SharedOutputs {
+    /// Zeroed outputs for `n` points (allocated zeroed and converted in place, see
+    /// [`floats`]).
+    fn new(n: usize) -> SharedOutputs {
+        let zeros = || vec![0u32; n].into_iter().map(AtomicU32::new).collect();
+        SharedOutputs {
+            normals: vec![[0u32; 3]; n]
+                .into_iter()
+                .map(|v| v.map(AtomicU32::new))
+                .collect(),
+            abs_ny: zeros(),
+            variance: zeros(),
+            neighbours: zeros(),
+            degenerate: vec![false; n].into_iter().map(AtomicBool::new).collect(),
+        }
+    }
+
+    /// One point's results (`normal` `None` where degenerate).
+    #[inline]
+    fn put(&self, i: usize, neighbours: u32, variance: f32, normal: Option<[f32; 3]>, up: usize) {
+        let store = |slot: &AtomicU32, v: u32| slot.store(v, Ordering::Relaxed);
+        store(&self.neighbours[i], neighbours);
+        store(&self.variance[i], variance.to_bits());
+        match normal {
+            Some(n) => {
+                for (slot, v) in self.normals[i].iter().zip(n) {
+                    store(slot, v.to_bits());
+                }
+                store(&self.abs_ny[i], n[up].abs().to_bits());
+            }
+            None => self.degenerate[i].store(true, Ordering::Relaxed),
+        }
+    }
+}
+
+/// Atomic slots as the floats they hold. (`Vec`'s in-place collection reuses the allocation,
+/// as for every conversion here: no second copy of the outputs, and no pass left after
+/// optimisation.)
+fn floats(v: Vec<AtomicU32>) -> Vec<f32> {
+    v.into_iter()
+        .map(|a| f32::from_bits(a.into_inner()))
+        .collect()
 }
 
 /// The covariance of a neighbourhood from its sums (zero for an empty one).
