@@ -374,38 +374,48 @@ impl pulp::WithSimd for GatherV4<'_> {
         let sure_out = v4.splat_f64x8(f64::from(self.bounds.sure_out));
         let mut acc = VectorSums::splat(zero);
         let mut count = 0usize;
+        // Each side's arrays cut to one length, so that one bounds test covers all four.
         let [tx, ty, tz] = &self.tree.xyz;
-        let grey = &self.tree.grey;
+        let points = tx
+            .len()
+            .min(ty.len())
+            .min(tz.len())
+            .min(self.tree.grey.len());
+        let (tx, ty, tz) = (&tx[..points], &ty[..points], &tz[..points]);
+        let grey = &self.tree.grey[..points];
         let [bxs, bys, bzs] = &mut self.band.xyz;
-        let bgs = &mut self.band.grey;
+        let room = bxs
+            .len()
+            .min(bys.len())
+            .min(bzs.len())
+            .min(self.band.grey.len());
+        let (bxs, bys, bzs) = (&mut bxs[..room], &mut bys[..room], &mut bzs[..room]);
+        let bgs = &mut self.band.grey[..room];
         for &(start, end) in self.ranges {
             let (start, end) = (start as usize, end as usize);
             for from in (start..end).step_by(GATHER) {
                 let len = (end - from).min(GATHER);
                 // Eight points read even past the leaf's end (the next leaf's, masked off
                 // below), padded only at the end of the tree.
-                let (x, y, z, g) = match (
-                    tx.get(from..from + GATHER),
-                    ty.get(from..from + GATHER),
-                    tz.get(from..from + GATHER),
-                    grey.get(from..from + GATHER),
-                ) {
-                    (Some(x), Some(y), Some(z), Some(g)) => (
-                        pulp::cast::<[f32; 8], f32x8>(x.try_into().unwrap_or([0.0; 8])),
-                        pulp::cast::<[f32; 8], f32x8>(y.try_into().unwrap_or([0.0; 8])),
-                        pulp::cast::<[f32; 8], f32x8>(z.try_into().unwrap_or([0.0; 8])),
-                        pulp::cast::<[f64; 8], f64x8>(g.try_into().unwrap_or([0.0; 8])),
-                    ),
-                    _ => {
-                        let pad32 = |v: &[f32]| {
-                            let mut a = [0.0f32; GATHER];
-                            a[..len].copy_from_slice(&v[from..from + len]);
-                            pulp::cast::<[f32; 8], f32x8>(a)
-                        };
-                        let mut ga = [0.0f64; GATHER];
-                        ga[..len].copy_from_slice(&grey[from..from + len]);
-                        (pad32(tx), pad32(ty), pad32(tz), pulp::cast(ga))
-                    }
+                let (x, y, z, g) = if from + GATHER <= points {
+                    let to = from + GATHER;
+                    (
+                        pulp::cast::<[f32; 8], f32x8>(tx[from..to].try_into().unwrap_or([0.0; 8])),
+                        pulp::cast::<[f32; 8], f32x8>(ty[from..to].try_into().unwrap_or([0.0; 8])),
+                        pulp::cast::<[f32; 8], f32x8>(tz[from..to].try_into().unwrap_or([0.0; 8])),
+                        pulp::cast::<[f64; 8], f64x8>(
+                            grey[from..to].try_into().unwrap_or([0.0; 8]),
+                        ),
+                    )
+                } else {
+                    let pad32 = |v: &[f32]| {
+                        let mut a = [0.0f32; GATHER];
+                        a[..len].copy_from_slice(&v[from..from + len]);
+                        pulp::cast::<[f32; 8], f32x8>(a)
+                    };
+                    let mut ga = [0.0f64; GATHER];
+                    ga[..len].copy_from_slice(&grey[from..from + len]);
+                    (pad32(tx), pad32(ty), pad32(tz), pulp::cast(ga))
                 };
                 let (x, y, z) = (
                     v4.convert_f32x8_to_f64x8(x),
@@ -437,17 +447,12 @@ impl pulp::WithSimd for GatherV4<'_> {
                 };
                 // The band has room for every candidate and [`GATHER`] more (see
                 // `group_sums`), so these are always there.
-                let room = (
-                    bxs.get_mut(count..count + GATHER),
-                    bys.get_mut(count..count + GATHER),
-                    bzs.get_mut(count..count + GATHER),
-                    bgs.get_mut(count..count + GATHER),
-                );
-                if let (Some(bx), Some(by), Some(bz), Some(bg)) = room {
-                    bx.copy_from_slice(&pack(x));
-                    by.copy_from_slice(&pack(y));
-                    bz.copy_from_slice(&pack(z));
-                    bg.copy_from_slice(&pack(g));
+                if count + GATHER <= room {
+                    let to = count + GATHER;
+                    bxs[count..to].copy_from_slice(&pack(x));
+                    bys[count..to].copy_from_slice(&pack(y));
+                    bzs[count..to].copy_from_slice(&pack(z));
+                    bgs[count..to].copy_from_slice(&pack(g));
                     count += between.count_ones() as usize;
                 } else {
                     debug_assert!(false, "the band was reserved too small");
