@@ -222,6 +222,9 @@ pub(crate) struct Scratch {
 struct Band {
     xyz: [Vec<f64>; 3],
     xyz32: [Vec<f32>; 3],
+    /// Their grey values: for [`BandKernel::Lanes`] less the block's mean grey, so that a lane
+    /// adds a point's δg and δg² as they are (one subtraction less a point and pass, 6 % of the
+    /// features at r = 0.02 and 0.05); as they are for [`BandKernel::PerQuery`].
     grey: Vec<f64>,
 }
 
@@ -249,7 +252,8 @@ impl Band {
 }
 
 /// Copies the points of `from..` (tree order) whose bits are set to `out` and `out_grey` from
-/// `count` on, the coordinates converted by `convert`; returns how many.
+/// `count` on, the coordinates converted by `convert`, the grey values less `grey_origin`;
+/// returns how many.
 #[inline(always)]
 fn copy_points<T>(
     tree: (&[Vec<f32>; 3], &[f64]),
@@ -257,7 +261,7 @@ fn copy_points<T>(
     from: usize,
     (out, out_grey): (&mut [Vec<T>; 3], &mut [f64]),
     count: usize,
-    convert: impl Fn(f32) -> T,
+    (convert, grey_origin): (impl Fn(f32) -> T, f64),
 ) -> usize {
     let n = bits.count_ones() as usize;
     let [ox, oy, oz] = out;
@@ -276,7 +280,7 @@ fn copy_points<T>(
         *x = convert(tree.0[0][j]);
         *y = convert(tree.0[1][j]);
         *z = convert(tree.0[2][j]);
-        *g = tree.1[j];
+        *g = tree.1[j] - grey_origin;
     }
     n
 }
@@ -452,7 +456,7 @@ impl pulp::WithSimd for GatherV4<'_> {
                     bxs[count..to].copy_from_slice(&pack(x));
                     bys[count..to].copy_from_slice(&pack(y));
                     bzs[count..to].copy_from_slice(&pack(z));
-                    bgs[count..to].copy_from_slice(&pack(g));
+                    bgs[count..to].copy_from_slice(&pack(dg));
                     count += between.count_ones() as usize;
                 } else {
                     debug_assert!(false, "the band was reserved too small");
@@ -527,7 +531,8 @@ impl Default for Lanes {
     }
 }
 
-/// [`Sums`] of every lane of a [`Lanes`], as structure of arrays.
+/// [`Sums`] of every lane of a [`Lanes`], as structure of arrays (see [`band_sums`] for the
+/// grey sums' origin).
 #[derive(Clone, Copy, Default)]
 struct LaneSums {
     n: [u32; LANES],
@@ -629,8 +634,9 @@ impl pulp::WithSimd for BandSums<'_> {
 /// block of up to eight queries, four for 25–32), so that the twelve running sums of a pass
 /// stay in registers. A lane whose query's ball does not hold the point keeps its sums as they
 /// were, so each lane's sums are bit for bit those of adding its members only (in the band's
-/// order, with the same kernel). Into `out`'s first `queries` lanes (the rest as they were, up
-/// to a whole vector's worth).
+/// order, with the same kernel). The offsets are about each query, the grey sums about the
+/// block's mean grey (the band's, see [`Band::grey`]): the caller shifts those to the query's.
+/// Into `out`'s first `queries` lanes (the rest as they were, up to a whole vector's worth).
 #[inline(always)]
 fn band_sums<S: pulp::Simd>(
     simd: S,
@@ -648,12 +654,7 @@ fn band_sums<S: pulp::Simd>(
     for start in (0..queries.min(LANES)).step_by(width) {
         let lanes = start..(start + width).min(LANES);
         let load = |v: &[f64; LANES]| simd.partial_load_f64s(&v[lanes.clone()]);
-        let (qx, qy, qz, qg) = (
-            load(&q.xyz[0]),
-            load(&q.xyz[1]),
-            load(&q.xyz[2]),
-            load(&q.grey),
-        );
+        let (qx, qy, qz) = (load(&q.xyz[0]), load(&q.xyz[1]), load(&q.xyz[2]));
         let mut acc = VectorSums::splat(zero);
         let points = bx[..count]
             .iter()
@@ -663,7 +664,8 @@ fn band_sums<S: pulp::Simd>(
             let d0 = simd.sub_f64s(simd.splat_f64s(x), qx);
             let d1 = simd.sub_f64s(simd.splat_f64s(y), qy);
             let d2 = simd.sub_f64s(simd.splat_f64s(z), qz);
-            let dg = simd.sub_f64s(simd.splat_f64s(g), qg);
+            // Already about the block's mean grey (see [`Band::grey`]).
+            let dg = simd.splat_f64s(g);
             let (x0, x1, x2) = (
                 simd.mul_f64s(d0, d0),
                 simd.mul_f64s(d1, d1),
@@ -1041,11 +1043,11 @@ impl MomentTree {
                     count += match kernel {
                         BandKernel::Lanes(_) => {
                             let out = (&mut bp.xyz, &mut bp.grey[..]);
-                            copy_points(tree, between, from, out, count, f64::from)
+                            copy_points(tree, between, from, out, count, (f64::from, gm))
                         }
                         BandKernel::PerQuery => {
                             let out = (&mut bp.xyz32, &mut bp.grey[..]);
-                            copy_points(tree, between, from, out, count, |v| v)
+                            copy_points(tree, between, from, out, count, (|v| v, 0.0))
                         }
                     };
                 }
@@ -1092,7 +1094,14 @@ impl MomentTree {
             let gq = queries.grey[l];
             let mut s = inner.about(q64, gq);
             match &parts {
-                Some(parts) => s.add(&parts.lane(l)),
+                Some(parts) => {
+                    // The lane's grey sums are about the block's mean grey: to the query's.
+                    let mut part = parts.lane(l);
+                    let (n, eg) = (f64::from(part.n), gm - gq);
+                    part.gg += 2.0 * eg * part.g + n * eg * eg;
+                    part.g += n * eg;
+                    s.add(&part);
+                }
                 None => {
                     let q32 = [0, 1, 2].map(|a| self.xyz[a][i]);
                     let mut part = Sums::default();
