@@ -31,7 +31,7 @@ pub struct PickRequest {
 pub struct PickResult {
     /// The request answered.
     pub serial: u64,
-    /// Index of the point nearest the cursor within [`PICK_RADIUS_PX`], if any.
+    /// Index of the point nearest the cursor within the pick radius (`PICK_RADIUS_PX`), if any.
     pub index: Option<u32>,
 }
 

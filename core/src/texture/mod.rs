@@ -1,7 +1,7 @@
 //! The paper's texture extraction (§3.2, equations 5–10).
 //!
 //! Two separate steps: [`compute_features`] (radius neighbourhoods, PCA normals and grey
-//! variance; depends on the radius and the leaf size) and [`classify`] (thresholds; O(N), reuses
+//! variance; depends on the radius and the leaf size) and [`classify()`] (thresholds; O(N), reuses
 //! the features). See [`Features`] for the exact definitions.
 
 mod classify;
