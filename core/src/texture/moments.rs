@@ -75,7 +75,7 @@ impl Sums {
     fn shifted(&self, e: [f64; 3], eg: f64) -> Sums {
         let n = f64::from(self.n);
         let d = self.d;
-        Sums {
+        let mut shifted = Sums {
             n: self.n,
             d: [d[0] + n * e[0], d[1] + n * e[1], d[2] + n * e[2]],
             dd: [
@@ -86,9 +86,20 @@ impl Sums {
                 self.dd[4] + e[1] * d[2] + e[2] * d[1] + n * e[1] * e[2],
                 self.dd[5] + 2.0 * e[2] * d[2] + n * e[2] * e[2],
             ],
-            g: self.g + n * eg,
-            gg: self.gg + 2.0 * eg * self.g + n * eg * eg,
-        }
+            g: self.g,
+            gg: self.gg,
+        };
+        shifted.shift_grey(eg);
+        shifted
+    }
+
+    /// Takes the grey sums a grey `eg` further (every δg becomes δg + eg), the offsets' as they
+    /// are.
+    #[inline]
+    fn shift_grey(&mut self, eg: f64) {
+        let n = f64::from(self.n);
+        self.gg = self.gg + 2.0 * eg * self.g + n * eg * eg;
+        self.g += n * eg;
     }
 
     /// Adds other sums about the same query.
@@ -1097,9 +1108,7 @@ impl MomentTree {
                 Some(parts) => {
                     // The lane's grey sums are about the block's mean grey: to the query's.
                     let mut part = parts.lane(l);
-                    let (n, eg) = (f64::from(part.n), gm - gq);
-                    part.gg += 2.0 * eg * part.g + n * eg * eg;
-                    part.g += n * eg;
+                    part.shift_grey(gm - gq);
                     s.add(&part);
                 }
                 None => {
