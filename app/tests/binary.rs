@@ -78,12 +78,73 @@ fn bad_parameters_are_refused_not_clamped() {
     assert!(stderr.contains("normal threshold"), "{stderr}");
 }
 
-struct Xvfb(std::process::Child);
+/// An Xvfb server of the test's own, stopped (and its socket and lock removed) when dropped.
+struct Xvfb {
+    child: std::process::Child,
+    display: u32,
+}
+
+impl Xvfb {
+    /// Starts Xvfb on a free display and waits until it accepts connections.
+    ///
+    /// `-displayfd` lets the server pick a display no other server (or stale socket of a killed
+    /// one) holds, and it writes the number only once it is ready: a fixed display number with a
+    /// wait for its socket raced against stale sockets left in `/tmp/.X11-unix`.
+    fn start(program: &Path) -> Result<Self, String> {
+        let mut child = Command::new(program)
+            .args([
+                "-displayfd",
+                "1",
+                "-screen",
+                "0",
+                "1280x800x24",
+                "-nolisten",
+                "tcp",
+            ])
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .map_err(|e| format!("cannot start Xvfb: {e}"))?;
+        let stdout = child.stdout.take().ok_or("Xvfb has no stdout")?;
+        let (sender, receiver) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let mut line = String::new();
+            let read = std::io::BufRead::read_line(&mut std::io::BufReader::new(stdout), &mut line);
+            let _ = sender.send(read.map(|_| line));
+        });
+        let mut server = Self { child, display: 0 };
+        let line = match receiver.recv_timeout(Duration::from_secs(30)) {
+            Ok(Ok(line)) => line,
+            Ok(Err(e)) => return Err(format!("reading Xvfb's display number: {e}")),
+            Err(_) => return Err("Xvfb gave no display number within 30 s".into()),
+        };
+        server.display = line
+            .trim()
+            .parse()
+            .map_err(|_| format!("Xvfb exited or printed no display number: {line:?}"))?;
+        Ok(server)
+    }
+}
 
 impl Drop for Xvfb {
     fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
+        // SIGTERM first so that Xvfb removes its socket and lock file; SIGKILL leaves both behind.
+        let terminated = Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status()
+            .is_ok_and(|s| s.success());
+        if terminated {
+            let started = Instant::now();
+            while started.elapsed() < Duration::from_secs(5) {
+                if matches!(self.child.try_wait(), Ok(Some(_))) {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
     }
 }
 
@@ -96,31 +157,8 @@ fn the_window_opens_under_xvfb_renders_and_saves_a_screenshot() {
         eprintln!("skipped: Xvfb is not installed (CI installs it)");
         return;
     };
-    let display = 60 + std::process::id() % 200;
-    let server = Xvfb(
-        Command::new(xvfb)
-            .args([
-                format!(":{display}").as_str(),
-                "-screen",
-                "0",
-                "1280x800x24",
-                "-nolisten",
-                "tcp",
-            ])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
-    let socket = format!("/tmp/.X11-unix/X{display}");
-    let started = Instant::now();
-    while !Path::new(&socket).exists() {
-        assert!(
-            started.elapsed() < Duration::from_secs(20),
-            "Xvfb did not start"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let server = Xvfb::start(&xvfb).unwrap();
+    let display = server.display;
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("window.png");
     let mut child = Command::new(BIN)
