@@ -85,7 +85,7 @@ pub fn sym3_smallest(m: &Sym3) -> Option<([f64; 3], [f64; 3])> {
 }
 
 /// What [`sym3_smallest`] gives for each of `matrices`, into `out` (cleared first), several
-/// matrices at a time, a SIMD lane each (eight with AVX-512): about ten times cheaper than
+/// matrices at a time, a SIMD lane each (eight with AVX-512, four with AVX2): about ten times cheaper than
 /// Jacobi, and a fraction of the cost of one matrix at a time with library trigonometry.
 ///
 /// The characteristic cubic is taken in its normalised form: with q = tr A / 3 and
@@ -394,6 +394,59 @@ mod tests {
                 "d = {d}: {root} then {more}"
             );
         }
+    }
+
+    #[test]
+    fn every_instruction_set_gives_the_same_bits() {
+        // Flat to round covariances and some arbitrary symmetric matrices, more than a
+        // vector's worth, through each instruction set this CPU has.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut random = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let ms: Vec<Sym3> = (0..203)
+            .map(|k| {
+                let m = [(); 6].map(|_| random());
+                if k % 3 == 0 {
+                    [
+                        1e-4 + m[0].abs(),
+                        1e-3 * m[1],
+                        1e-3 * m[2],
+                        0.5 + m[3],
+                        1e-3 * m[4],
+                        1e-6,
+                    ]
+                } else {
+                    m
+                }
+            })
+            .collect();
+        let run = |arch: pulp::Arch| {
+            let mut out = Vec::new();
+            arch.dispatch(SmallestMany {
+                matrices: &ms,
+                out: &mut out,
+            });
+            out
+        };
+        let scalar = run(pulp::Arch::Scalar);
+        assert!(scalar.iter().filter(|a| a.is_some()).count() > 100);
+        let mut sets = 1;
+        #[cfg(target_arch = "x86_64")]
+        {
+            if let Some(v3) = pulp::x86::V3::try_new() {
+                assert_eq!(run(pulp::Arch::V3(v3)), scalar, "AVX2");
+                sets += 1;
+            }
+            if let Some(v4) = pulp::x86::V4::try_new() {
+                assert_eq!(run(pulp::Arch::V4(v4)), scalar, "AVX-512");
+                sets += 1;
+            }
+        }
+        println!("{sets} instruction sets compared");
     }
 
     proptest! {

@@ -353,6 +353,96 @@ fn add_masked<S: pulp::Simd>(
     sums.gg = mul_add(sums.gg, dg, dg);
 }
 
+/// How an instruction set adds a band point to the lanes whose balls hold it (see
+/// [`band_sums`]).
+trait MemberSums: pulp::Simd {
+    /// The same as [`add_masked`]: `d`, its squares and `dg` added in the lanes `mask` sets.
+    fn add_members(
+        self,
+        sums: &mut VectorSums<Self::f64s>,
+        mask: Self::m64s,
+        d: [Self::f64s; 3],
+        squares: [Self::f64s; 3],
+        dg: Self::f64s,
+    );
+}
+
+impl MemberSums for pulp::Scalar {
+    #[inline(always)]
+    fn add_members(
+        self,
+        sums: &mut VectorSums<f64>,
+        mask: bool,
+        d: [f64; 3],
+        squares: [f64; 3],
+        dg: f64,
+    ) {
+        add_masked(self, sums, mask, d, squares, dg);
+    }
+}
+
+/// AVX-512 masks each sum's instruction itself.
+#[cfg(target_arch = "x86_64")]
+impl MemberSums for pulp::x86::V4 {
+    #[inline(always)]
+    fn add_members(
+        self,
+        sums: &mut VectorSums<pulp::f64x8>,
+        mask: pulp::b8,
+        d: [pulp::f64x8; 3],
+        squares: [pulp::f64x8; 3],
+        dg: pulp::f64x8,
+    ) {
+        add_masked(self, sums, mask, d, squares, dg);
+    }
+}
+
+/// AVX2 has no masked instructions: a select after each of the twelve sums is a blend each
+/// (33 vector operations a point and pass). Here the five terms that every sum takes one of
+/// (the three offsets, the grey offset and the count's one) are cleared outside the mask once
+/// by an `and`, and the twelve sums add them unmasked, the squares too by fused multiply-adds
+/// of a cleared offset (26 operations; the test's own squares stay unfused, so the members are
+/// untouched): adding a zero, or a product with a zero factor, leaves a sum as it was, so each
+/// lane's sums are its members' sums, every product fused. With the squares added as the test
+/// computed them (three more `and`s, and three more registers live in a loop whose twelve
+/// sums already fill most of AVX2's sixteen) it was 16 % slower. (A lane past the block's
+/// queries holds NaN offsets and ends as NaN; those lanes are never read.)
+#[cfg(target_arch = "x86_64")]
+impl MemberSums for pulp::x86::V3 {
+    #[inline(always)]
+    fn add_members(
+        self,
+        sums: &mut VectorSums<pulp::f64x4>,
+        mask: pulp::m64x4,
+        d: [pulp::f64x4; 3],
+        _squares: [pulp::f64x4; 3],
+        dg: pulp::f64x4,
+    ) {
+        use pulp::Simd;
+        let keep: pulp::f64x4 = pulp::cast(mask);
+        let clear = |v| self.and_f64s(v, keep);
+        let (m, mg) = (d.map(clear), clear(dg));
+        let add = |sum, term| self.add_f64s(sum, term);
+        let mul_add = |sum, a, b| self.mul_add_e_f64s(a, b, sum);
+        sums.n = add(sums.n, clear(self.splat_f64s(1.0)));
+        sums.d = [
+            add(sums.d[0], m[0]),
+            add(sums.d[1], m[1]),
+            add(sums.d[2], m[2]),
+        ];
+        sums.dd = [
+            mul_add(sums.dd[0], m[0], d[0]),
+            mul_add(sums.dd[1], m[0], d[1]),
+            mul_add(sums.dd[2], m[0], d[2]),
+            mul_add(sums.dd[3], m[1], d[1]),
+            mul_add(sums.dd[4], m[1], d[2]),
+            mul_add(sums.dd[5], m[2], d[2]),
+        ];
+        sums.g = add(sums.g, mg);
+        sums.gg = mul_add(sums.gg, mg, dg);
+    }
+}
+
 /// Points gathered eight at a time by [`GatherV4`] (and the band's room beyond its points).
 const GATHER: usize = 8;
 
@@ -570,12 +660,11 @@ impl LaneSums {
 /// their rounding (the blocks differ, so do the sure points' partial sums).
 #[derive(Debug, Clone, Copy)]
 pub(crate) enum BandKernel {
-    /// Blocks of up to 32 queries, their band passed once per eight of them, a float64 lane
-    /// each ([`band_sums`]): one AVX-512 register holds the eight.
+    /// Blocks of up to 32 queries, their band passed once per vector of them, a float64 lane
+    /// each ([`band_sums`]): one AVX-512 register holds eight, an AVX2 register four.
     Lanes(pulp::Arch),
-    /// One query at a time: a float32 pass into a bit mask, then the members' sums. Faster
-    /// without AVX-512: with AVX2 the lanes take two registers a sum and spill (one thread,
-    /// cup0226_raw, r = 0.02: 0.166 s against 0.145 s this way).
+    /// One query at a time: a float32 pass into a bit mask, then the members' sums. For CPUs
+    /// with neither AVX-512 nor AVX2 and FMA (and other architectures).
     PerQuery,
 }
 
@@ -588,12 +677,16 @@ impl BandKernel {
         }
     }
 
-    /// The faster kernel for this CPU (detected at run time).
+    /// The faster kernel for this CPU (detected at run time): the lanes on AVX-512, and on
+    /// AVX2 with FMA since their sums are cleared by `and` instead of blended (see
+    /// [`MemberSums`]; blended they were no faster than the per-query kernel there). Two
+    /// threads, cup0226_raw, r = 0.02, tree and features, on an AVX-512 machine with that set
+    /// aside: per-query 65.7 ms, AVX2 lanes 43.5 ms (AVX-512 lanes 29.6 ms).
     pub fn detect() -> BandKernel {
         #[cfg(target_arch = "x86_64")]
         {
             let arch = pulp::Arch::new();
-            if matches!(arch, pulp::Arch::V4(_)) {
+            if matches!(arch, pulp::Arch::V4(_) | pulp::Arch::V3(_)) {
                 return BandKernel::Lanes(arch);
             }
         }
@@ -607,9 +700,10 @@ impl Default for BandKernel {
     }
 }
 
-/// [`band_sums`] as an operation that [`pulp::Arch::dispatch`] compiles for each instruction
-/// set.
-struct BandSums<'a> {
+/// [`band_sums`] as an operation that [`pulp::Simd::vectorize`] compiles for the instruction
+/// set `S` (see [`BandSums::run`]).
+struct BandSums<'a, S> {
+    simd: S,
     band: &'a Band,
     count: usize,
     queries: &'a Lanes,
@@ -620,13 +714,37 @@ struct BandSums<'a> {
     out: &'a mut LaneSums,
 }
 
-impl pulp::WithSimd for BandSums<'_> {
+impl<S: MemberSums> BandSums<'_, S> {
+    /// [`band_sums`] compiled for `simd`'s instruction set.
+    fn run(
+        simd: S,
+        band: &Band,
+        count: usize,
+        queries: &Lanes,
+        len: usize,
+        r2: f64,
+        out: &mut LaneSums,
+    ) {
+        let op = BandSums {
+            simd,
+            band,
+            count,
+            queries,
+            len,
+            r2,
+            out,
+        };
+        simd.vectorize(op);
+    }
+}
+
+impl<S: MemberSums> pulp::WithSimd for BandSums<'_, S> {
     type Output = ();
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, simd: S) {
+    fn with_simd<T: pulp::Simd>(self, _: T) {
         band_sums(
-            simd,
+            self.simd,
             self.band,
             self.count,
             self.queries,
@@ -649,7 +767,7 @@ impl pulp::WithSimd for BandSums<'_> {
 /// block's mean grey (the band's, see [`Band::grey`]): the caller shifts those to the query's.
 /// Into `out`'s first `queries` lanes (the rest as they were, up to a whole vector's worth).
 #[inline(always)]
-fn band_sums<S: pulp::Simd>(
+fn band_sums<S: MemberSums>(
     simd: S,
     band: &Band,
     count: usize,
@@ -684,7 +802,7 @@ fn band_sums<S: pulp::Simd>(
             );
             let dist2 = simd.add_f64s(simd.add_f64s(x0, x1), x2);
             let inside = simd.less_than_or_equal_f64s(dist2, r2s);
-            add_masked(simd, &mut acc, inside, [d0, d1, d2], [x0, x1, x2], dg);
+            simd.add_members(&mut acc, inside, [d0, d1, d2], [x0, x1, x2], dg);
         }
         let put = |to: &mut [f64; LANES], v| simd.partial_store_f64s(&mut to[lanes.clone()], v);
         let mut counts = [0.0; LANES];
@@ -1088,14 +1206,18 @@ impl MomentTree {
         }
         let parts = match kernel {
             BandKernel::Lanes(arch) => {
-                arch.dispatch(BandSums {
-                    band: bp,
-                    count,
-                    queries,
-                    len: range.len(),
-                    r2,
-                    out: lane_sums,
-                });
+                let (band, len) = (&*bp, range.len());
+                match arch {
+                    #[cfg(target_arch = "x86_64")]
+                    pulp::Arch::V4(v4) => {
+                        BandSums::run(v4, band, count, queries, len, r2, lane_sums)
+                    }
+                    #[cfg(target_arch = "x86_64")]
+                    pulp::Arch::V3(v3) => {
+                        BandSums::run(v3, band, count, queries, len, r2, lane_sums)
+                    }
+                    _ => BandSums::run(pulp::Scalar, band, count, queries, len, r2, lane_sums),
+                }
                 Some(&*lane_sums)
             }
             BandKernel::PerQuery => None,
@@ -1820,6 +1942,73 @@ mod tests {
         }
     }
 
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_member_sums_are_each_lanes_fused_sums_bit_for_bit() {
+        use pulp::Simd;
+        let Some(v3) = pulp::x86::V3::try_new() else {
+            println!("skipped: this CPU has no AVX2 and FMA");
+            return;
+        };
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut random = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let lanes = |v: pulp::f64x4| pulp::cast::<pulp::f64x4, [f64; 4]>(v);
+        let mut sums = VectorSums::splat(v3.splat_f64s(0.0));
+        // Each lane's members summed one by one, every product by `f64::mul_add`.
+        let mut expected = [Sums::default(); 4];
+        let mut members = 0;
+        for k in 0..4000 {
+            let mut v = || pulp::cast::<[f64; 4], pulp::f64x4>([(); 4].map(|_| random()));
+            // Offsets of every sign, some exactly zero or negative zero.
+            let mut d = [v(), v(), v()];
+            if k % 97 == 0 {
+                d[k % 3] = v3.splat_f64s(if k % 2 == 0 { 0.0 } else { -0.0 });
+            }
+            let dg = v();
+            let squares = d.map(|e| v3.mul_f64s(e, e));
+            let mask = v3.less_than_or_equal_f64s(v(), v3.splat_f64s(0.0));
+            v3.add_members(&mut sums, mask, d, squares, dg);
+            let inside = pulp::cast::<pulp::m64x4, [u64; 4]>(mask);
+            let (d, dg) = (d.map(lanes), lanes(dg));
+            for (l, e) in expected.iter_mut().enumerate() {
+                if inside[l] == 0 {
+                    continue;
+                }
+                members += 1;
+                let o = [d[0][l], d[1][l], d[2][l]];
+                e.n += 1;
+                for a in 0..3 {
+                    e.d[a] += o[a];
+                }
+                let pairs = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+                for (sum, (a, b)) in e.dd.iter_mut().zip(pairs) {
+                    *sum = o[a].mul_add(o[b], *sum);
+                }
+                e.g += dg[l];
+                e.gg = dg[l].mul_add(dg[l], e.gg);
+            }
+        }
+        assert!(members > 6000 && members < 10000, "{members}");
+        for (l, e) in expected.iter().enumerate() {
+            let bits = |v: f64| v.to_bits();
+            let lane = |v: pulp::f64x4| bits(lanes(v)[l]);
+            assert_eq!(lanes(sums.n)[l], f64::from(e.n), "lane {l}");
+            for a in 0..3 {
+                assert_eq!(lane(sums.d[a]), bits(e.d[a]), "lane {l}, d {a}");
+            }
+            for a in 0..6 {
+                assert_eq!(lane(sums.dd[a]), bits(e.dd[a]), "lane {l}, dd {a}");
+            }
+            assert_eq!(lane(sums.g), bits(e.g), "lane {l}");
+            assert_eq!(lane(sums.gg), bits(e.gg), "lane {l}");
+        }
+    }
+
     /// Every kernel this CPU can run, the per-query one first.
     fn kernels() -> Vec<(&'static str, BandKernel)> {
         let mut k = vec![
@@ -1828,6 +2017,9 @@ mod tests {
         ];
         #[cfg(target_arch = "x86_64")]
         {
+            if let Some(v3) = pulp::x86::V3::try_new() {
+                k.push(("lanes, AVX2", BandKernel::Lanes(pulp::Arch::V3(v3))));
+            }
             if let Some(v4) = pulp::x86::V4::try_new() {
                 k.push(("lanes, AVX-512", BandKernel::Lanes(pulp::Arch::V4(v4))));
             }
