@@ -85,8 +85,9 @@ pub fn sym3_smallest(m: &Sym3) -> Option<([f64; 3], [f64; 3])> {
 }
 
 /// What [`sym3_smallest`] gives for each of `matrices`, into `out` (cleared first), several
-/// matrices at a time, a SIMD lane each (eight with AVX-512, four with AVX2): about ten times cheaper than
-/// Jacobi, and a fraction of the cost of one matrix at a time with library trigonometry.
+/// matrices at a time, a SIMD lane each (eight with AVX-512, four with AVX2): about ten times
+/// cheaper than Jacobi, and a fraction of the cost of one matrix at a time with library
+/// trigonometry.
 ///
 /// The characteristic cubic is taken in its normalised form: with q = tr A / 3 and
 /// p = √(tr (A − qI)² / 6), B = (A − qI) / p has eigenvalues β with β³ − 3β − det B = 0, all in

@@ -356,7 +356,8 @@ fn add_masked<S: pulp::Simd>(
 /// How an instruction set adds a band point to the lanes whose balls hold it (see
 /// [`band_sums`]).
 trait MemberSums: pulp::Simd {
-    /// The same as [`add_masked`]: `d`, its squares and `dg` added in the lanes `mask` sets.
+    /// `d`, its squares and `dg` added in the lanes `mask` sets, the others' sums kept: by
+    /// [`add_masked`] in scalar and on AVX-512, on AVX2 with the squares fused (see below).
     fn add_members(
         self,
         sums: &mut VectorSums<Self::f64s>,
