@@ -401,13 +401,8 @@ mod tests {
     fn every_instruction_set_gives_the_same_bits() {
         // Flat to round covariances and some arbitrary symmetric matrices, more than a
         // vector's worth, through each instruction set this CPU has.
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut random = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut next = crate::texture::xorshift(0x2545_f491_4f6c_dd1d);
+        let mut random = || (next() >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
         let ms: Vec<Sym3> = (0..203)
             .map(|k| {
                 let m = [(); 6].map(|_| random());

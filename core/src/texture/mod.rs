@@ -16,3 +16,14 @@ pub use classify::{Classification, classify};
 pub use features::{Control, FeatureIndex, Features, compute_features, degenerate_by_eigenvalues};
 pub use neighbourhood::{ALLOWED_LEAF_SIZES, Neighbourhoods};
 pub use params::{FeatureParams, Thresholds, UpAxis};
+
+/// A xorshift64 stream for the tests: the same pseudo-random words from the same `seed`.
+#[cfg(test)]
+fn xorshift(mut state: u64) -> impl FnMut() -> u64 {
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    }
+}

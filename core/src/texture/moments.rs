@@ -357,7 +357,9 @@ fn add_masked<S: pulp::Simd>(
 /// [`band_sums`]).
 trait MemberSums: pulp::Simd {
     /// `d`, its squares and `dg` added in the lanes `mask` sets, the others' sums kept: by
-    /// [`add_masked`] in scalar and on AVX-512, on AVX2 with the squares fused (see below).
+    /// [`add_masked`] in scalar and on AVX-512 (which masks each sum's instruction itself),
+    /// on AVX2 with the squares fused (see below).
+    #[inline(always)]
     fn add_members(
         self,
         sums: &mut VectorSums<Self::f64s>,
@@ -365,38 +367,15 @@ trait MemberSums: pulp::Simd {
         d: [Self::f64s; 3],
         squares: [Self::f64s; 3],
         dg: Self::f64s,
-    );
-}
-
-impl MemberSums for pulp::Scalar {
-    #[inline(always)]
-    fn add_members(
-        self,
-        sums: &mut VectorSums<f64>,
-        mask: bool,
-        d: [f64; 3],
-        squares: [f64; 3],
-        dg: f64,
     ) {
         add_masked(self, sums, mask, d, squares, dg);
     }
 }
 
-/// AVX-512 masks each sum's instruction itself.
+impl MemberSums for pulp::Scalar {}
+
 #[cfg(target_arch = "x86_64")]
-impl MemberSums for pulp::x86::V4 {
-    #[inline(always)]
-    fn add_members(
-        self,
-        sums: &mut VectorSums<pulp::f64x8>,
-        mask: pulp::b8,
-        d: [pulp::f64x8; 3],
-        squares: [pulp::f64x8; 3],
-        dg: pulp::f64x8,
-    ) {
-        add_masked(self, sums, mask, d, squares, dg);
-    }
-}
+impl MemberSums for pulp::x86::V4 {}
 
 /// AVX2 has no masked instructions: a select after each of the twelve sums is a blend each
 /// (33 vector operations a point and pass). Here the five terms that every sum takes one of
@@ -1951,13 +1930,8 @@ mod tests {
             println!("skipped: this CPU has no AVX2 and FMA");
             return;
         };
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut random = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut next = crate::texture::xorshift(0x9e37_79b9_7f4a_7c15);
+        let mut random = || (next() >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
         let lanes = |v: pulp::f64x4| pulp::cast::<pulp::f64x4, [f64; 4]>(v);
         let mut sums = VectorSums::splat(v3.splat_f64s(0.0));
         // Each lane's members summed one by one, every product by `f64::mul_add`.
@@ -2034,13 +2008,8 @@ mod tests {
         // duplicates, so that blocks of every size occur.
         let mut points = Vec::new();
         let mut grey = Vec::new();
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut noise = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 40) as f32 / (1u64 << 24) as f32 - 0.5
-        };
+        let mut next = crate::texture::xorshift(0x2545_f491_4f6c_dd1d);
+        let mut noise = || (next() >> 40) as f32 / (1u64 << 24) as f32 - 0.5;
         for i in 0..70 {
             for j in 0..70 {
                 let (x, z) = (i as f32 * 0.0021, j as f32 * 0.0019);
