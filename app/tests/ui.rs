@@ -403,18 +403,28 @@ fn main_view_snapshot_matches_and_fails_when_the_points_vanish() {
         egui::pos2(0.0, SIZE.y - 30.0),
         egui::pos2(SIZE.x, SIZE.y),
     ));
-    let options = SnapshotOptions::new().threshold(1.0).max_failed_pixels(400);
+    // Lavapipe's output moves with the CPU it runs on: which of two splats of equal depth
+    // wins a pixel, and the grid's anti-aliased edges. Against the committed snapshot, the
+    // Intel Sapphire Rapids and AMD Zen 3 machines this ran on stayed under 400 failing
+    // pixels, an AMD Zen 5 gave 822 (826 with lavapipe's SSE turned off); points that vanish
+    // give some 100,000 (102,392 there), which the second half checks.
+    let max_failed_pixels = 2_500;
+    let options = SnapshotOptions::new()
+        .threshold(1.0)
+        .max_failed_pixels(max_failed_pixels);
     h.snapshot_options("main_view", &options);
     if std::env::var_os("UPDATE_SNAPSHOTS").is_some() {
         return;
     }
     h.state_mut().settings.point_size_px = 0.0;
     h.run_steps(2);
-    let result = h.try_snapshot_options("main_view", &options);
-    assert!(
-        result.is_err(),
-        "the snapshot must fail when the points vanish"
-    );
+    match h.try_snapshot_options("main_view", &options) {
+        Err(egui_kittest::SnapshotError::Diff { diff, .. }) => assert!(
+            diff > 4 * max_failed_pixels as i32,
+            "the points vanished, yet only {diff} pixels failed: the tolerance hides them"
+        ),
+        other => panic!("the snapshot must fail by its pixels when the points vanish: {other:?}"),
+    }
 }
 
 #[test]

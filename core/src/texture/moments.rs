@@ -237,6 +237,9 @@ struct Band {
     /// adds a point's δg and δg² as they are (one subtraction less a point and pass, 6 % of the
     /// features at r = 0.02 and 0.05); as they are for [`BandKernel::PerQuery`].
     grey: Vec<f64>,
+    /// For the AVX2 lanes: each point's membership in the balls of a block's eight passes
+    /// of four queries, four bits a pass (see [`band_sums_v3`]).
+    masks: Vec<[u8; 8]>,
 }
 
 impl Band {
@@ -245,6 +248,10 @@ impl Band {
     fn reserve(&mut self, len: usize, kernel: BandKernel) {
         if self.grey.len() < len {
             self.grey.resize(len, 0.0);
+        }
+        #[cfg(target_arch = "x86_64")]
+        if matches!(kernel, BandKernel::Lanes(pulp::Arch::V3(_))) && self.masks.len() < len {
+            self.masks.resize(len, [0; 8]);
         }
         match kernel {
             BandKernel::Lanes(_) if self.xyz[0].len() < len => {
@@ -353,73 +360,188 @@ fn add_masked<S: pulp::Simd>(
     sums.gg = mul_add(sums.gg, dg, dg);
 }
 
-/// How an instruction set adds a band point to the lanes whose balls hold it (see
-/// [`band_sums`]).
-trait MemberSums: pulp::Simd {
-    /// `d`, its squares and `dg` added in the lanes `mask` sets, the others' sums kept: by
-    /// [`add_masked`] in scalar and on AVX-512 (which masks each sum's instruction itself),
-    /// on AVX2 with the squares fused (see below).
+/// How an instruction set passes a block's band through its query lanes: by [`band_sums`]
+/// in scalar and on AVX-512 (which masks each sum's instruction itself), by
+/// [`band_sums_v3`] on AVX2.
+trait BandLanes: pulp::Simd {
+    /// `op` for this instruction set.
     #[inline(always)]
-    fn add_members(
-        self,
-        sums: &mut VectorSums<Self::f64s>,
-        mask: Self::m64s,
-        d: [Self::f64s; 3],
-        squares: [Self::f64s; 3],
-        dg: Self::f64s,
-    ) {
-        add_masked(self, sums, mask, d, squares, dg);
+    fn band_sums(op: BandSums<'_, Self>) {
+        band_sums(op);
     }
 }
 
-impl MemberSums for pulp::Scalar {}
+impl BandLanes for pulp::Scalar {}
 
 #[cfg(target_arch = "x86_64")]
-impl MemberSums for pulp::x86::V4 {}
+impl BandLanes for pulp::x86::V4 {}
 
-/// AVX2 has no masked instructions: a select after each of the twelve sums is a blend each
-/// (33 vector operations a point and pass). Here the five terms that every sum takes one of
-/// (the three offsets, the grey offset and the count's one) are cleared outside the mask once
-/// by an `and`, and the twelve sums add them unmasked, the squares too by fused multiply-adds
-/// of a cleared offset (26 operations; the test's own squares stay unfused, so the members are
-/// untouched): adding a zero, or a product with a zero factor, leaves a sum as it was, so each
-/// lane's sums are its members' sums, every product fused. With the squares added as the test
-/// computed them (three more `and`s, and three more registers live in a loop whose twelve
-/// sums already fill most of AVX2's sixteen) it was 16 % slower. (A lane past the block's
-/// queries holds NaN offsets and ends as NaN; those lanes are never read.)
 #[cfg(target_arch = "x86_64")]
-impl MemberSums for pulp::x86::V3 {
+impl BandLanes for pulp::x86::V3 {
     #[inline(always)]
-    fn add_members(
-        self,
-        sums: &mut VectorSums<pulp::f64x4>,
-        mask: pulp::m64x4,
-        d: [pulp::f64x4; 3],
-        _squares: [pulp::f64x4; 3],
-        dg: pulp::f64x4,
-    ) {
-        use pulp::Simd;
-        let keep: pulp::f64x4 = pulp::cast(mask);
-        let clear = |v| self.and_f64s(v, keep);
-        let (m, mg) = (d.map(clear), clear(dg));
-        let add = |sum, term| self.add_f64s(sum, term);
-        let mul_add = |sum, a, b| self.mul_add_e_f64s(a, b, sum);
-        sums.n = add(sums.n, clear(self.splat_f64s(1.0)));
-        sums.d = [
-            add(sums.d[0], m[0]),
-            add(sums.d[1], m[1]),
-            add(sums.d[2], m[2]),
-        ];
-        sums.dd = [
-            mul_add(sums.dd[0], m[0], d[0]),
-            mul_add(sums.dd[1], m[0], d[1]),
-            mul_add(sums.dd[2], m[0], d[2]),
-            mul_add(sums.dd[3], m[1], d[1]),
-            mul_add(sums.dd[4], m[1], d[2]),
-            mul_add(sums.dd[5], m[2], d[2]),
-        ];
-        sums.g = add(sums.g, mg);
-        sums.gg = mul_add(sums.gg, mg, dg);
+    fn band_sums(op: BandSums<'_, Self>) {
+        band_sums_v3(op);
+    }
+}
+
+/// Lane masks of four lanes by their bits, for [`band_sums_v3`].
+#[cfg(target_arch = "x86_64")]
+const KEEP: [[u64; 4]; 16] = {
+    let mut keep = [[0u64; 4]; 16];
+    let mut bits = 0;
+    while bits < 16 {
+        let mut lane = 0;
+        while lane < 4 {
+            if bits >> lane & 1 == 1 {
+                keep[bits][lane] = u64::MAX;
+            }
+            lane += 1;
+        }
+        bits += 1;
+    }
+    keep
+};
+
+/// [`band_sums`] on AVX2, which has no masked instructions and sixteen registers; the same
+/// members, and each lane's sums bit for bit its members' sums in the band's order with every
+/// product fused.
+///
+/// A select after each of the twelve sums would be a blend each (33 vector operations a point
+/// and pass). Instead a point's offsets (and grey offset) are cleared outside the mask once by
+/// an `and` and added unmasked, every product by a fused multiply-add of two cleared offsets
+/// (the test keeps its own unfused squares): adding a zero, or a product with a zero factor,
+/// leaves a sum as it was. Twelve sums, a point's three offsets and the test's two temporaries
+/// need seventeen registers: in one loop the compiler spilled sums (a store and a load on a
+/// sum's chain each point) and shuffled the others between registers, ~45 instructions a
+/// point and pass where 28 do. So a pass of four queries adds only the count, the offsets and
+/// their products (ten sums) and keeps each point's four membership bits; the grey sums of up
+/// to four passes follow in one pass over the band, from those bits (eight sums, the passes'
+/// chains side by side). The pass's query and r² are read through [`std::hint::black_box`],
+/// so that the compiler takes them from memory at each use (loads fold into the subtractions
+/// and the compare) instead of holding them in registers the sums need. On an AMD EPYC (Zen
+/// 3), two threads, cup0226_raw, tree and features: r = 0.02 52.2 → 45.0 ms, r = 0.05
+/// 102.5 → 89.1 ms against the one loop of twelve sums.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn band_sums_v3(op: BandSums<'_, pulp::x86::V3>) {
+    use pulp::{Simd, f64x4};
+    let (v3, band, count, q) = (op.simd, op.band, op.count, op.queries);
+    let (queries, r2, out) = (op.len, op.r2, op.out);
+    let zero = v3.splat_f64s(0.0);
+    let r2s = v3.splat_f64s(r2);
+    let Band {
+        xyz: [bx, by, bz],
+        grey,
+        masks,
+        ..
+    } = band;
+    debug_assert!(count <= masks.len().min(bx.len()).min(by.len()).min(bz.len()));
+    // (One length for all four, so that one bounds check covers the loops.)
+    let count = count
+        .min(masks.len())
+        .min(bx.len())
+        .min(by.len())
+        .min(bz.len());
+    let masks = &mut masks[..count];
+    let passes = queries.min(LANES).div_ceil(4);
+    for pass in 0..passes {
+        let lanes = 4 * pass..4 * pass + 4;
+        let load =
+            |v: &[f64; LANES]| -> [f64; 4] { pulp::cast(v3.partial_load_f64s(&v[lanes.clone()])) };
+        let qs = [0, 1, 2].map(|a| load(&q.xyz[a]));
+        let qs = [qs[0], qs[1], qs[2], pulp::cast(r2s)];
+        // Read from memory at each use (see above).
+        let qs = std::hint::black_box(&qs);
+        let mut n = v3.splat_u64s(0);
+        let mut d = [zero; 3];
+        let mut dd = [zero; 6];
+        let points = bx[..count]
+            .iter()
+            .zip(&by[..count])
+            .zip(bz[..count].iter().zip(masks.iter_mut()));
+        for ((&x, &y), (&z, mask)) in points {
+            let qx: f64x4 = pulp::cast(qs[0]);
+            let qy: f64x4 = pulp::cast(qs[1]);
+            let qz: f64x4 = pulp::cast(qs[2]);
+            let r2s: f64x4 = pulp::cast(qs[3]);
+            let d0 = v3.sub_f64s(v3.splat_f64s(x), qx);
+            let d1 = v3.sub_f64s(v3.splat_f64s(y), qy);
+            let d2 = v3.sub_f64s(v3.splat_f64s(z), qz);
+            let dist2 = v3.add_f64s(
+                v3.add_f64s(v3.mul_f64s(d0, d0), v3.mul_f64s(d1, d1)),
+                v3.mul_f64s(d2, d2),
+            );
+            let inside: f64x4 = pulp::cast(v3.less_than_or_equal_f64s(dist2, r2s));
+            let m = [d0, d1, d2].map(|v| v3.and_f64s(v, inside));
+            dd = [
+                v3.mul_add_e_f64s(m[0], m[0], dd[0]),
+                v3.mul_add_e_f64s(m[0], m[1], dd[1]),
+                v3.mul_add_e_f64s(m[0], m[2], dd[2]),
+                v3.mul_add_e_f64s(m[1], m[1], dd[3]),
+                v3.mul_add_e_f64s(m[1], m[2], dd[4]),
+                v3.mul_add_e_f64s(m[2], m[2], dd[5]),
+            ];
+            d = [
+                v3.add_f64s(d[0], m[0]),
+                v3.add_f64s(d[1], m[1]),
+                v3.add_f64s(d[2], m[2]),
+            ];
+            // A member's mask is all ones, -1 as an integer.
+            n = v3.sub_u64s(n, pulp::cast(inside));
+            mask[pass] = v3.avx._mm256_movemask_pd(pulp::cast(inside)) as u8;
+        }
+        let put = |to: &mut [f64; LANES], v| v3.partial_store_f64s(&mut to[lanes.clone()], v);
+        for (to, v) in out.d.iter_mut().zip(d) {
+            put(to, v);
+        }
+        for (to, v) in out.dd.iter_mut().zip(dd) {
+            put(to, v);
+        }
+        // Counts of at most a band's length.
+        let counts: [u64; 4] = pulp::cast(n);
+        for (to, n) in out.n[lanes].iter_mut().zip(counts) {
+            *to = n as u32;
+        }
+    }
+    let grey = &grey[..count];
+    for first in (0..passes).step_by(4) {
+        match passes - first {
+            1 => grey_sums_v3::<1>(v3, grey, masks, first, out),
+            2 => grey_sums_v3::<2>(v3, grey, masks, first, out),
+            3 => grey_sums_v3::<3>(v3, grey, masks, first, out),
+            _ => grey_sums_v3::<4>(v3, grey, masks, first, out),
+        }
+    }
+}
+
+/// The grey sums of passes `first..first + P` of [`band_sums_v3`], from their masks.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn grey_sums_v3<const P: usize>(
+    v3: pulp::x86::V3,
+    grey: &[f64],
+    masks: &[[u8; 8]],
+    first: usize,
+    out: &mut LaneSums,
+) {
+    use pulp::{Simd, f64x4};
+    let zero = v3.splat_f64s(0.0);
+    let mut g = [zero; P];
+    let mut gg = [zero; P];
+    for (&gp, mask) in grey.iter().zip(masks) {
+        let gp = v3.splat_f64s(gp);
+        let bits = u64::from_le_bytes(*mask) >> (8 * first);
+        for k in 0..P {
+            let keep: f64x4 = pulp::cast(KEEP[(bits >> (8 * k)) as usize & 15]);
+            let mg = v3.and_f64s(gp, keep);
+            gg[k] = v3.mul_add_e_f64s(mg, mg, gg[k]);
+            g[k] = v3.add_f64s(g[k], mg);
+        }
+    }
+    for k in 0..P {
+        let lanes = 4 * (first + k)..4 * (first + k) + 4;
+        v3.partial_store_f64s(&mut out.g[lanes.clone()], g[k]);
+        v3.partial_store_f64s(&mut out.gg[lanes], gg[k]);
     }
 }
 
@@ -659,9 +781,10 @@ impl BandKernel {
 
     /// The faster kernel for this CPU (detected at run time): the lanes on AVX-512, and on
     /// AVX2 with FMA since their sums are cleared by `and` instead of blended (see
-    /// [`MemberSums`]; blended they were no faster than the per-query kernel there). Two
+    /// [`band_sums_v3`]; blended they were no faster than the per-query kernel there). Two
     /// threads, cup0226_raw, r = 0.02, tree and features, on an AVX-512 machine with that set
-    /// aside: per-query 65.7 ms, AVX2 lanes 43.5 ms (AVX-512 lanes 29.6 ms).
+    /// aside (session 17, before [`band_sums_v3`] split its sums): per-query 65.7 ms, AVX2
+    /// lanes 43.5 ms (AVX-512 lanes 29.6 ms).
     pub fn detect() -> BandKernel {
         #[cfg(target_arch = "x86_64")]
         {
@@ -684,7 +807,7 @@ impl Default for BandKernel {
 /// set `S` (see [`BandSums::run`]).
 struct BandSums<'a, S> {
     simd: S,
-    band: &'a Band,
+    band: &'a mut Band,
     count: usize,
     queries: &'a Lanes,
     /// How many lanes hold a query.
@@ -694,11 +817,11 @@ struct BandSums<'a, S> {
     out: &'a mut LaneSums,
 }
 
-impl<S: MemberSums> BandSums<'_, S> {
+impl<S: BandLanes> BandSums<'_, S> {
     /// [`band_sums`] compiled for `simd`'s instruction set.
     fn run(
         simd: S,
-        band: &Band,
+        band: &mut Band,
         count: usize,
         queries: &Lanes,
         len: usize,
@@ -718,25 +841,17 @@ impl<S: MemberSums> BandSums<'_, S> {
     }
 }
 
-impl<S: MemberSums> pulp::WithSimd for BandSums<'_, S> {
+impl<S: BandLanes> pulp::WithSimd for BandSums<'_, S> {
     type Output = ();
 
     #[inline(always)]
     fn with_simd<T: pulp::Simd>(self, _: T) {
-        band_sums(
-            self.simd,
-            self.band,
-            self.count,
-            self.queries,
-            self.len,
-            self.r2,
-            self.out,
-        );
+        S::band_sums(self);
     }
 }
 
-/// The sums over the first `count` points of `band` that are in each query's ball, point by
-/// point in the band's order — the float64 test `|p − q|² ≤ r²` and the additions of
+/// The sums over the first `op.count` points of `op.band` that are in each query's ball,
+/// point by point in the band's order — the float64 test `|p − q|² ≤ r²` and the additions of
 /// [`add_bits`] (the products fused, see [`add_masked`]) for each query, but every band point
 /// tested and summed for several of the block's queries at once, a lane each: one pass over
 /// the band per vector of lanes that holds a query (on AVX-512 one pass of eight lanes for a
@@ -745,17 +860,11 @@ impl<S: MemberSums> pulp::WithSimd for BandSums<'_, S> {
 /// were, so each lane's sums are bit for bit those of adding its members only (in the band's
 /// order, with the same kernel). The offsets are about each query, the grey sums about the
 /// block's mean grey (the band's, see [`Band::grey`]): the caller shifts those to the query's.
-/// Into `out`'s first `queries` lanes (the rest as they were, up to a whole vector's worth).
+/// Into `op.out`'s first `op.len` lanes (the rest as they were, up to a whole vector's worth).
 #[inline(always)]
-fn band_sums<S: MemberSums>(
-    simd: S,
-    band: &Band,
-    count: usize,
-    q: &Lanes,
-    queries: usize,
-    r2: f64,
-    out: &mut LaneSums,
-) {
+fn band_sums<S: BandLanes>(op: BandSums<'_, S>) {
+    let (simd, band, count, q) = (op.simd, &*op.band, op.count, op.queries);
+    let (queries, r2, out) = (op.len, op.r2, op.out);
     let width = S::F64_LANES;
     let zero = simd.splat_f64s(0.0);
     let r2s = simd.splat_f64s(r2);
@@ -782,7 +891,7 @@ fn band_sums<S: MemberSums>(
             );
             let dist2 = simd.add_f64s(simd.add_f64s(x0, x1), x2);
             let inside = simd.less_than_or_equal_f64s(dist2, r2s);
-            simd.add_members(&mut acc, inside, [d0, d1, d2], [x0, x1, x2], dg);
+            add_masked(simd, &mut acc, inside, [d0, d1, d2], [x0, x1, x2], dg);
         }
         let put = |to: &mut [f64; LANES], v| simd.partial_store_f64s(&mut to[lanes.clone()], v);
         let mut counts = [0.0; LANES];
@@ -1186,7 +1295,7 @@ impl MomentTree {
         }
         let parts = match kernel {
             BandKernel::Lanes(arch) => {
-                let (band, len) = (&*bp, range.len());
+                let (band, len) = (&mut *bp, range.len());
                 match arch {
                     #[cfg(target_arch = "x86_64")]
                     pulp::Arch::V4(v4) => {
@@ -1924,63 +2033,79 @@ mod tests {
 
     #[cfg(target_arch = "x86_64")]
     #[test]
-    fn avx2_member_sums_are_each_lanes_fused_sums_bit_for_bit() {
-        use pulp::Simd;
+    fn avx2_lanes_give_each_querys_fused_member_sums_bit_for_bit() {
         let Some(v3) = pulp::x86::V3::try_new() else {
             println!("skipped: this CPU has no AVX2 and FMA");
             return;
         };
         let mut next = crate::texture::xorshift(0x9e37_79b9_7f4a_7c15);
         let mut random = || (next() >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
-        let lanes = |v: pulp::f64x4| pulp::cast::<pulp::f64x4, [f64; 4]>(v);
-        let mut sums = VectorSums::splat(v3.splat_f64s(0.0));
-        // Each lane's members summed one by one, every product by `f64::mul_add`.
-        let mut expected = [Sums::default(); 4];
-        let mut members = 0;
-        for k in 0..4000 {
-            let mut v = || pulp::cast::<[f64; 4], pulp::f64x4>([(); 4].map(|_| random()));
-            // Offsets of every sign, some exactly zero or negative zero.
-            let mut d = [v(), v(), v()];
-            if k % 97 == 0 {
-                d[k % 3] = v3.splat_f64s(if k % 2 == 0 { 0.0 } else { -0.0 });
-            }
-            let dg = v();
-            let squares = d.map(|e| v3.mul_f64s(e, e));
-            let mask = v3.less_than_or_equal_f64s(v(), v3.splat_f64s(0.0));
-            v3.add_members(&mut sums, mask, d, squares, dg);
-            let inside = pulp::cast::<pulp::m64x4, [u64; 4]>(mask);
-            let (d, dg) = (d.map(lanes), lanes(dg));
-            for (l, e) in expected.iter_mut().enumerate() {
-                if inside[l] == 0 {
-                    continue;
-                }
-                members += 1;
-                let o = [d[0][l], d[1][l], d[2][l]];
-                e.n += 1;
+        let r = 0.25f64;
+        let r2 = r * r;
+        // Every number of queries a block can have passes of four for, so that each grey
+        // pass (one to four passes' masks at a time) and the lanes past the queries are met.
+        for queries in [1, 3, 4, 5, 8, 13, 16, 17, 24, 29, 32] {
+            let mut lanes = Lanes::empty();
+            for l in 0..queries {
                 for a in 0..3 {
-                    e.d[a] += o[a];
+                    // On a grid of 1/64, so that points at exact offsets below are exact.
+                    lanes.xyz[a][l] = (random() * 16.0).round() / 64.0;
                 }
-                let pairs = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
-                for (sum, (a, b)) in e.dd.iter_mut().zip(pairs) {
-                    *sum = o[a].mul_add(o[b], *sum);
+                lanes.grey[l] = random();
+            }
+            // Random points around the queries, about half of them in each ball, and points
+            // exactly on a sphere (|d|² = r², which is in) or at a query (zero offsets).
+            let mut band = Band::default();
+            let len = 600;
+            band.reserve(len, BandKernel::Lanes(pulp::Arch::V3(v3)));
+            for i in 0..len {
+                let l = i % queries;
+                let p = match i % 7 {
+                    0 => [lanes.xyz[0][l] + r, lanes.xyz[1][l], lanes.xyz[2][l]],
+                    1 => [lanes.xyz[0][l], lanes.xyz[1][l], lanes.xyz[2][l] - r],
+                    2 => [lanes.xyz[0][l], lanes.xyz[1][l], lanes.xyz[2][l]],
+                    _ => [random() * 0.7, random() * 0.7, random() * 0.7],
+                };
+                for a in 0..3 {
+                    band.xyz[a][i] = p[a];
                 }
-                e.g += dg[l];
-                e.gg = dg[l].mul_add(dg[l], e.gg);
+                band.grey[i] = random();
             }
-        }
-        assert!(members > 6000 && members < 10000, "{members}");
-        for (l, e) in expected.iter().enumerate() {
-            let bits = |v: f64| v.to_bits();
-            let lane = |v: pulp::f64x4| bits(lanes(v)[l]);
-            assert_eq!(lanes(sums.n)[l], f64::from(e.n), "lane {l}");
-            for a in 0..3 {
-                assert_eq!(lane(sums.d[a]), bits(e.d[a]), "lane {l}, d {a}");
+            let mut out = LaneSums::default();
+            BandSums::run(v3, &mut band, len, &lanes, queries, r2, &mut out);
+            let mut members = 0;
+            for l in 0..queries {
+                // The query's members in the band's order, by the one float64 test, every
+                // product by `f64::mul_add`.
+                let mut e = Sums::default();
+                for i in 0..len {
+                    let o = [0, 1, 2].map(|a| band.xyz[a][i] - lanes.xyz[a][l]);
+                    if o[0] * o[0] + o[1] * o[1] + o[2] * o[2] > r2 {
+                        continue;
+                    }
+                    let g = band.grey[i];
+                    e.n += 1;
+                    for a in 0..3 {
+                        e.d[a] += o[a];
+                    }
+                    let pairs = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+                    for (sum, (a, b)) in e.dd.iter_mut().zip(pairs) {
+                        *sum = o[a].mul_add(o[b], *sum);
+                    }
+                    e.g += g;
+                    e.gg = g.mul_add(g, e.gg);
+                }
+                members += e.n;
+                let lane = out.lane(l);
+                let bits = |s: &Sums| {
+                    let mut v = vec![u64::from(s.n), s.g.to_bits(), s.gg.to_bits()];
+                    v.extend(s.d.iter().chain(&s.dd).map(|x| x.to_bits()));
+                    v
+                };
+                assert_eq!(bits(&lane), bits(&e), "{queries} queries, lane {l}");
             }
-            for a in 0..6 {
-                assert_eq!(lane(sums.dd[a]), bits(e.dd[a]), "lane {l}, dd {a}");
-            }
-            assert_eq!(lane(sums.g), bits(e.g), "lane {l}");
-            assert_eq!(lane(sums.gg), bits(e.gg), "lane {l}");
+            let share = f64::from(members) / (len * queries) as f64;
+            assert!(share > 0.3 && share < 0.7, "{share}");
         }
     }
 
