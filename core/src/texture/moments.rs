@@ -331,6 +331,17 @@ impl<T: Copy> VectorSums<T> {
 /// square are added by a fused multiply-add where the instruction set has one (AVX-512: one
 /// masked instruction each, where a product and a masked add were two; one rounding instead
 /// of two), by a product and an add elsewhere.
+///
+/// The count and the three offsets are added as `term × one + sum` by the same fused
+/// instruction, `one` being 1.0 that the compiler cannot see (the caller passes it through
+/// [`std::hint::black_box`]; seen, it would turn the product back into an add): the product is
+/// exact, so the result is the add's, bit for bit, but it runs where products do. AMD's Zen
+/// cores add and multiply on separate pipes, two each; a point and pass of the band's loop had
+/// thirteen adds and subtractions (the offsets, the distance, eight masked sums) to seven
+/// products and fused adds, and waited on the adders (now nine to eleven). Interleaved A/B, two threads, cup0226_raw, tree and features, best of
+/// 15 processes × 8 runs, on an AMD EPYC Zen 5: r = 0.02 26.5 → 24.7 ms, r = 0.05 43.6 →
+/// 40.4 ms (medians 4 % better); labelled PLYs byte-identical. Moving a fifth add (a square)
+/// as well was no better.
 #[inline(always)]
 fn add_masked<S: pulp::Simd>(
     simd: S,
@@ -339,14 +350,16 @@ fn add_masked<S: pulp::Simd>(
     d: [S::f64s; 3],
     squares: [S::f64s; 3],
     dg: S::f64s,
+    one: S::f64s,
 ) {
     let add = |sum, term| simd.select_f64s(mask, simd.add_f64s(sum, term), sum);
     let mul_add = |sum, a, b| simd.select_f64s(mask, simd.mul_add_e_f64s(a, b, sum), sum);
-    sums.n = add(sums.n, simd.splat_f64s(1.0));
+    let fadd = |sum, term| mul_add(sum, term, one);
+    sums.n = fadd(sums.n, one);
     sums.d = [
-        add(sums.d[0], d[0]),
-        add(sums.d[1], d[1]),
-        add(sums.d[2], d[2]),
+        fadd(sums.d[0], d[0]),
+        fadd(sums.d[1], d[1]),
+        fadd(sums.d[2], d[2]),
     ];
     sums.dd = [
         add(sums.dd[0], squares[0]),
@@ -580,6 +593,7 @@ impl pulp::WithSimd for GatherV4<'_> {
         let sure_in = v4.splat_f64x8(f64::from(self.bounds.sure_in));
         let sure_out = v4.splat_f64x8(f64::from(self.bounds.sure_out));
         let mut acc = VectorSums::splat(zero);
+        let one = *std::hint::black_box(&v4.splat_f64x8(1.0));
         let mut count = 0usize;
         // Each side's arrays cut to one length, so that one bounds test covers all four.
         let [tx, ty, tz] = &self.tree.xyz;
@@ -648,7 +662,7 @@ impl pulp::WithSimd for GatherV4<'_> {
                 // Both steps run whatever the masks (an empty one adds or stores nothing):
                 // branches on them mispredict, which cost more (one thread, r = 0.05).
                 let dg = v4.sub_f64s(g, gms);
-                add_masked(v4, &mut acc, b8(sure), [e0, e1, e2], [x0, x1, x2], dg);
+                add_masked(v4, &mut acc, b8(sure), [e0, e1, e2], [x0, x1, x2], dg, one);
                 let pack = |v: f64x8| -> [f64; 8] {
                     pulp::cast(v4.avx512f._mm512_maskz_compress_pd(between, pulp::cast(v)))
                 };
@@ -874,6 +888,7 @@ fn band_sums<S: BandLanes>(op: BandSums<'_, S>) {
         let load = |v: &[f64; LANES]| simd.partial_load_f64s(&v[lanes.clone()]);
         let (qx, qy, qz) = (load(&q.xyz[0]), load(&q.xyz[1]), load(&q.xyz[2]));
         let mut acc = VectorSums::splat(zero);
+        let one = *std::hint::black_box(&simd.splat_f64s(1.0));
         let points = bx[..count]
             .iter()
             .zip(&by[..count])
@@ -891,7 +906,7 @@ fn band_sums<S: BandLanes>(op: BandSums<'_, S>) {
             );
             let dist2 = simd.add_f64s(simd.add_f64s(x0, x1), x2);
             let inside = simd.less_than_or_equal_f64s(dist2, r2s);
-            add_masked(simd, &mut acc, inside, [d0, d1, d2], [x0, x1, x2], dg);
+            add_masked(simd, &mut acc, inside, [d0, d1, d2], [x0, x1, x2], dg, one);
         }
         let put = |to: &mut [f64; LANES], v| simd.partial_store_f64s(&mut to[lanes.clone()], v);
         let mut counts = [0.0; LANES];
