@@ -11,7 +11,9 @@ On Debian, Open3D also needs the libusb-1.0-0 package. Both are measured the sam
 best (fastest) of --runs consecutive runs in this process, tactile's best of --runs runs in one
 process (`tactile extract --repeat`); the ratio divides the two. Beside each, the less
 favourable figure: Open3D's median, and tactile's median of --runs fresh processes (each paying
-its page faults and thread start). The scipy loop runs once.
+its page faults and thread start). The scipy loop runs once. The last column is the share of
+CPU time the hypervisor gave to other machines during the row (steal, from /proc/stat): where
+it is high, the row's ratio says more about the neighbours than about either tool.
 
 numpy's transparent huge pages are turned off (NUMPY_MADVISE_HUGEPAGE=0, unless set otherwise)
 before numpy is imported: on this project's virtual machines, faulting in huge pages for the
@@ -45,6 +47,24 @@ def run_times(fn, runs):
         fn()
         times.append(time.perf_counter() - t)
     return sorted(times)
+
+
+def cpu_ticks():
+    """(steal, total) clock ticks of all CPUs so far, from /proc/stat; None elsewhere. Steal is
+    time the hypervisor gave this machine's vCPUs to others: on a shared virtual machine it is
+    what moves short runs (tactile's are tens of milliseconds) more than long ones."""
+    try:
+        with open("/proc/stat") as f:
+            fields = [int(v) for v in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    return (fields[7] if len(fields) > 7 else 0), sum(fields)
+
+
+def steal_percent(before, after):
+    if before is None or after is None or after[1] == before[1]:
+        return None
+    return 100.0 * (after[0] - before[0]) / (after[1] - before[1])
 
 
 def median(times):
@@ -119,13 +139,14 @@ def main():
     a = ap.parse_args()
     import open3d as o3d
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, Open3D {o3d.__version__}")
-    print(f"{'cloud':<18} {'radius':>6} {'Open3D s':>9} {'(median)':>9} {'scipy loop s':>12} {'tactile s':>9} {'(fresh)':>9} {'vs Open3D':>9} {'vs scipy':>9}")
+    print(f"{'cloud':<18} {'radius':>6} {'Open3D s':>9} {'(median)':>9} {'scipy loop s':>12} {'tactile s':>9} {'(fresh)':>9} {'vs Open3D':>9} {'vs scipy':>9} {'steal %':>6}")
     for name, r in CASES:
         path = os.path.join(SEED, name)
         if not os.path.exists(path):
             print(f"skipped {name}: not found")
             continue
         pcd, pts, grey = load(path)
+        ticks = cpu_ticks()
         o_times = run_times(lambda: open3d_fast(pcd, pts, grey, r), a.runs)
         o, o_median = o_times[0], median(o_times)
         s = None if a.skip_scipy else run_times(lambda: scipy_loop(pts, grey, r), 1)[0]
@@ -133,7 +154,9 @@ def main():
         t_fresh = median([tactile(path, r) for _ in range(a.runs)])
         s_txt = f"{s:12.2f}" if s is not None else f"{'-':>12}"
         vs_s = f"{s / t:8.0f}x" if s is not None else f"{'-':>9}"
-        print(f"{name:<18} {r:>6} {o:9.3f} {o_median:9.3f} {s_txt} {t:9.3f} {t_fresh:9.3f} {o / t:8.1f}x {vs_s}")
+        steal = steal_percent(ticks, cpu_ticks())
+        steal_txt = f"{steal:6.1f}" if steal is not None else f"{'-':>6}"
+        print(f"{name:<18} {r:>6} {o:9.3f} {o_median:9.3f} {s_txt} {t:9.3f} {t_fresh:9.3f} {o / t:8.1f}x {vs_s} {steal_txt}")
         sys.stdout.flush()
 
 
