@@ -51,8 +51,9 @@ def run_times(fn, runs):
 
 def cpu_ticks():
     """(steal, total) clock ticks of all CPUs so far, from /proc/stat; None elsewhere. Steal is
-    time the hypervisor gave this machine's vCPUs to others: on a shared virtual machine it is
-    what moves short runs (tactile's are tens of milliseconds) more than long ones."""
+    time the hypervisor gave this machine's vCPUs to others: one of the things on a shared
+    virtual machine that move short runs (tactile's are tens of milliseconds) more than long
+    ones (shared caches and memory bandwidth, which it does not show, are others)."""
     try:
         with open("/proc/stat") as f:
             fields = [int(v) for v in f.readline().split()[1:]]
@@ -62,6 +63,7 @@ def cpu_ticks():
 
 
 def steal_percent(before, after):
+    """Steal as a percentage of all CPU time between two cpu_ticks() readings; None if unknown."""
     if before is None or after is None or after[1] == before[1]:
         return None
     return 100.0 * (after[0] - before[0]) / (after[1] - before[1])

@@ -338,10 +338,10 @@ impl<T: Copy> VectorSums<T> {
 /// exact, so the result is the add's, bit for bit, but it runs where products do. AMD's Zen
 /// cores add and multiply on separate pipes, two each; a point and pass of the band's loop had
 /// thirteen adds and subtractions (the offsets, the distance, eight masked sums) to seven
-/// products and fused adds, and waited on the adders (now nine to eleven). Interleaved A/B, two threads, cup0226_raw, tree and features, best of
-/// 15 processes × 8 runs, on an AMD EPYC Zen 5: r = 0.02 26.5 → 24.7 ms, r = 0.05 43.6 →
-/// 40.4 ms (medians 4 % better); labelled PLYs byte-identical. Moving a fifth add (a square)
-/// as well was no better.
+/// products and fused adds, and waited on the adders (now nine to eleven). Interleaved A/B,
+/// two threads, cup0226_raw, tree and features, best of 15 processes × 8 runs, on an AMD EPYC
+/// Zen 5: r = 0.02 26.5 → 24.7 ms, r = 0.05 43.6 → 40.4 ms (medians 4 % better); labelled
+/// PLYs byte-identical. Moving a fifth add (a square) as well was no better.
 #[inline(always)]
 fn add_masked<S: pulp::Simd>(
     simd: S,
@@ -882,13 +882,14 @@ fn band_sums<S: BandLanes>(op: BandSums<'_, S>) {
     let width = S::F64_LANES;
     let zero = simd.splat_f64s(0.0);
     let r2s = simd.splat_f64s(r2);
+    // 1.0 hidden from the compiler (see [`add_masked`]).
+    let one = *std::hint::black_box(&simd.splat_f64s(1.0));
     let [bx, by, bz] = &band.xyz;
     for start in (0..queries.min(LANES)).step_by(width) {
         let lanes = start..(start + width).min(LANES);
         let load = |v: &[f64; LANES]| simd.partial_load_f64s(&v[lanes.clone()]);
         let (qx, qy, qz) = (load(&q.xyz[0]), load(&q.xyz[1]), load(&q.xyz[2]));
         let mut acc = VectorSums::splat(zero);
-        let one = *std::hint::black_box(&simd.splat_f64s(1.0));
         let points = bx[..count]
             .iter()
             .zip(&by[..count])
