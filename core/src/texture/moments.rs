@@ -240,6 +240,9 @@ struct Band {
     /// For the AVX2 lanes: each point's membership in the balls of a block's eight passes
     /// of four queries, four bits a pass (see [`band_sums_v3`]).
     masks: Vec<[u8; 8]>,
+    /// For the AVX-512 lanes: the part of the band one pass of eight queries tests, as the
+    /// band's indices (see [`band_sums_v4`]).
+    pass: Vec<u64>,
 }
 
 impl Band {
@@ -252,6 +255,10 @@ impl Band {
         #[cfg(target_arch = "x86_64")]
         if matches!(kernel, BandKernel::Lanes(pulp::Arch::V3(_))) && self.masks.len() < len {
             self.masks.resize(len, [0; 8]);
+        }
+        #[cfg(target_arch = "x86_64")]
+        if matches!(kernel, BandKernel::Lanes(pulp::Arch::V4(_))) && self.pass.len() < len {
+            self.pass.resize(len, 0);
         }
         match kernel {
             BandKernel::Lanes(_) if self.xyz[0].len() < len => {
@@ -374,8 +381,8 @@ fn add_masked<S: pulp::Simd>(
 }
 
 /// How an instruction set passes a block's band through its query lanes: by [`band_sums`]
-/// in scalar and on AVX-512 (which masks each sum's instruction itself), by
-/// [`band_sums_v3`] on AVX2.
+/// in scalar, by [`band_sums_v4`] on AVX-512 (which masks each sum's instruction itself, and
+/// narrows each pass's band to its own queries), by [`band_sums_v3`] on AVX2.
 trait BandLanes: pulp::Simd {
     /// `op` for this instruction set.
     #[inline(always)]
@@ -387,7 +394,12 @@ trait BandLanes: pulp::Simd {
 impl BandLanes for pulp::Scalar {}
 
 #[cfg(target_arch = "x86_64")]
-impl BandLanes for pulp::x86::V4 {}
+impl BandLanes for pulp::x86::V4 {
+    #[inline(always)]
+    fn band_sums(op: BandSums<'_, Self>) {
+        band_sums_v4(op);
+    }
+}
 
 #[cfg(target_arch = "x86_64")]
 impl BandLanes for pulp::x86::V3 {
@@ -555,6 +567,192 @@ fn grey_sums_v3<const P: usize>(
         let lanes = 4 * (first + k)..4 * (first + k) + 4;
         v3.partial_store_f64s(&mut out.g[lanes.clone()], g[k]);
         v3.partial_store_f64s(&mut out.gg[lanes], gg[k]);
+    }
+}
+
+/// The relative margin of [`band_sums_v4`]'s float64 bounds: far above their rounding (a few
+/// 2⁻⁵³), far below any distance that matters.
+#[cfg(target_arch = "x86_64")]
+const PASS_MARGIN: f64 = 1.0 / (1u64 << 40) as f64;
+
+/// [`band_sums`] on AVX-512, with each pass's band narrowed to its own eight queries first.
+///
+/// A block's band (between r − ρ and r + ρ of the block's centre) is as wide as the block of
+/// up to 32 queries; one pass's eight queries are a quarter of the block (a compact cluster,
+/// see [`cut`]), about half as wide. So a pass first sorts the band once against its queries'
+/// centre c₈ and radius ρ₈, eight points at a time in float64: a point within r − ρ₈ of c₈ is
+/// in each of the pass's balls (its sums added once, a point a lane, and shifted to each
+/// lane's query before the lanes start), one beyond r + ρ₈ in none, and only those between go
+/// through the lanes' exact test. The bounds carry [`PASS_MARGIN`], so a point they settle
+/// passes or fails the lanes' float64 test for certain: the members are the same, the sums
+/// equal to their rounding. A pass whose queries are too spread for that (r − ρ₈ < r / 4)
+/// takes the whole band, and a block of one pass is [`band_sums`] itself.
+///
+/// The points kept go to the lanes by their index in the band (one compress and store of
+/// eight indices where the four coordinates were four of each). On cup0226_raw at r = 0.02
+/// a pass keeps 181 of its band's 332 points and adds 53 as sure (of 777 at r = 0.05: 414
+/// and 160). Interleaved A/B against the whole band in every pass, two threads, tree and
+/// features, on an AMD EPYC Zen 5: r = 0.02 19.7 → 18.7 ms, r = 0.05 34.2 → 31.3 ms, cup_1
+/// 1.71 → 1.65 ms, r = 0.01 within noise (−1 %); labelled PLYs with the same counts, labels
+/// and float32 normals and variances. (Session 20's version, which compressed the kept
+/// points' coordinates and took the squares through a closure — probably not built for
+/// AVX-512 — was slower than the whole band; with the coordinates compressed and no closure,
+/// r = 0.02 gained 3 %, with indices 6 %.)
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn band_sums_v4(op: BandSums<'_, pulp::x86::V4>) {
+    use pulp::{Simd, b8, f64x8};
+    if op.len <= 8 {
+        band_sums(op);
+        return;
+    }
+    let (v4, band, q) = (op.simd, op.band, op.queries);
+    let (queries, r2, out) = (op.len.min(LANES), op.r2, op.out);
+    let Band {
+        xyz: [bx, by, bz],
+        grey,
+        pass,
+        ..
+    } = band;
+    // (One length for every array, so that one bounds test covers each loop.)
+    let room = [&**bx, by, bz, grey]
+        .iter()
+        .fold(pass.len(), |n, v| n.min(v.len()));
+    debug_assert!(op.count + GATHER <= room, "the band was reserved too small");
+    let count = op.count.min(room.saturating_sub(GATHER));
+    let (bx, by, bz, grey) = (&bx[..room], &by[..room], &bz[..room], &grey[..room]);
+    let pass = &mut pass[..room];
+    let eight = pulp::cast::<[u64; 8], pulp::u64x8>([0, 1, 2, 3, 4, 5, 6, 7]);
+    let zero = v4.splat_f64x8(0.0);
+    let r2s = v4.splat_f64x8(r2);
+    // 1.0 hidden from the compiler (see [`add_masked`]).
+    let one = *std::hint::black_box(&v4.splat_f64x8(1.0));
+    let radius = r2.sqrt();
+    for start in (0..queries).step_by(8) {
+        let real = start..(start + 8).min(queries);
+        let k = real.len() as f64;
+        let c = [0, 1, 2].map(|a| q.xyz[a][real.clone()].iter().sum::<f64>() / k);
+        let mut rho2 = 0.0f64;
+        for l in real.clone() {
+            let e = [0, 1, 2].map(|a| q.xyz[a][l] - c[a]);
+            rho2 = rho2.max(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+        }
+        // An upper bound of each query's exact distance to c₈.
+        let rho = rho2.sqrt() * (1.0 + 1e-12);
+        let lanes = start..start + 8;
+        let qx = v4.partial_load_f64s(&q.xyz[0][lanes.clone()]);
+        let qy = v4.partial_load_f64s(&q.xyz[1][lanes.clone()]);
+        let qz = v4.partial_load_f64s(&q.xyz[2][lanes.clone()]);
+        let inner = radius - rho;
+        if inner < 0.25 * radius {
+            let mut acc = VectorSums::splat(zero);
+            let points = [&bx[..count], &by[..count], &bz[..count]];
+            pass_band(v4, &mut acc, points, &grey[..count], [qx, qy, qz], r2s, one);
+            store_lanes(v4, &acc, lanes, out);
+            continue;
+        }
+        let sure_in = v4.splat_f64x8(inner * inner * (1.0 - PASS_MARGIN));
+        let outer = radius + rho;
+        let sure_out = v4.splat_f64x8(outer * outer * (1.0 + PASS_MARGIN));
+        let (c0, c1, c2) = (
+            v4.splat_f64x8(c[0]),
+            v4.splat_f64x8(c[1]),
+            v4.splat_f64x8(c[2]),
+        );
+        // The sure points' sums, a point a lane, about c₈.
+        let mut acc = VectorSums::splat(zero);
+        let mut kept = 0usize;
+        for from in (0..count).step_by(GATHER) {
+            let to = from + GATHER;
+            let valid = if to <= count {
+                0xff
+            } else {
+                (1u8 << (count - from)) - 1
+            };
+            // Eight points read even past the band's end (masked off), within its room.
+            let x = pulp::cast::<[f64; 8], f64x8>(bx[from..to].try_into().unwrap_or([0.0; 8]));
+            let y = pulp::cast::<[f64; 8], f64x8>(by[from..to].try_into().unwrap_or([0.0; 8]));
+            let z = pulp::cast::<[f64; 8], f64x8>(bz[from..to].try_into().unwrap_or([0.0; 8]));
+            let g = pulp::cast::<[f64; 8], f64x8>(grey[from..to].try_into().unwrap_or([0.0; 8]));
+            let e0 = v4.sub_f64s(x, c0);
+            let e1 = v4.sub_f64s(y, c1);
+            let e2 = v4.sub_f64s(z, c2);
+            let (s0, s1, s2) = (
+                v4.mul_f64s(e0, e0),
+                v4.mul_f64s(e1, e1),
+                v4.mul_f64s(e2, e2),
+            );
+            let d2 = v4.add_f64s(v4.add_f64s(s0, s1), s2);
+            let sure = v4.cmp_le_f64x8(d2, sure_in).0 & valid;
+            let between = v4.cmp_le_f64x8(d2, sure_out).0 & valid & !sure;
+            add_masked(v4, &mut acc, b8(sure), [e0, e1, e2], [s0, s1, s2], g, one);
+            // `kept` ≤ `from`, so these eight are within the room too. (Each compress by a
+            // call of `v4`, not through a closure, which would not be compiled for AVX-512.)
+            if kept + GATHER <= room {
+                let at = kept..kept + GATHER;
+                let indices = v4.add_u64s(eight, v4.splat_u64s(from as u64));
+                let packed = v4
+                    .avx512f
+                    ._mm512_maskz_compress_epi64(between, pulp::cast(indices));
+                pass[at].copy_from_slice(&pulp::cast::<_, [u64; 8]>(packed));
+                kept += between.count_ones() as usize;
+            }
+        }
+        // The sure points' sums, about c₈, shifted to each lane's query (every offset d
+        // becomes d + f, f = c₈ − q) as the lanes' starting sums.
+        let n = v4.splat_f64x8(v4.reduce_sum_f64s(acc.n));
+        let [a0, a1, a2] = acc.d;
+        let d = [
+            v4.splat_f64x8(v4.reduce_sum_f64s(a0)),
+            v4.splat_f64x8(v4.reduce_sum_f64s(a1)),
+            v4.splat_f64x8(v4.reduce_sum_f64s(a2)),
+        ];
+        let [m0, m1, m2, m3, m4, m5] = acc.dd;
+        let dd = [
+            v4.reduce_sum_f64s(m0),
+            v4.reduce_sum_f64s(m1),
+            v4.reduce_sum_f64s(m2),
+            v4.reduce_sum_f64s(m3),
+            v4.reduce_sum_f64s(m4),
+            v4.reduce_sum_f64s(m5),
+        ];
+        let f = [
+            v4.sub_f64s(c0, qx),
+            v4.sub_f64s(c1, qy),
+            v4.sub_f64s(c2, qz),
+        ];
+        let nf = [
+            v4.mul_f64s(n, f[0]),
+            v4.mul_f64s(n, f[1]),
+            v4.mul_f64s(n, f[2]),
+        ];
+        let pairs = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+        let mut moved = [zero; 6];
+        for (k, &(a, b)) in pairs.iter().enumerate() {
+            // dd + f_a d_b + f_b d_a + n f_a f_b
+            let t = v4.mul_add_e_f64s(f[a], d[b], v4.splat_f64x8(dd[k]));
+            let t = v4.mul_add_e_f64s(f[b], d[a], t);
+            moved[k] = v4.mul_add_e_f64s(nf[a], f[b], t);
+        }
+        let mut sums = VectorSums {
+            n,
+            d: [
+                v4.add_f64s(d[0], nf[0]),
+                v4.add_f64s(d[1], nf[1]),
+                v4.add_f64s(d[2], nf[2]),
+            ],
+            dd: moved,
+            g: v4.splat_f64x8(v4.reduce_sum_f64s(acc.g)),
+            gg: v4.splat_f64x8(v4.reduce_sum_f64s(acc.gg)),
+        };
+        let last = room.saturating_sub(1);
+        for &i in &pass[..kept] {
+            // (An index is below the band's length: the bound only spares the four tests.)
+            let i = (i as usize).min(last);
+            let point = [bx[i], by[i], bz[i], grey[i]];
+            lane_point(v4, &mut sums, point, [qx, qy, qz], r2s, one);
+        }
+        store_lanes(v4, &sums, lanes, out);
     }
 }
 
@@ -890,39 +1088,88 @@ fn band_sums<S: BandLanes>(op: BandSums<'_, S>) {
         let load = |v: &[f64; LANES]| simd.partial_load_f64s(&v[lanes.clone()]);
         let (qx, qy, qz) = (load(&q.xyz[0]), load(&q.xyz[1]), load(&q.xyz[2]));
         let mut acc = VectorSums::splat(zero);
-        let points = bx[..count]
-            .iter()
-            .zip(&by[..count])
-            .zip(bz[..count].iter().zip(&band.grey[..count]));
-        for ((&x, &y), (&z, &g)) in points {
-            let d0 = simd.sub_f64s(simd.splat_f64s(x), qx);
-            let d1 = simd.sub_f64s(simd.splat_f64s(y), qy);
-            let d2 = simd.sub_f64s(simd.splat_f64s(z), qz);
-            // Already about the block's mean grey (see [`Band::grey`]).
-            let dg = simd.splat_f64s(g);
-            let (x0, x1, x2) = (
-                simd.mul_f64s(d0, d0),
-                simd.mul_f64s(d1, d1),
-                simd.mul_f64s(d2, d2),
-            );
-            let dist2 = simd.add_f64s(simd.add_f64s(x0, x1), x2);
-            let inside = simd.less_than_or_equal_f64s(dist2, r2s);
-            add_masked(simd, &mut acc, inside, [d0, d1, d2], [x0, x1, x2], dg, one);
-        }
-        let put = |to: &mut [f64; LANES], v| simd.partial_store_f64s(&mut to[lanes.clone()], v);
-        let mut counts = [0.0; LANES];
-        put(&mut counts, acc.n);
-        for (to, v) in out.d.iter_mut().zip(acc.d) {
-            put(to, v);
-        }
-        for (to, v) in out.dd.iter_mut().zip(acc.dd) {
-            put(to, v);
-        }
-        put(&mut out.g, acc.g);
-        put(&mut out.gg, acc.gg);
-        // Counts of at most a band's length, exact in float64.
-        for l in lanes.clone() {
-            out.n[l] = counts[l] as u32;
+        let points = [&bx[..count], &by[..count], &bz[..count]];
+        pass_band(
+            simd,
+            &mut acc,
+            points,
+            &band.grey[..count],
+            [qx, qy, qz],
+            r2s,
+            one,
+        );
+        store_lanes(simd, &acc, lanes, out);
+    }
+}
+
+/// Adds each point of `xyz` and `grey` (grey values about the block's mean grey) to the
+/// running sums of every lane whose query `q` has it in its ball: the exact float64 test
+/// `|p − q|² ≤ r²` and the additions of [`add_masked`], in the points' order.
+#[inline(always)]
+fn pass_band<S: pulp::Simd>(
+    simd: S,
+    acc: &mut VectorSums<S::f64s>,
+    xyz: [&[f64]; 3],
+    grey: &[f64],
+    q: [S::f64s; 3],
+    r2s: S::f64s,
+    one: S::f64s,
+) {
+    let points = xyz[0].iter().zip(xyz[1]).zip(xyz[2].iter().zip(grey));
+    for ((&x, &y), (&z, &g)) in points {
+        lane_point(simd, acc, [x, y, z, g], q, r2s, one);
+    }
+}
+
+/// Adds one point (x, y, z and its grey value about the block's mean grey) to the running
+/// sums of every lane whose query `q` has it in its ball (see [`pass_band`]).
+#[inline(always)]
+fn lane_point<S: pulp::Simd>(
+    simd: S,
+    acc: &mut VectorSums<S::f64s>,
+    [x, y, z, g]: [f64; 4],
+    [qx, qy, qz]: [S::f64s; 3],
+    r2s: S::f64s,
+    one: S::f64s,
+) {
+    let d0 = simd.sub_f64s(simd.splat_f64s(x), qx);
+    let d1 = simd.sub_f64s(simd.splat_f64s(y), qy);
+    let d2 = simd.sub_f64s(simd.splat_f64s(z), qz);
+    // Already about the block's mean grey (see [`Band::grey`]).
+    let dg = simd.splat_f64s(g);
+    let (x0, x1, x2) = (
+        simd.mul_f64s(d0, d0),
+        simd.mul_f64s(d1, d1),
+        simd.mul_f64s(d2, d2),
+    );
+    let dist2 = simd.add_f64s(simd.add_f64s(x0, x1), x2);
+    let inside = simd.less_than_or_equal_f64s(dist2, r2s);
+    add_masked(simd, acc, inside, [d0, d1, d2], [x0, x1, x2], dg, one);
+}
+
+/// Stores a vector of lanes' sums into lanes `lanes` of `out` (as many as fit).
+#[inline(always)]
+fn store_lanes<S: pulp::Simd>(
+    simd: S,
+    acc: &VectorSums<S::f64s>,
+    lanes: std::ops::Range<usize>,
+    out: &mut LaneSums,
+) {
+    let put = |to: &mut [f64; LANES], v| simd.partial_store_f64s(&mut to[lanes.clone()], v);
+    let mut counts = [0.0; LANES];
+    put(&mut counts, acc.n);
+    for (to, &v) in out.d.iter_mut().zip(&acc.d) {
+        put(to, v);
+    }
+    for (to, &v) in out.dd.iter_mut().zip(&acc.dd) {
+        put(to, v);
+    }
+    put(&mut out.g, acc.g);
+    put(&mut out.gg, acc.gg);
+    // Counts of at most a band's length, exact in float64 (a lane without a query counts 0).
+    for l in lanes {
+        if let (Some(to), Some(&n)) = (out.n.get_mut(l), counts.get(l)) {
+            *to = n as u32;
         }
     }
 }
@@ -2047,6 +2294,12 @@ mod tests {
         }
     }
 
+    /// Uniform numbers in [−0.5, 0.5) from `seed`.
+    fn centred_random(seed: u64) -> impl FnMut() -> f64 {
+        let mut next = crate::texture::xorshift(seed);
+        move || (next() >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn avx2_lanes_give_each_querys_fused_member_sums_bit_for_bit() {
@@ -2054,8 +2307,7 @@ mod tests {
             println!("skipped: this CPU has no AVX2 and FMA");
             return;
         };
-        let mut next = crate::texture::xorshift(0x9e37_79b9_7f4a_7c15);
-        let mut random = || (next() >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+        let mut random = centred_random(0x9e37_79b9_7f4a_7c15);
         let r = 0.25f64;
         let r2 = r * r;
         // Every number of queries a block can have passes of four for, so that each grey
@@ -2122,6 +2374,83 @@ mod tests {
             }
             let share = f64::from(members) / (len * queries) as f64;
             assert!(share > 0.3 && share < 0.7, "{share}");
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx512_passes_narrowed_to_their_queries_find_the_same_members() {
+        let Some(v4) = pulp::x86::V4::try_new() else {
+            println!("skipped: this CPU has no AVX-512");
+            return;
+        };
+        let mut random = centred_random(0x6a09_e667_f3bc_c908);
+        let r = 0.25f64;
+        let r2 = r * r;
+        // Clustered queries (each pass narrowed), spread ones (the whole band), one pass.
+        for (queries, spread) in [
+            (32, 0.1),
+            (29, 0.1),
+            (13, 0.1),
+            (9, 0.1),
+            (32, 0.7),
+            (8, 0.1),
+        ] {
+            let mut lanes = Lanes::empty();
+            for l in 0..queries {
+                for a in 0..3 {
+                    // On a grid of 1/256, so that points at exact offsets below are exact.
+                    lanes.xyz[a][l] = (random() * spread * 256.0).round() / 256.0;
+                }
+                lanes.grey[l] = random();
+            }
+            // Points exactly on a query's sphere (in), a hair beyond it (out), at a query,
+            // and at random around the queries, some sure to be in every ball and some in none.
+            let mut band = Band::default();
+            let len = 900;
+            band.reserve(len + GATHER, BandKernel::Lanes(pulp::Arch::V4(v4)));
+            for i in 0..len {
+                let l = i % queries;
+                let q = [0, 1, 2].map(|a| lanes.xyz[a][l]);
+                let p = match i % 6 {
+                    0 => [q[0] + r, q[1], q[2]],
+                    1 => [q[0], q[1], q[2] - r],
+                    2 => [q[0], q[1] + r + f64::powi(2.0, -40), q[2]],
+                    3 => q,
+                    _ => [random() * 0.9, random() * 0.9, random() * 0.9],
+                };
+                for a in 0..3 {
+                    band.xyz[a][i] = p[a];
+                }
+                band.grey[i] = random();
+            }
+            let mut out = LaneSums::default();
+            BandSums::run(v4, &mut band, len, &lanes, queries, r2, &mut out);
+            for l in 0..queries {
+                // The query's members by the one float64 test, their sums about the query.
+                let mut e = Sums::default();
+                for i in 0..len {
+                    let o = [0, 1, 2].map(|a| band.xyz[a][i] - lanes.xyz[a][l]);
+                    if o[0] * o[0] + o[1] * o[1] + o[2] * o[2] <= r2 {
+                        e.add_point(o, band.grey[i]);
+                    }
+                }
+                let lane = out.lane(l);
+                assert_eq!(lane.n, e.n, "{queries} queries, lane {l}");
+                assert!(e.n >= 50, "{}", e.n);
+                let n = f64::from(e.n);
+                let close = |x: f64, y: f64, scale: f64| (x - y).abs() <= 1e-12 * scale;
+                for a in 0..3 {
+                    assert!(close(lane.d[a], e.d[a], r * n), "{lane:?} {e:?}");
+                }
+                for a in 0..6 {
+                    assert!(close(lane.dd[a], e.dd[a], r2 * n), "{lane:?} {e:?}");
+                }
+                assert!(
+                    close(lane.g, e.g, n) && close(lane.gg, e.gg, n),
+                    "{lane:?} {e:?}"
+                );
+            }
         }
     }
 
