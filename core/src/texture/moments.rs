@@ -700,22 +700,14 @@ fn band_sums_v4(op: BandSums<'_, pulp::x86::V4>) {
         }
         // The sure points' sums, about c₈, shifted to each lane's query (every offset d
         // becomes d + f, f = c₈ − q) as the lanes' starting sums.
-        let n = v4.splat_f64x8(v4.reduce_sum_f64s(acc.n));
-        let [a0, a1, a2] = acc.d;
+        let sure = reduce_v4(v4, &acc);
+        let n = v4.splat_f64x8(f64::from(sure.n));
         let d = [
-            v4.splat_f64x8(v4.reduce_sum_f64s(a0)),
-            v4.splat_f64x8(v4.reduce_sum_f64s(a1)),
-            v4.splat_f64x8(v4.reduce_sum_f64s(a2)),
+            v4.splat_f64x8(sure.d[0]),
+            v4.splat_f64x8(sure.d[1]),
+            v4.splat_f64x8(sure.d[2]),
         ];
-        let [m0, m1, m2, m3, m4, m5] = acc.dd;
-        let dd = [
-            v4.reduce_sum_f64s(m0),
-            v4.reduce_sum_f64s(m1),
-            v4.reduce_sum_f64s(m2),
-            v4.reduce_sum_f64s(m3),
-            v4.reduce_sum_f64s(m4),
-            v4.reduce_sum_f64s(m5),
-        ];
+        let dd = sure.dd;
         let f = [
             v4.sub_f64s(c0, qx),
             v4.sub_f64s(c1, qy),
@@ -742,8 +734,8 @@ fn band_sums_v4(op: BandSums<'_, pulp::x86::V4>) {
                 v4.add_f64s(d[2], nf[2]),
             ],
             dd: moved,
-            g: v4.splat_f64x8(v4.reduce_sum_f64s(acc.g)),
-            gg: v4.splat_f64x8(v4.reduce_sum_f64s(acc.gg)),
+            g: v4.splat_f64x8(sure.g),
+            gg: v4.splat_f64x8(sure.gg),
         };
         let last = room.saturating_sub(1);
         for &i in &pass[..kept] {
@@ -878,30 +870,37 @@ impl pulp::WithSimd for GatherV4<'_> {
                 }
             }
         }
-        // (Each sum by a call of `v4`, not through a closure, which would not be compiled
-        // for AVX-512.)
-        let [d0, d1, d2] = acc.d;
-        let [m0, m1, m2, m3, m4, m5] = acc.dd;
-        let sure = Sums {
-            // A count of points, exact in float64.
-            n: v4.reduce_sum_f64s(acc.n) as u32,
-            d: [
-                v4.reduce_sum_f64s(d0),
-                v4.reduce_sum_f64s(d1),
-                v4.reduce_sum_f64s(d2),
-            ],
-            dd: [
-                v4.reduce_sum_f64s(m0),
-                v4.reduce_sum_f64s(m1),
-                v4.reduce_sum_f64s(m2),
-                v4.reduce_sum_f64s(m3),
-                v4.reduce_sum_f64s(m4),
-                v4.reduce_sum_f64s(m5),
-            ],
-            g: v4.reduce_sum_f64s(acc.g),
-            gg: v4.reduce_sum_f64s(acc.gg),
-        };
-        (sure, count)
+        (reduce_v4(v4, &acc), count)
+    }
+}
+
+/// The sums of all eight lanes of `acc` (a point a lane) as one.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn reduce_v4(v4: pulp::x86::V4, acc: &VectorSums<pulp::f64x8>) -> Sums {
+    use pulp::Simd;
+    // (Each sum by a call of `v4`, not through a closure, which would not be compiled for
+    // AVX-512.)
+    let [d0, d1, d2] = acc.d;
+    let [m0, m1, m2, m3, m4, m5] = acc.dd;
+    Sums {
+        // A count of points, exact in float64.
+        n: v4.reduce_sum_f64s(acc.n) as u32,
+        d: [
+            v4.reduce_sum_f64s(d0),
+            v4.reduce_sum_f64s(d1),
+            v4.reduce_sum_f64s(d2),
+        ],
+        dd: [
+            v4.reduce_sum_f64s(m0),
+            v4.reduce_sum_f64s(m1),
+            v4.reduce_sum_f64s(m2),
+            v4.reduce_sum_f64s(m3),
+            v4.reduce_sum_f64s(m4),
+            v4.reduce_sum_f64s(m5),
+        ],
+        g: v4.reduce_sum_f64s(acc.g),
+        gg: v4.reduce_sum_f64s(acc.gg),
     }
 }
 
