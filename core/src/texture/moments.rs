@@ -24,10 +24,11 @@
 //! the band is taken query by query, in one branch-free pass into a bit mask settled four
 //! points at a time in float32 wherever that is certain, and in float64 for the rare point
 //! within 2⁻²⁰ of the sphere (see [`Prefilter`]), then the members summed. Both find the same
-//! members (see [`BandKernel`]). A block too wide for that (ρ ≥ 0.7 r, small radii) is halved
-//! down to eight queries, and then its queries test each crossed leaf by its box and scan it,
-//! summing only the smaller side: the
-//! members, or the non-members taken off the leaf's moments.
+//! members (see [`BandKernel`]). A block as wide as the ball or wider (small radii, sparse
+//! regions) has no sure points, and its band is everything within r + ρ. Only where float32
+//! cannot hold the bounds (radii or clouds beyond 10¹⁵) do the queries test each crossed leaf
+//! by its box and scan it in float64, summing only the smaller side: the members, or the
+//! non-members taken off the leaf's moments.
 //!
 //! Membership is exact: a box is "inside" when its farthest corner passes the same float64
 //! test, and since rounding is monotone (x ≤ y ⇒ fl(x) ≤ fl(y)), every point in it passes too
@@ -209,7 +210,7 @@ pub(crate) struct Scratch {
     /// The crossed leaves' float32 boxes as structure of arrays (`lo` x, y, z, `hi` x, y, z),
     /// so that one query's tests against all of them run four at a time.
     boxes: [Vec<f32>; 6],
-    /// One query's verdict per crossed leaf (see [`classify_leaves`]).
+    /// One block's verdict per crossed leaf (see [`classify_leaves`]).
     verdicts: Vec<u8>,
     /// A block's crossed leaves to scan, as point ranges (see [`GatherV4`]).
     #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
@@ -222,9 +223,12 @@ pub(crate) struct Scratch {
     lanes: Box<(Lanes, LaneSums)>,
     /// How the band is summed.
     pub kernel: BandKernel,
-    /// Blocks done by their band, and by their leaves (for the tests).
+    /// Blocks done by their band, and by their leaves; of the first, those as wide as the
+    /// ball (for the tests).
     #[cfg(test)]
     paths: [usize; 2],
+    #[cfg(test)]
+    wide: usize,
 }
 
 /// Points copied out of the tree, as structure of arrays: their coordinates in float64 for
@@ -1211,13 +1215,6 @@ fn cut(len: usize) -> usize {
     }
 }
 
-/// A block goes by its band only while its radius ρ is below this fraction of the ball's
-/// (and then the sure points' radius r − ρ is at least 0.3 r). Wider, its band would hold
-/// most of its crossed leaves' points, and the leaves' own box tests do better. Measured
-/// against 0.5 (session 11, two threads, cup0226_raw): r = 0.005 9 %, r = 0.01 16 % faster on
-/// AVX-512 (8 % without), the same at r ≥ 0.02; 0.35 was slower, 0.8 and 0.9 the same as 0.7.
-const WIDEST: f64 = 0.7;
-
 const LEAF: u32 = u32::MAX;
 
 /// Smallest leaf the tree uses.
@@ -1347,28 +1344,19 @@ impl MomentTree {
         let mut blocks = std::mem::take(&mut scratch.blocks);
         blocks.clear();
         split_blocks(g.start, g.end, scratch.kernel.block_len(), &mut blocks);
-        // Taken as a stack, in order: a block too wide for its band is halved (the same cuts
-        // as the leaves' inner order) down to [`BLOCK`] before its queries go by the leaves.
-        blocks.reverse();
-        while let Some((b0, b1)) = blocks.pop() {
+        for &(b0, b1) in &blocks {
             let (b0, b1) = (b0 as usize, b1 as usize);
             let done = match prefilter {
                 Some(pre) => self.block_sums(b0..b1, radius_m, pre, &shared, scratch, &mut visit),
                 None => false,
             };
-            if !done && b1 - b0 > BLOCK as usize {
-                let mid = (b0 + cut(b1 - b0)) as u32;
-                blocks.push((mid, b1 as u32));
-                blocks.push((b0 as u32, mid));
-                continue;
-            }
             #[cfg(test)]
             {
                 scratch.paths[usize::from(!done)] += 1;
             }
             if !done {
                 for i in b0..b1 {
-                    let s = self.sums_by_leaves(i, r2, prefilter, &shared, scratch);
+                    let s = self.sums_by_leaves(i, r2, &shared, scratch);
                     visit(self.order[i] as usize, &s);
                 }
             }
@@ -1377,41 +1365,23 @@ impl MomentTree {
     }
 
     /// One query's sums from the group's shared sums and its crossed leaves, each leaf
-    /// judged by its box and scanned when the sphere crosses it.
-    fn sums_by_leaves(
-        &self,
-        i: usize,
-        r2: f64,
-        prefilter: Option<Prefilter>,
-        shared: &Shared,
-        scratch: &mut Scratch,
-    ) -> Sums {
-        let q32 = [0, 1, 2].map(|a| self.xyz[a][i]);
-        let q64 = q32.map(f64::from);
+    /// judged by its box and scanned when the sphere crosses it, all in float64: for the
+    /// blocks whose bounds float32 cannot hold (see [`MomentTree::block_sums`]).
+    fn sums_by_leaves(&self, i: usize, r2: f64, shared: &Shared, scratch: &Scratch) -> Sums {
+        let q64 = [0, 1, 2].map(|a| f64::from(self.xyz[a][i]));
         let gq = self.grey[i];
         let mut s = shared.about(q64, gq);
-        if let Some(pre) = prefilter {
-            classify_leaves(&scratch.boxes, q32, pre, &mut scratch.verdicts);
-            for (leaf, &verdict) in scratch.crossed.iter().zip(&scratch.verdicts) {
-                match verdict {
-                    OUTSIDE => {}
-                    INSIDE => s.add_moments(&self.nodes[leaf.node as usize].moments, q64, gq),
-                    _ => self.scan(leaf, q64, gq, r2, prefilter, &mut s),
-                }
+        for leaf in &scratch.crossed {
+            let node = &self.nodes[leaf.node as usize];
+            let (lo, hi) = (node.lo.map(f64::from), node.hi.map(f64::from));
+            let (near, far) = box_distances(lo, hi, q64, q64);
+            if near > r2 {
+                continue;
             }
-        } else {
-            for leaf in &scratch.crossed {
-                let node = &self.nodes[leaf.node as usize];
-                let (lo, hi) = (node.lo.map(f64::from), node.hi.map(f64::from));
-                let (near, far) = box_distances(lo, hi, q64, q64);
-                if near > r2 {
-                    continue;
-                }
-                if far <= r2 {
-                    s.add_moments(&node.moments, q64, gq);
-                } else {
-                    self.scan(leaf, q64, gq, r2, prefilter, &mut s);
-                }
+            if far <= r2 {
+                s.add_moments(&node.moments, q64, gq);
+            } else {
+                self.scan(leaf, q64, gq, r2, &mut s);
             }
         }
         s
@@ -1421,8 +1391,10 @@ impl MomentTree {
     /// the block's crossed leaves are sorted once against the block's bounding sphere (centre
     /// c, radius ρ) — by the triangle inequality a point within r − ρ of c is in every
     /// query's ball and one beyond r + ρ in none — so that the points sure to be in are summed
-    /// once for the block and only those of the band between are tested per query. False
-    /// (nothing visited) when the block is too wide for that (ρ ≥ [`WIDEST`] r).
+    /// once for the block and only those of the band between are tested per query (a block
+    /// as wide as the ball, ρ ≥ r, has no sure points: its band is everything within r + ρ).
+    /// False (nothing visited) where float32 cannot hold the band's bounds (r + ρ beyond
+    /// 10¹⁵, see [`Prefilter`]).
     fn block_sums(
         &self,
         range: std::ops::Range<usize>,
@@ -1456,8 +1428,9 @@ impl MomentTree {
         }
         // An upper bound of every query's exact distance to the centre.
         let rho = rho2.sqrt() * (1.0 + 1e-12);
-        if rho >= WIDEST * radius_m {
-            return false;
+        #[cfg(test)]
+        {
+            scratch.wide += usize::from(rho >= radius_m);
         }
         let Some(band) = Prefilter::band(radius_m - rho, radius_m + rho) else {
             return false;
@@ -1605,15 +1578,7 @@ impl MomentTree {
     /// membership into a bit mask; then only the smaller side is summed: the members, or the
     /// non-members taken off the leaf's moments.
     #[inline(always)]
-    fn scan(
-        &self,
-        leaf: &Crossed,
-        q64: [f64; 3],
-        gq: f64,
-        r2: f64,
-        prefilter: Option<Prefilter>,
-        s: &mut Sums,
-    ) {
+    fn scan(&self, leaf: &Crossed, q64: [f64; 3], gq: f64, r2: f64, s: &mut Sums) {
         let (start, end) = (leaf.start as usize, leaf.end as usize);
         let len = end - start;
         if len > 64 * MASK_WORDS {
@@ -1629,14 +1594,10 @@ impl MomentTree {
         }
         let mut masks = [0u64; MASK_WORDS];
         let mut members = 0;
-        let q32 = [0, 1, 2].map(|a| q64[a] as f32);
         for (w, mask_word) in masks.iter_mut().enumerate().take(len.div_ceil(64)) {
             let (from, to) = (start + 64 * w, (start + 64 * w + 64).min(end));
             let xyz = [0, 1, 2].map(|a| &self.xyz[a][from..to]);
-            let mask = match prefilter {
-                Some(pre) => membership_prefiltered(xyz, q32, q64, r2, pre),
-                None => membership(xyz, q64, r2),
-            };
+            let mask = membership(xyz, q64, r2);
             members += mask.count_ones() as usize;
             *mask_word = mask;
         }
@@ -1818,7 +1779,16 @@ impl Prefilter {
     /// `inner` of it (exactly, and by a relative 2⁻²² at least); above `sure_out`, beyond
     /// `outer` (likewise). Margins of 2⁻¹⁹ over the 2⁻²¹ of float32 distances (see the type's
     /// doc) leave room for the rounding of `inner` and `outer` themselves.
+    /// An `inner` below 10⁻¹⁵ (a block as wide as the ball or wider) leaves nothing sure to
+    /// be within it (`sure_in` −1: no squared distance is below).
     fn band(inner: f64, outer: f64) -> Option<Prefilter> {
+        if inner < 1e-15 {
+            let outer = Prefilter::bounds(outer * outer, outer * outer, 2f64.powi(-19))?;
+            return Some(Prefilter {
+                sure_in: -1.0,
+                ..outer
+            });
+        }
         Prefilter::bounds(inner * inner, outer * outer, 2f64.powi(-19))
     }
 
@@ -2188,8 +2158,8 @@ mod tests {
     use super::*;
 
     /// Every point's sums through the groups, in cloud order, and how many blocks went by
-    /// their band and by their leaves.
-    fn all_sums(tree: &MomentTree, n: usize, r: f64, group: usize) -> (Vec<Sums>, [usize; 2]) {
+    /// their band (of those, how many were as wide as the ball) and by their leaves.
+    fn all_sums(tree: &MomentTree, n: usize, r: f64, group: usize) -> (Vec<Sums>, [usize; 3]) {
         all_sums_by(tree, n, r, group, BandKernel::detect())
     }
 
@@ -2200,7 +2170,7 @@ mod tests {
         r: f64,
         group: usize,
         kernel: BandKernel,
-    ) -> (Vec<Sums>, [usize; 2]) {
+    ) -> (Vec<Sums>, [usize; 3]) {
         let mut out = vec![None; n];
         let mut scratch = Scratch {
             kernel,
@@ -2220,7 +2190,8 @@ mod tests {
             .into_iter()
             .map(|s| s.expect("every point visited"))
             .collect();
-        (sums, scratch.paths)
+        let [by_band, by_leaves] = scratch.paths;
+        (sums, [by_band, scratch.wide, by_leaves])
     }
 
     fn tree_leaf_max(tree: &MomentTree) -> usize {
@@ -2258,15 +2229,25 @@ mod tests {
                 "{} B/point",
                 tree.heap_bytes() / points.len()
             );
-            for r in [0.003, 0.01, 0.05, 2.0] {
+            for r in [1e-16, 0.003, 0.01, 0.05, 2.0] {
                 for group in [1, 32, 100] {
-                    let (sums, [by_band, by_leaves]) = all_sums(&tree, points.len(), r, group);
-                    // Both ways are exercised: by the leaves where blocks are wide against
-                    // the radius (ρ ≥ 0.7 r on this 2 mm grid at 3 mm), by the band elsewhere.
-                    if r < 0.005 {
-                        assert!(by_leaves > by_band, "r {r}: {by_band} / {by_leaves}");
+                    let (sums, [by_band, wide, by_leaves]) =
+                        all_sums(&tree, points.len(), r, group);
+                    // Every block by its band, some as wide as the ball on this 2 mm grid at
+                    // 3 mm (no sure points); all by their leaves only where float32 cannot
+                    // hold the bounds (r² below 10⁻³⁰).
+                    if r < 1e-15 {
+                        assert_eq!(by_band, 0, "r {r}");
+                        assert!(by_leaves > 0, "r {r}");
                     } else {
-                        assert!(by_band > 10 * by_leaves, "r {r}: {by_band} / {by_leaves}");
+                        assert_eq!(by_leaves, 0, "r {r}: {by_band} by the band");
+                        assert!(by_band > 0, "r {r}");
+                    }
+                    if r == 0.003 && group > 1 {
+                        assert!(
+                            wide > 0,
+                            "r {r}, group {group}: no block as wide as the ball"
+                        );
                     }
                     for (k, (&q, s)) in points.iter().zip(&sums).enumerate() {
                         let mut b = Sums::default();
@@ -2500,17 +2481,26 @@ mod tests {
         for leaf in [16, 32, 64] {
             let tree = MomentTree::build(&points, &grey, leaf);
             for r in [0.006, 0.02, 0.05] {
-                let (per_query, [by_band, _]) = all_sums_by(&tree, points.len(), r, 64, found[0].1);
-                assert!(by_band > 0, "r {r}: no block went by its band");
+                let (per_query, [by_band, _, by_leaves]) =
+                    all_sums_by(&tree, points.len(), r, 64, found[0].1);
+                assert!(
+                    by_band > 0 && by_leaves == 0,
+                    "r {r}: {by_band} / {by_leaves}"
+                );
                 let mut lanes_blocks = None;
                 for &(name, kernel) in &found[1..] {
-                    let (sums, [lane_blocks, _]) = all_sums_by(&tree, points.len(), r, 64, kernel);
-                    // Blocks of up to 32 queries, so fewer blocks than the per-query 8 (at
-                    // the smallest radius as many: all are too wide and halved to eight).
+                    let (sums, [lane_blocks, wide, _]) =
+                        all_sums_by(&tree, points.len(), r, 64, kernel);
+                    // Blocks of up to 32 queries, so fewer blocks than the per-query 8; at
+                    // the smallest radius some as wide as the ball (their band without sure
+                    // points, against the per-query kernel's narrower blocks).
                     assert!(
-                        lane_blocks < by_band || (r < 0.01 && lane_blocks == by_band),
+                        lane_blocks < by_band,
                         "{name}, r {r}: {lane_blocks} / {by_band}"
                     );
+                    if r < 0.01 {
+                        assert!(wide > 0, "{name}, r {r}: no block as wide as the ball");
+                    }
                     // The same members; the sums to rounding (the blocks' shared sums are
                     // taken over other blocks than the per-query kernel's).
                     for (k, (a, b)) in per_query.iter().zip(&sums).enumerate() {
@@ -2536,6 +2526,31 @@ mod tests {
                         "{name}, r {r}"
                     );
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn blocks_whose_bounds_float32_cannot_hold_go_by_their_leaves() {
+        // Points 2.5·10¹⁴ apart on a line (a cloud in absurd units): r² = 9·10²⁸ is within
+        // float32's range, but every block's r + ρ is beyond 10¹⁵, so no block has a band;
+        // each ball holds the point and its neighbours on either side.
+        let points: Vec<[f32; 3]> = (0..16).map(|k| [k as f32 * 2.5e14, 0.0, 0.0]).collect();
+        let grey: Vec<f64> = (0..16).map(|k| f64::from(k % 5) / 4.0).collect();
+        let r = 3e14;
+        let tree = MomentTree::build(&points, &grey, 16);
+        for (name, kernel) in kernels() {
+            let (sums, [by_band, _, by_leaves]) = all_sums_by(&tree, points.len(), r, 64, kernel);
+            assert_eq!(by_band, 0, "{name}");
+            assert!(by_leaves > 0, "{name}");
+            for (k, s) in sums.iter().enumerate() {
+                let neighbours: Vec<usize> = (k.saturating_sub(1)..(k + 2).min(16)).collect();
+                assert_eq!(s.n as usize, neighbours.len(), "{name}, point {k}");
+                let x = |j: usize| f64::from(points[j][0]);
+                let d: f64 = neighbours.iter().map(|&j| x(j) - x(k)).sum();
+                assert!((s.d[0] - d).abs() <= 1e-12 * r, "{name}, point {k}: {s:?}");
+                let g: f64 = neighbours.iter().map(|&j| grey[j] - grey[k]).sum();
+                assert!((s.g - g).abs() <= 1e-12, "{name}, point {k}: {s:?}");
             }
         }
     }
