@@ -96,7 +96,9 @@ fn peak_rss_kib() -> Option<u64> {
 /// (radius, ours s, baseline s).
 type Sample = (f64, f64, Option<f64>);
 
-fn svg(points: &[Sample], path: &Path) {
+/// Writes the time-against-radius plot of `points` to `path`, titled with the cloud's name and
+/// size and the threads used.
+fn svg(points: &[Sample], cloud: (&str, usize), path: &Path) {
     let (w, h, m) = (640.0, 400.0, 60.0);
     let (x0, x1) = (0.005f64.log10(), 0.1f64.log10());
     let all: Vec<f64> = points
@@ -125,8 +127,11 @@ fn svg(points: &[Sample], path: &Path) {
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
     );
     s += &format!(
-        "<text x=\"{}\" y=\"20\" text-anchor=\"middle\" font-size=\"14\">cup0226_raw.pcd (155 752 points): feature time against radius (log-log)</text>\n",
-        w / 2.0
+        "<text x=\"{}\" y=\"20\" text-anchor=\"middle\" font-size=\"14\">{} ({} points, {} threads): feature time against radius (log-log)</text>\n",
+        w / 2.0,
+        cloud.0,
+        cloud.1,
+        rayon::current_num_threads()
     );
     for r in [0.005, 0.01, 0.02, 0.05, 0.1] {
         s += &format!(
@@ -231,7 +236,8 @@ fn main() {
             plot.push((r, ours, Some(baseline_s)));
         }
     }
-    svg(&plot, &root.join("docs/benchmarks-radius.svg"));
+    let plotted = ("cup0226_raw.pcd", raw.len());
+    svg(&plot, plotted, &root.join("docs/benchmarks-radius.svg"));
 
     // A radius change in the app: the index (tree) is kept, only the features are redone.
     let index = FeatureIndex::build(&raw, 32).unwrap();
