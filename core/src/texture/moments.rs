@@ -20,10 +20,12 @@
 //! leaves are sorted eight points at a time ([`GatherV4`]: masked sums of the sure points,
 //! the band packed by compress), and the band is passed once per eight of the queries, a
 //! float64 lane each (the exact test and the masked sums of eight queries in one register
-//! each, [`band_sums`]); elsewhere blocks have up to eight and
+//! each, [`band_sums`]), each pass first narrowed to its own queries ([`band_sums_v4`]); with
+//! AVX2 and FMA the same blocks pass the band once per four queries ([`band_sums_v3`]);
+//! with neither, blocks have up to eight and
 //! the band is taken query by query, in one branch-free pass into a bit mask settled four
 //! points at a time in float32 wherever that is certain, and in float64 for the rare point
-//! within 2⁻²⁰ of the sphere (see [`Prefilter`]), then the members summed. Both find the same
+//! within 2⁻²⁰ of the sphere (see [`Prefilter`]), then the members summed. All find the same
 //! members (see [`BandKernel`]). A block as wide as the ball or wider (small radii, sparse
 //! regions) has no sure points, and its band is everything within r + ρ. Only where float32
 //! cannot hold the bounds (radii or clouds beyond 10¹⁵) do the queries test each crossed leaf
