@@ -210,7 +210,7 @@ pub(crate) struct Scratch {
     stack: Vec<u32>,
     crossed: Vec<Crossed>,
     /// The crossed leaves' float32 boxes as structure of arrays (`lo` x, y, z, `hi` x, y, z),
-    /// so that one query's tests against all of them run four at a time.
+    /// so that a block's tests against all of them run four at a time.
     boxes: [Vec<f32>; 6],
     /// One block's verdict per crossed leaf (see [`classify_leaves`]).
     verdicts: Vec<u8>,
@@ -225,10 +225,10 @@ pub(crate) struct Scratch {
     lanes: Box<(Lanes, LaneSums)>,
     /// How the band is summed.
     pub kernel: BandKernel,
-    /// Blocks done by their band, and by their leaves; of the first, those as wide as the
-    /// ball (for the tests).
+    /// Blocks done by their band, and by their leaves (for the tests).
     #[cfg(test)]
     paths: [usize; 2],
+    /// Of the blocks done by their band, those as wide as the ball (for the tests).
     #[cfg(test)]
     wide: usize,
 }
@@ -1718,20 +1718,19 @@ fn box_distances(lo: [f64; 3], hi: [f64; 3], qlo: [f64; 3], qhi: [f64; 3]) -> (f
     (near, far)
 }
 
-/// A crossed leaf none of whose points is in one query's ball.
+/// A crossed leaf none of whose points is within a block's band (in none of its balls).
 const OUTSIDE: u8 = 0;
-/// A crossed leaf all of whose points are in one query's ball.
+/// A crossed leaf all of whose points are sure to be in every ball of a block.
 const INSIDE: u8 = 1;
 /// A crossed leaf that needs its points tested.
 const SCAN: u8 = 2;
 
-/// A point's verdict on each crossed leaf, from float32 box distances, four leaves at a time:
-/// [`OUTSIDE`] when the box's nearest point is beyond `pre.sure_out`, [`INSIDE`] when its
-/// farthest is within `pre.sure_in`, [`SCAN`] otherwise. With a query's [`Prefilter`] the
-/// bounds are r² with margins of 2⁻²⁰ — where the float64 test of every point in the box is
-/// certain to agree (the box distances are sums of three squares of float32 differences of
-/// float32 values, like a point's) — and [`SCAN`], which tests the points exactly, is right
-/// in every case; with a block's ([`Prefilter::band`]) they are its band's bounds.
+/// A block centre's verdict on each crossed leaf, from float32 box distances, four leaves at
+/// a time: [`OUTSIDE`] when the box's nearest point is beyond `pre.sure_out`, [`INSIDE`] when
+/// its farthest is within `pre.sure_in`, [`SCAN`] otherwise. The bounds are the block's band
+/// ([`Prefilter::band`]), whose margins cover float32's rounding (the box distances are sums
+/// of three squares of float32 differences of float32 values, like a point's); [`SCAN`],
+/// whose points are then tested one by one, is right in every case.
 #[inline]
 fn classify_leaves(boxes: &[Vec<f32>; 6], q: [f32; 3], pre: Prefilter, verdicts: &mut [u8]) {
     let [lx, ly, lz, hx, hy, hz] = boxes;
