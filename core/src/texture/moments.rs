@@ -636,8 +636,7 @@ fn band_sums_v4(op: BandSums<'_, pulp::x86::V4>) {
     let radius = r2.sqrt();
     for start in (0..queries).step_by(8) {
         let real = start..(start + 8).min(queries);
-        let k = real.len() as f64;
-        let c = [0, 1, 2].map(|a| q.xyz[a][real.clone()].iter().sum::<f64>() / k);
+        let c = box_centre(real.clone().map(|l| [0, 1, 2].map(|a| q.xyz[a][l])));
         let mut rho2 = 0.0f64;
         for l in real.clone() {
             let e = [0, 1, 2].map(|a| q.xyz[a][l] - c[a]);
@@ -752,6 +751,28 @@ fn band_sums_v4(op: BandSums<'_, pulp::x86::V4>) {
         }
         store_lanes(v4, &sums, lanes, out);
     }
+}
+
+/// The centre of the bounding box of `points` (at least one): the centre about which a block
+/// or pass measures its radius ρ. For the bounds of radius r ± ρ, the smaller ρ the better: the
+/// band's count grows with ρ. About the box's centre ρ is smaller than about the centroid,
+/// which a cluster's denser side pulls away from its far points: on cup0226_raw the passes of
+/// eight queries have ρ 5.61 mm on average against 6.07 (their smallest enclosing spheres
+/// ~5.4), and at r = 0.02 the blocks' bands hold 6.50 M points against 6.68 M, the passes'
+/// lanes test 3.38 M against 3.48 M (−2.8 %; r = 0.05 −3.0 %, r = 0.01 −1.3 %). Labelled
+/// PLYs byte-identical on six seed clouds at r = 0.01, 0.02, 0.05; the time saved (~1 %) is
+/// below what these machines can show (AVX2, counted by cachegrind: 1.8 % fewer
+/// instructions).
+#[inline(always)]
+fn box_centre(points: impl Iterator<Item = [f64; 3]>) -> [f64; 3] {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in points {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    [0, 1, 2].map(|a| 0.5 * (lo[a] + hi[a]))
 }
 
 /// Points gathered eight at a time by [`GatherV4`] (and the band's room beyond its points).
@@ -1410,19 +1431,16 @@ impl MomentTree {
             return true;
         }
         let n = range.len() as f64;
-        let mut c = [0.0f64; 3];
-        let mut gm = 0.0;
-        for i in range.clone() {
-            for a in 0..3 {
-                c[a] += f64::from(self.xyz[a][i]);
-            }
-            gm += self.grey[i];
-        }
+        let gm = self.grey[range.clone()].iter().sum::<f64>() / n;
+        let c = box_centre(
+            range
+                .clone()
+                .map(|i| [0, 1, 2].map(|a| f64::from(self.xyz[a][i]))),
+        );
         // The centre is a float32 point, so that float32 distances to it are those of
         // [`Prefilter`]'s bound.
-        let c32 = c.map(|v| (v / n) as f32);
+        let c32 = c.map(|v| v as f32);
         let c64 = c32.map(f64::from);
-        gm /= n;
         let mut rho2 = 0.0f64;
         for i in range.clone() {
             let d = self.offset(i, c64);
