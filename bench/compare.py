@@ -7,13 +7,23 @@ files in one run, and prints a table of times and ratios.
     cargo build --release -p tactile-core
     .venv/bin/python bench/compare.py [--runs 3] [--skip-scipy]
 
-On Debian, Open3D also needs the libusb-1.0-0 package. Both are measured the same way: Open3D's
-best (fastest) of --runs consecutive runs in this process, tactile's best of --runs runs in one
-process (`tactile extract --repeat`); the ratio divides the two. Beside each, the less
-favourable figure: Open3D's median, and tactile's median of --runs fresh processes (each paying
-its page faults and thread start). The scipy loop runs once. The last column is the share of
-CPU time the hypervisor gave to other machines during the row (steal, from /proc/stat): where
-it is high, the row's ratio says more about the neighbours than about either tool.
+On Debian, Open3D also needs the libusb-1.0-0 package. Two ratios:
+
+- "best": Open3D's fastest of --runs consecutive runs in this process against tactile's
+  fastest of --runs runs in one process (`tactile extract --repeat`): the script's measure
+  since it was written. tactile's best of a few runs of tens of milliseconds is what a
+  neighbour's burst of load on a shared machine moves: one burst over its ~70 ms spoils it,
+  while Open3D's runs of seconds average every burst in.
+- "paired": then --runs rounds, each one more Open3D run and right after it tactile in one
+  process for about as long (`--repeat N`, N the runs that fit in that Open3D run's time):
+  the median over the rounds of Open3D's run divided by tactile's mean run. Both are then
+  averages over equal stretches of the machine's time, so a burst costs both the same share.
+
+Beside them, the less favourable figures: Open3D's median run, and tactile's median of --runs
+fresh processes (each paying its page faults and thread start). The scipy loop runs once. The
+last column is the share of CPU time the hypervisor gave to other machines during the row
+(steal, from /proc/stat): where it is high, the row's ratios say more about the neighbours
+than about either tool.
 
 numpy's transparent huge pages are turned off (NUMPY_MADVISE_HUGEPAGE=0, unless set otherwise)
 before numpy is imported: on this project's virtual machines, faulting in huge pages for the
@@ -125,13 +135,29 @@ def scipy_loop(pts, grey, r):
     return out
 
 
+def tactile_summary(path, r, repeat=1):
+    """`tactile extract --json` over `repeat` extractions in one process: its summary."""
+    args = [TACTILE, "extract", path, "--radius", str(r), "--json", "--repeat", str(repeat)]
+    out = subprocess.run(args, check=True, capture_output=True, text=True)
+    return json.loads(out.stdout)
+
+
 def tactile(path, r, repeat=1):
     """The whole extraction as the CLI reports it (tree + features; load excluded, as above): the
     fastest of `repeat` runs in one process."""
-    args = [TACTILE, "extract", path, "--radius", str(r), "--json", "--repeat", str(repeat)]
-    out = subprocess.run(args, check=True, capture_output=True, text=True)
-    s = json.loads(out.stdout)["seconds"]
+    s = tactile_summary(path, r, repeat)["seconds"]
     return s["tree"] + s["features"]
+
+
+# The most tactile runs in one window (the r = 0.05 window fits ~400).
+MAX_WINDOW_RUNS = 5000
+
+
+def tactile_window(path, r, seconds, estimate):
+    """tactile's mean extraction (tree + features) over about `seconds` of runs in one process,
+    `estimate` being one run's time: at least three runs."""
+    n = min(MAX_WINDOW_RUNS, max(3, round(seconds / max(estimate, 1e-6))))
+    return tactile_summary(path, r, n)["extraction_mean_s"]
 
 
 def main():
@@ -141,7 +167,7 @@ def main():
     a = ap.parse_args()
     import open3d as o3d
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, Open3D {o3d.__version__}")
-    print(f"{'cloud':<18} {'radius':>6} {'Open3D s':>9} {'(median)':>9} {'scipy loop s':>12} {'tactile s':>9} {'(fresh)':>9} {'vs Open3D':>9} {'vs scipy':>9} {'steal %':>6}")
+    print(f"{'cloud':<18} {'radius':>6} {'Open3D s':>9} {'(median)':>9} {'scipy loop s':>12} {'tactile s':>9} {'(fresh)':>9} {'(mean)':>9} {'best':>8} {'paired':>8} {'vs scipy':>9} {'steal %':>6}")
     for name, r in CASES:
         path = os.path.join(SEED, name)
         if not os.path.exists(path):
@@ -154,11 +180,18 @@ def main():
         s = None if a.skip_scipy else run_times(lambda: scipy_loop(pts, grey, r), 1)[0]
         t = tactile(path, r, a.runs)
         t_fresh = median([tactile(path, r) for _ in range(a.runs)])
+        # The paired rounds, after the measures above (which they leave as they were).
+        ratios, windows = [], []
+        for _ in range(a.runs):
+            o_run = run_times(lambda: open3d_fast(pcd, pts, grey, r), 1)[0]
+            windows.append(tactile_window(path, r, o_run, t))
+            ratios.append(o_run / windows[-1])
+        paired = median(ratios)
         s_txt = f"{s:12.2f}" if s is not None else f"{'-':>12}"
         vs_s = f"{s / t:8.0f}x" if s is not None else f"{'-':>9}"
         steal = steal_percent(ticks, cpu_ticks())
         steal_txt = f"{steal:6.1f}" if steal is not None else f"{'-':>6}"
-        print(f"{name:<18} {r:>6} {o:9.3f} {o_median:9.3f} {s_txt} {t:9.3f} {t_fresh:9.3f} {o / t:8.1f}x {vs_s} {steal_txt}")
+        print(f"{name:<18} {r:>6} {o:9.3f} {o_median:9.3f} {s_txt} {t:9.3f} {t_fresh:9.3f} {median(windows):9.4f} {o / t:7.1f}x {paired:7.1f}x {vs_s} {steal_txt}")
         sys.stdout.flush()
 
 

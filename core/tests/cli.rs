@@ -104,8 +104,26 @@ fn demo_extract_json_and_labelled_ply() {
     for key in ["tree", "features"] {
         assert!(again["seconds"][key].as_f64().unwrap() > 0.0, "{key}");
     }
+    // The fastest run's stages, and the mean and median of all three, which no run beats.
+    let fastest =
+        again["seconds"]["tree"].as_f64().unwrap() + again["seconds"]["features"].as_f64().unwrap();
+    for key in ["extraction_mean_s", "extraction_median_s"] {
+        let v = again[key].as_f64().unwrap();
+        assert!(
+            v >= fastest * (1.0 - 1e-12),
+            "{key} {v} below the fastest {fastest}"
+        );
+    }
+    let once = json["extraction_mean_s"].as_f64().unwrap();
+    let once_stages =
+        json["seconds"]["tree"].as_f64().unwrap() + json["seconds"]["features"].as_f64().unwrap();
+    assert!((once - once_stages).abs() <= 1e-12, "{once} {once_stages}");
+    assert_eq!(json["extraction_median_s"], json["extraction_mean_s"]);
     let text = ok(&["extract", s(&demo), "--repeat", "2"]);
-    assert!(text.contains("(the fastest of 2 runs)"), "{text}");
+    assert!(
+        text.contains("(the fastest of 2 runs; tree and features mean "),
+        "{text}"
+    );
     let err = fails(&["extract", s(&demo), "--repeat", "0"]);
     assert!(err.contains("--repeat must be at least 1"), "{err}");
 

@@ -125,7 +125,8 @@ enum Command {
         #[arg(long)]
         json: bool,
         /// Run the extraction (tree and features) N times in this process and report the
-        /// fastest run's seconds: for benchmarks, measured warm like a peer timed in one process
+        /// fastest run's seconds, and the mean and median of all: for benchmarks, measured
+        /// warm like a peer timed in one process
         #[arg(long, value_name = "N", default_value_t = 1)]
         repeat: usize,
     },
@@ -500,10 +501,14 @@ fn run(cli: Cli) -> Result<()> {
                 eprintln!("tactile: warning: {w}");
             }
             let mut features = texture::compute_features(&cloud, &params, Control::default())?;
+            let mut extraction_s = Vec::with_capacity(repeat);
+            extraction_s.push(features.tree_s + features.features_s);
             for _ in 1..repeat {
                 // The same input gives the same features; only the timings differ.
                 let again = texture::compute_features(&cloud, &params, Control::default())?;
-                if again.tree_s + again.features_s < features.tree_s + features.features_s {
+                let again_s = again.tree_s + again.features_s;
+                extraction_s.push(again_s);
+                if again_s < features.tree_s + features.features_s {
                     features = again;
                 }
             }
@@ -516,7 +521,7 @@ fn run(cli: Cli) -> Result<()> {
                 io::atomic::write(out, &bytes)?;
             }
             let mut summary = export::Summary::new(&cloud, &features, &labels, load_s, classify_s);
-            summary.runs = repeat;
+            summary.set_runs(&extraction_s);
             if json {
                 return print_json(&summary);
             }
@@ -541,7 +546,10 @@ fn run(cli: Cli) -> Result<()> {
             );
             let s = summary.seconds;
             let fastest = if repeat > 1 {
-                format!(" (the fastest of {repeat} runs)")
+                format!(
+                    " (the fastest of {repeat} runs; tree and features mean {:.3}, median {:.3})",
+                    summary.extraction_mean_s, summary.extraction_median_s
+                )
             } else {
                 String::new()
             };

@@ -163,6 +163,11 @@ pub struct Summary {
     pub seconds: Seconds,
     /// Extractions timed; `seconds.tree` and `seconds.features` are the fastest one's.
     pub runs: usize,
+    /// Mean seconds of an extraction (tree and features) over all `runs`: what a benchmark
+    /// compares with a peer's run of the same length of time (see `bench/compare.py`).
+    pub extraction_mean_s: f64,
+    /// Median seconds of an extraction (tree and features) over all `runs`.
+    pub extraction_median_s: f64,
 }
 
 /// Wall-clock seconds of each stage.
@@ -211,6 +216,76 @@ impl Summary {
                 classify: classify_s,
             },
             runs: 1,
+            extraction_mean_s: features.tree_s + features.features_s,
+            extraction_median_s: features.tree_s + features.features_s,
         }
+    }
+
+    /// Records that the extraction ran `extraction_s.len()` times (at least once), taking
+    /// these seconds each: sets `runs` and the mean and median. The fastest run's stages stay
+    /// those given to [`Summary::new`].
+    pub fn set_runs(&mut self, extraction_s: &[f64]) {
+        if extraction_s.is_empty() {
+            return;
+        }
+        let mut sorted = extraction_s.to_vec();
+        sorted.sort_by(f64::total_cmp);
+        let n = sorted.len();
+        self.runs = n;
+        self.extraction_mean_s = sorted.iter().sum::<f64>() / n as f64;
+        self.extraction_median_s = if n % 2 == 1 {
+            sorted[n / 2]
+        } else {
+            0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn summary() -> Summary {
+        Summary {
+            file: "demo scene".into(),
+            points: 3,
+            texture_points: 1,
+            texture_fraction: 1.0 / 3.0,
+            degenerate_points: 0,
+            nonfinite_dropped: 0,
+            radius_m: 0.02,
+            normal_threshold: 0.15,
+            variance_threshold: 0.002,
+            leaf_size: 32,
+            up: "y",
+            mean_neighbors: 2.0,
+            seconds: Seconds {
+                load: 0.5,
+                tree: 0.25,
+                features: 0.75,
+                classify: 0.0,
+            },
+            runs: 1,
+            extraction_mean_s: 1.0,
+            extraction_median_s: 1.0,
+        }
+    }
+
+    #[test]
+    fn set_runs_takes_the_mean_and_median_of_every_run_and_leaves_the_fastest_stages() {
+        let mut s = summary();
+        s.set_runs(&[4.0, 1.0, 2.5]);
+        assert_eq!(s.runs, 3);
+        assert_eq!(s.extraction_mean_s, 2.5);
+        assert_eq!(s.extraction_median_s, 2.5);
+        // An even count: the middle two's mean.
+        s.set_runs(&[1.0, 9.0, 2.0, 4.0]);
+        assert_eq!(s.runs, 4);
+        assert_eq!(s.extraction_mean_s, 4.0);
+        assert_eq!(s.extraction_median_s, 3.0);
+        assert_eq!((s.seconds.tree, s.seconds.features), (0.25, 0.75));
+        // No runs: nothing to record, the summary stays as it was.
+        s.set_runs(&[]);
+        assert_eq!((s.runs, s.extraction_mean_s), (4, 4.0));
     }
 }
