@@ -95,15 +95,36 @@ fn original(cloud: &PointCloud, i: usize) -> [u8; 3] {
     match cloud.rgb() {
         Some(rgb) => rgb[i],
         None => {
-            let g = (cloud.grey()[i].clamp(0.0, 1.0) * 255.0).round() as u8;
+            let g = theme::round_u8(cloud.grey()[i].clamp(0.0, 1.0) * 255.0);
             [g, g, g]
         }
     }
 }
 
+/// Clouds of at least this many points are coloured on every core (below it a thread's start
+/// costs more than it saves).
+const PARALLEL_POINTS: usize = 1 << 16;
+
 /// Per-point RGBA for `mode`; alpha 0 hides a point. Falls back to the original colours while
 /// features or labels are not available yet.
+///
+/// Large clouds are coloured in as many contiguous chunks as there are cores, one thread
+/// each: this runs in the frame that applies a threshold change. On a 1M-point sheet, on the
+/// Skylake of session 25, that frame took 30-43 ms with one thread and libm's rounding (the
+/// colours alone ~19 ms), 22 ms with both changes (the colours alone 9-15 ms on two cores
+/// that a neighbour shares, 15 on one); 8-11 ms before either on the Zen 5 of session 22.
 pub fn colours(mode: ColourMode, inputs: &ColourInputs<'_>) -> Vec<[u8; 4]> {
+    let threads = std::thread::available_parallelism().map_or(1, usize::from);
+    let threads = if inputs.cloud.len() >= PARALLEL_POINTS {
+        threads
+    } else {
+        1
+    };
+    colours_in(mode, inputs, threads)
+}
+
+/// [`colours`] in `threads` contiguous chunks (at least one), the first on this thread.
+fn colours_in(mode: ColourMode, inputs: &ColourInputs<'_>, threads: usize) -> Vec<[u8; 4]> {
     let cloud = inputs.cloud;
     let range = match (mode, inputs.features) {
         (ColourMode::Variance, Some(_)) => inputs.variance_range,
@@ -113,63 +134,94 @@ pub fn colours(mode: ColourMode, inputs: &ColourInputs<'_>) -> Vec<[u8; 4]> {
         .map(|(lo, hi)| (lo.log10(), (hi.log10() - lo.log10()).max(1e-6)))
         .unwrap_or((0.0, 1.0));
     let grey = cloud.grey();
-    (0..cloud.len())
-        .map(|i| {
-            let j = match inputs.kept {
-                Some(kept) => kept[i],
-                None => i as u32,
+    let colour = |i: usize| {
+        let j = match inputs.kept {
+            Some(kept) => kept[i],
+            None => i as u32,
+        };
+        if j == EXCLUDED {
+            return if inputs.show_excluded {
+                let [r, g, b] = theme::EXCLUDED;
+                [r, g, b, 255]
+            } else {
+                [0, 0, 0, 0]
             };
-            if j == EXCLUDED {
-                return if inputs.show_excluded {
-                    let [r, g, b] = theme::EXCLUDED;
-                    [r, g, b, 255]
+        }
+        let j = j as usize;
+        let rgb = match (mode, inputs.features, inputs.labels) {
+            (ColourMode::Paper, Some(_), Some(labels)) => {
+                if labels.texture[j] {
+                    theme::mix(theme::TEXTURE_DARK, theme::TEXTURE_BRIGHT, grey[i])
                 } else {
-                    [0, 0, 0, 0]
-                };
+                    theme::NOT_TEXTURE
+                }
             }
-            let j = j as usize;
-            let rgb = match (mode, inputs.features, inputs.labels) {
-                (ColourMode::Paper, Some(_), Some(labels)) => {
-                    if labels.texture[j] {
-                        theme::mix(theme::TEXTURE_DARK, theme::TEXTURE_BRIGHT, grey[i])
-                    } else {
-                        theme::NOT_TEXTURE
-                    }
+            (ColourMode::Label, Some(_), Some(labels)) => {
+                if labels.texture[j] {
+                    theme::LABEL_TEXTURE
+                } else {
+                    theme::LABEL_OTHER
                 }
-                (ColourMode::Label, Some(_), Some(labels)) => {
-                    if labels.texture[j] {
-                        theme::LABEL_TEXTURE
-                    } else {
-                        theme::LABEL_OTHER
-                    }
+            }
+            (ColourMode::AbsNy, Some(f), _) => {
+                if f.degenerate[j] {
+                    theme::LABEL_OTHER
+                } else {
+                    theme::colormap(f.abs_ny[j])
                 }
-                (ColourMode::AbsNy, Some(f), _) => {
-                    if f.degenerate[j] {
-                        theme::LABEL_OTHER
-                    } else {
-                        theme::colormap(f.abs_ny[j])
-                    }
+            }
+            (ColourMode::Variance, Some(f), _) => {
+                let v = f.variance[j];
+                if v > 0.0 && range.is_some() {
+                    theme::colormap((v.log10() - log_lo) / log_span)
+                } else {
+                    theme::colormap(0.0)
                 }
-                (ColourMode::Variance, Some(f), _) => {
-                    let v = f.variance[j];
-                    if v > 0.0 && range.is_some() {
-                        theme::colormap((v.log10() - log_lo) / log_span)
-                    } else {
-                        theme::colormap(0.0)
-                    }
+            }
+            (ColourMode::Degenerate, Some(f), _) => {
+                if f.degenerate[j] {
+                    theme::DEGENERATE
+                } else {
+                    theme::mix([0, 0, 0], original(cloud, i), 0.45)
                 }
-                (ColourMode::Degenerate, Some(f), _) => {
-                    if f.degenerate[j] {
-                        theme::DEGENERATE
-                    } else {
-                        theme::mix([0, 0, 0], original(cloud, i), 0.45)
-                    }
-                }
-                _ => original(cloud, i),
-            };
-            [rgb[0], rgb[1], rgb[2], 255]
-        })
-        .collect()
+            }
+            _ => original(cloud, i),
+        };
+        [rgb[0], rgb[1], rgb[2], 255]
+    };
+    let mut out = vec![[0u8; 4]; cloud.len()];
+    let chunk = cloud.len().div_ceil(threads.max(1)).max(1);
+    let fill = |start: usize, to: &mut [[u8; 4]]| {
+        for (k, c) in to.iter_mut().enumerate() {
+            *c = colour(start + k);
+        }
+    };
+    std::thread::scope(|s| {
+        let mut chunks = out.chunks_mut(chunk).enumerate();
+        let first = chunks.next();
+        let mut here = Vec::new();
+        for (n, to) in chunks {
+            // A thread that cannot start leaves its chunk to this one.
+            let start = n * chunk;
+            let spawned = std::thread::Builder::new().spawn_scoped(s, move || fill(start, to));
+            if spawned.is_err() {
+                here.push(n);
+            }
+        }
+        if let Some((_, to)) = first {
+            fill(0, to);
+        }
+        here
+    })
+    .into_iter()
+    .for_each(|n| {
+        let start = n * chunk;
+        let end = (start + chunk).min(out.len());
+        if let Some(to) = out.get_mut(start..end) {
+            fill(start, to);
+        }
+    });
+    out
 }
 
 /// A legend entry: a swatch (or a gradient between two colours) and its meaning.
@@ -237,6 +289,74 @@ pub fn overlay_overrides(
             if let Some(c) = colours.get_mut(i as usize) {
                 *c = [r, g, b, 255];
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tactile_core::texture::{Control, FeatureParams, Thresholds, classify, compute_features};
+
+    #[test]
+    fn every_mode_colours_the_same_in_any_number_of_chunks() {
+        let cloud = tactile_core::demo::demo_cloud();
+        let params = FeatureParams {
+            radius_m: 0.01,
+            ..FeatureParams::default()
+        };
+        let features =
+            compute_features(&cloud, &params, Control::default()).expect("demo features");
+        let labels = classify(&features, &Thresholds::default()).expect("labels");
+        // Every third point outside the crop box; the others keep their own feature.
+        let kept: Vec<u32> = (0..cloud.len() as u32)
+            .map(|i| if i % 3 == 0 { EXCLUDED } else { i })
+            .collect();
+        let range = variance_range(&features);
+        assert!(range.is_some());
+        for mode in ColourMode::ALL {
+            for (kept, show_excluded) in [
+                (None, false),
+                (Some(&kept[..]), false),
+                (Some(&kept[..]), true),
+            ] {
+                for (features, labels) in [(None, None), (Some(&features), Some(&labels))] {
+                    let inputs = ColourInputs {
+                        cloud: &cloud,
+                        features,
+                        labels,
+                        kept,
+                        show_excluded,
+                        variance_range: range,
+                    };
+                    let one = colours_in(mode, &inputs, 1);
+                    assert_eq!(one.len(), cloud.len());
+                    for threads in [2, 3, 7, 64] {
+                        assert!(
+                            colours_in(mode, &inputs, threads) == one,
+                            "{mode:?} in {threads} chunks"
+                        );
+                    }
+                    assert!(colours(mode, &inputs) == one, "{mode:?}");
+                    if kept.is_some() {
+                        let hidden = one[0][3] == 0;
+                        assert_eq!(hidden, !show_excluded, "{mode:?}");
+                    }
+                }
+            }
+        }
+        // A cloud of one point, and of none.
+        for n in [1, 0] {
+            let small = cloud.select(&(0..cloud.len()).map(|i| i < n).collect::<Vec<_>>());
+            let inputs = ColourInputs {
+                cloud: &small,
+                features: None,
+                labels: None,
+                kept: None,
+                show_excluded: false,
+                variance_range: None,
+            };
+            assert_eq!(colours_in(ColourMode::Original, &inputs, 2).len(), n);
         }
     }
 }

@@ -187,16 +187,28 @@ pub fn compute(
     } else {
         features.tree_s = 0.0;
     }
-    // The colour range (two selections) beside the histograms (a logarithm a point), on the
-    // second core: both are on the path from a radius change to the frame that shows it.
+    // The colour range (two selections) and the abs_ny histogram on the second core, beside
+    // the variance histogram (a logarithm a point): all three are on the path from a radius
+    // change to the frame that shows it. On cup0226_raw (Skylake, session 25) the range takes
+    // ~1.7 ms, abs_ny ~1.1 ms and the variance histogram ~3.9 ms, so that split is the even
+    // one (the range alone beside both histograms waited on ~5 ms).
     let (abs_ny_histogram, variance_histogram, variance_range) = std::thread::scope(|s| {
-        let range = s.spawn(|| crate::colouring::variance_range(&features));
-        let abs_ny = Histogram::abs_ny(&features);
+        let other = s.spawn(|| {
+            (
+                crate::colouring::variance_range(&features),
+                Histogram::abs_ny(&features),
+            )
+        });
         let variance = Histogram::log_variance(&features);
-        range
+        other
             .join()
-            .map(|range| (abs_ny, variance, range))
-            .map_err(|_| format!("{}: the colour range failed", features.cloud_name))
+            .map(|(range, abs_ny)| (abs_ny, variance, range))
+            .map_err(|_| {
+                format!(
+                    "{}: the colour range or the abs_ny histogram failed",
+                    features.cloud_name
+                )
+            })
     })?;
     Ok(Computed {
         key,

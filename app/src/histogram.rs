@@ -25,10 +25,13 @@ impl Histogram {
         for v in values {
             match v {
                 Some(x) if x.is_finite() => {
-                    let k = ((x - min_x) / bin_width)
-                        .floor()
-                        .clamp(0.0, (BINS - 1) as f64);
-                    counts[k as usize] += 1;
+                    // Below the range the cast gives 0, above it `min` the last bin, as a
+                    // clamp would; within it, truncation is the floor. (`f64::floor` is a
+                    // call into libm on baseline x86-64, which has no rounding instruction:
+                    // the binning pass took 1.7 ms on cup0226_raw's 155,784 points with it,
+                    // 1.1 ms without, on the Skylake of session 25.)
+                    let k = (((x - min_x) / bin_width) as usize).min(BINS - 1);
+                    counts[k] += 1;
                 }
                 _ => left_out += 1,
             }
@@ -98,6 +101,40 @@ mod tests {
             _ => (-6.0, 0.0),
         };
         Histogram::build(logs.into_iter(), lo, hi)
+    }
+
+    #[test]
+    fn values_below_above_and_at_the_edges_go_to_the_bins_a_floor_and_clamp_gives() {
+        let values = [
+            -5.0,
+            -1e-300,
+            0.0,
+            1e-300,
+            0.5 / 64.0,
+            1.0 / 64.0,
+            0.5,
+            63.0 / 64.0 - 1e-12,
+            63.0 / 64.0,
+            1.0,
+            1.0 + 1e-9,
+            1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        let h = Histogram::build(values.iter().map(|&v| Some(v)), 0.0, 1.0);
+        let mut expected = vec![0u32; BINS];
+        for v in values.into_iter().filter(|v| v.is_finite()) {
+            expected[(v * 64.0).floor().clamp(0.0, 63.0) as usize] += 1;
+        }
+        assert_eq!(h.counts, expected);
+        assert_eq!(h.left_out, 3);
+        assert_eq!(
+            (h.counts[0], h.counts[1], h.counts[62], h.counts[63]),
+            (5, 1, 1, 4)
+        );
+        let none = Histogram::build([None, Some(0.25)].into_iter(), 0.0, 1.0);
+        assert_eq!((none.left_out, none.counts[16]), (1, 1));
     }
 
     #[test]

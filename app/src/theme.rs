@@ -45,9 +45,19 @@ pub fn color32(rgb: [u8; 3]) -> Color32 {
 /// Linear interpolation between two RGB colours.
 pub fn mix(a: [u8; 3], b: [u8; 3], t: f32) -> [u8; 3] {
     let t = t.clamp(0.0, 1.0);
-    std::array::from_fn(|k| {
-        (f32::from(a[k]) + (f32::from(b[k]) - f32::from(a[k])) * t).round() as u8
-    })
+    std::array::from_fn(|k| round_u8(f32::from(a[k]) + (f32::from(b[k]) - f32::from(a[k])) * t))
+}
+
+/// `x.round() as u8` (to the nearest, halves away from zero; saturating, NaN to 0) without
+/// `f32::round`, which on baseline x86-64 (no rounding instruction) is a call into libm: three
+/// a point made colouring a 1M-point cloud, in the frame that applies a threshold change, take
+/// ~19 ms on the Skylake of session 25.
+pub fn round_u8(x: f32) -> u8 {
+    // Truncation (saturating: below zero and NaN give 0), then up where the rest is a half or
+    // more; the rest of a float that is not below 1 and its truncation is exact.
+    let whole = x as u32;
+    let up = x - whole as f32 >= 0.5;
+    whole.saturating_add(u32::from(up)).min(255) as u8
 }
 
 /// Control points of the sequential colormap (viridis, sampled at 0, 0.25, 0.5, 0.75, 1).
@@ -67,7 +77,8 @@ pub fn colormap(t: f32) -> [u8; 3] {
         0.0
     };
     let x = t * (COLORMAP.len() - 1) as f32;
-    let i = (x.floor() as usize).min(COLORMAP.len() - 2);
+    // (x is not negative: truncation is the floor, without libm's call.)
+    let i = (x as usize).min(COLORMAP.len() - 2);
     mix(COLORMAP[i], COLORMAP[i + 1], x - i as f32)
 }
 
@@ -94,3 +105,46 @@ pub const OVERRIDE_TEXTURE: [u8; 3] = [255, 225, 40];
 pub const OVERRIDE_NOT_TEXTURE: [u8; 3] = [220, 60, 60];
 /// A point the user excluded.
 pub const OVERRIDE_EXCLUDED: [u8; 3] = [95, 70, 120];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_u8_is_round_then_a_saturating_cast() {
+        let mut xs = vec![
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::MAX,
+            f32::MIN,
+            4_294_967_296.0,
+            16_777_217.0,
+            -0.0,
+            0.0,
+            f32::MIN_POSITIVE,
+        ];
+        // Every integer and half between -2 and 300 and the floats on either side of them,
+        // and a dense sweep between.
+        for k in -4..=600 {
+            let x = k as f32 * 0.5;
+            xs.extend([x.next_down(), x, x.next_up()]);
+        }
+        xs.extend((0..1_000_000).map(|k| -2.0 + k as f32 * 3.02e-4));
+        for x in xs {
+            assert_eq!(round_u8(x), x.round() as u8, "{x:e}");
+        }
+    }
+
+    #[test]
+    fn colormap_ends_and_control_points() {
+        assert_eq!(colormap(0.0), COLORMAP[0]);
+        assert_eq!(colormap(1.0), COLORMAP[4]);
+        assert_eq!(colormap(0.5), COLORMAP[2]);
+        assert_eq!(colormap(0.25), COLORMAP[1]);
+        assert_eq!(colormap(-3.0), COLORMAP[0]);
+        assert_eq!(colormap(f32::NAN), COLORMAP[0]);
+        assert_eq!(colormap(7.0), COLORMAP[4]);
+        assert_eq!(mix([0, 0, 0], [255, 255, 255], 0.5), [128; 3]);
+    }
+}
