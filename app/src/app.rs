@@ -686,7 +686,8 @@ impl Workbench {
         let Some(doc) = self.active.and_then(|i| self.documents.get_mut(i)) else {
             return;
         };
-        let key = {
+        // Every input but the thresholds, then with them where the mode shows labels.
+        let (base, key) = {
             use std::hash::{Hash, Hasher};
             let mut h = std::collections::hash_map::DefaultHasher::new();
             mode.hash(&mut h);
@@ -694,11 +695,12 @@ impl Workbench {
             doc.computed_generation.hash(&mut h);
             doc.labels.is_some().hash(&mut h);
             overrides.as_ref().map(|(_, g)| *g).hash(&mut h);
+            let base = h.finish();
             if uses_labels {
                 thresholds.normal.to_bits().hash(&mut h);
                 thresholds.variance.to_bits().hash(&mut h);
             }
-            h.finish()
+            (base, h.finish())
         };
         if doc.colours.as_ref().is_some_and(|(_, k)| *k == key) {
             return;
@@ -712,6 +714,27 @@ impl Workbench {
             show_excluded,
             variance_range: computed.and_then(|c| c.variance_range),
         };
+        // Only the thresholds changed: the points whose label changed are coloured again
+        // (overrides, painted over the colours, are left to a whole recolour).
+        let before = doc
+            .coloured_labels
+            .as_ref()
+            .filter(|(b, _)| *b == base && overrides.is_none())
+            .map(|(_, labels)| &labels[..]);
+        if let (Some(before), Some((handle, made_with)), Some(labels)) =
+            (before, doc.colours.as_mut(), doc.labels.as_ref())
+        {
+            let colours = std::sync::Arc::make_mut(&mut handle.colours);
+            if colouring::recolour_changed_labels(mode, &inputs, before, colours).is_some() {
+                self.next_generation += 1;
+                handle.generation = self.next_generation;
+                *made_with = key;
+                if let Some((_, shown)) = doc.coloured_labels.as_mut() {
+                    shown.copy_from_slice(&labels.texture);
+                }
+                return;
+            }
+        }
         let mut colours = colouring::colours(mode, &inputs);
         if let Some((o, _)) = overrides {
             colouring::overlay_overrides(&mut colours, o);
@@ -722,6 +745,10 @@ impl Workbench {
             colours: colours.into(),
         };
         doc.colours = Some((handle, key));
+        doc.coloured_labels = match &doc.labels {
+            Some(labels) if uses_labels => Some((base, labels.texture.clone())),
+            _ => None,
+        };
     }
 
     /// Draws one frame of the workbench into `ui`.

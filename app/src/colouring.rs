@@ -109,32 +109,184 @@ const PARALLEL_POINTS: usize = 1 << 16;
 /// features or labels are not available yet.
 ///
 /// Large clouds are coloured in as many contiguous chunks as there are cores, one thread
-/// each: this runs in the frame that applies a threshold change. On a 1M-point sheet, on the
-/// Skylake of session 25, that frame took 30-43 ms with one thread and libm's rounding (the
-/// colours alone ~19 ms), 22 ms with both changes (the colours alone 9-15 ms on two cores
-/// that a neighbour shares, 15 on one); 8-11 ms before either on the Zen 5 of session 22.
+/// each. This ran in the frame that applies a threshold change until session 26 (now
+/// [`recolour_changed_labels`] does): on a 1M-point sheet, on the Skylake of session 25, that
+/// frame took 30-43 ms with one thread and libm's rounding (the colours alone ~19 ms), 22 ms
+/// with both changes (the colours alone 9-15 ms on two cores that a neighbour shares, 15 on
+/// one); 8-11 ms before either on the Zen 5 of session 22, 9.3 ms on the Zen 3 of session 26.
 pub fn colours(mode: ColourMode, inputs: &ColourInputs<'_>) -> Vec<[u8; 4]> {
-    let threads = std::thread::available_parallelism().map_or(1, usize::from);
-    let threads = if inputs.cloud.len() >= PARALLEL_POINTS {
-        threads
-    } else {
-        1
-    };
-    colours_in(mode, inputs, threads)
+    colours_in(mode, inputs, threads_for(inputs.cloud.len()))
 }
 
 /// [`colours`] in `threads` contiguous chunks (at least one), the first on this thread.
 fn colours_in(mode: ColourMode, inputs: &ColourInputs<'_>, threads: usize) -> Vec<[u8; 4]> {
-    let cloud = inputs.cloud;
-    let range = match (mode, inputs.features) {
-        (ColourMode::Variance, Some(_)) => inputs.variance_range,
-        _ => None,
-    };
-    let (log_lo, log_span) = range
-        .map(|(lo, hi)| (lo.log10(), (hi.log10() - lo.log10()).max(1e-6)))
-        .unwrap_or((0.0, 1.0));
-    let grey = cloud.grey();
-    let colour = |i: usize| {
+    let painter = Painter::new(mode, inputs);
+    let mut out = vec![[0u8; 4]; inputs.cloud.len()];
+    in_chunks(&mut out, threads, |start, to| {
+        for (k, c) in to.iter_mut().enumerate() {
+            *c = painter.colour(start + k);
+        }
+        0
+    });
+    out
+}
+
+/// Brings `colours` — made by [`colours`] for `mode` from these inputs but with the labels
+/// `before` — up to the labels of `inputs`: only the points whose label changed are coloured
+/// again, so that a threshold change costs one pass over the labels instead of a colour for
+/// every point (a small step of a threshold slider changes a few labels in a hundred).
+/// On the Zen 3 of session 26 the frame that applies a threshold change (a step of 0.01 of the
+/// normal threshold) on a 1M-point sheet fell from 9.3 to 2.4 ms, the classification included.
+/// Returns how many points were coloured again, or `None` (and leaves `colours` as they were)
+/// when the colours cannot be updated that way: a mode that shows no labels, no labels or
+/// features in `inputs`, or lengths that do not match.
+pub fn recolour_changed_labels(
+    mode: ColourMode,
+    inputs: &ColourInputs<'_>,
+    before: &[bool],
+    colours: &mut [[u8; 4]],
+) -> Option<usize> {
+    recolour_in(
+        mode,
+        inputs,
+        before,
+        colours,
+        threads_for(inputs.cloud.len()),
+    )
+}
+
+/// [`recolour_changed_labels`] in `threads` contiguous chunks (at least one).
+fn recolour_in(
+    mode: ColourMode,
+    inputs: &ColourInputs<'_>,
+    before: &[bool],
+    colours: &mut [[u8; 4]],
+    threads: usize,
+) -> Option<usize> {
+    let labels = inputs.labels?;
+    let after = &labels.texture[..];
+    if !mode.uses_labels()
+        || inputs.features.is_none()
+        || before.len() != after.len()
+        || colours.len() != inputs.cloud.len()
+    {
+        return None;
+    }
+    if let Some(kept) = inputs.kept
+        && (kept.len() != colours.len()
+            || kept
+                .iter()
+                .any(|&j| j != EXCLUDED && j as usize >= after.len()))
+    {
+        return None;
+    }
+    if inputs.kept.is_none() && after.len() != colours.len() {
+        return None;
+    }
+    let painter = Painter::new(mode, inputs);
+    let changed = in_chunks(colours, threads, |start, to| {
+        let mut changed = 0;
+        for (k, c) in to.iter_mut().enumerate() {
+            let i = start + k;
+            let j = match inputs.kept {
+                Some(kept) => kept[i],
+                None => i as u32,
+            };
+            if j != EXCLUDED && before[j as usize] != after[j as usize] {
+                *c = painter.colour(i);
+                changed += 1;
+            }
+        }
+        changed
+    });
+    Some(changed)
+}
+
+/// How many threads colour a cloud of `points` points.
+fn threads_for(points: usize) -> usize {
+    if points >= PARALLEL_POINTS {
+        std::thread::available_parallelism().map_or(1, usize::from)
+    } else {
+        1
+    }
+}
+
+/// Runs `fill(start, chunk)` over `out` in `threads` contiguous chunks (at least one), the
+/// first on this thread and each other on a thread of its own (a chunk whose thread cannot
+/// start is filled here after the first); returns the sum of what the calls return.
+fn in_chunks<T: Send>(
+    out: &mut [T],
+    threads: usize,
+    fill: impl Fn(usize, &mut [T]) -> usize + Sync,
+) -> usize {
+    let chunk = out.len().div_ceil(threads.max(1)).max(1);
+    let fill = &fill;
+    let (mut total, left) = std::thread::scope(|s| {
+        let mut chunks = out.chunks_mut(chunk).enumerate();
+        let first = chunks.next();
+        let mut spawned = Vec::new();
+        let mut left = Vec::new();
+        for (n, to) in chunks {
+            let start = n * chunk;
+            match std::thread::Builder::new().spawn_scoped(s, move || fill(start, to)) {
+                Ok(handle) => spawned.push(handle),
+                Err(_) => left.push(n),
+            }
+        }
+        let mut total = first.map_or(0, |(_, to)| fill(0, to));
+        for handle in spawned {
+            match handle.join() {
+                Ok(n) => total += n,
+                // As the scope would have: a chunk's panic is the caller's.
+                Err(panic) => std::panic::resume_unwind(panic),
+            }
+        }
+        (total, left)
+    });
+    for n in left {
+        let start = n * chunk;
+        let end = (start + chunk).min(out.len());
+        if let Some(to) = out.get_mut(start..end) {
+            total += fill(start, to);
+        }
+    }
+    total
+}
+
+/// The colour of each point of a cloud in one mode (see [`colours`]).
+struct Painter<'a> {
+    mode: ColourMode,
+    inputs: &'a ColourInputs<'a>,
+    /// The variance colormap's range, in the Variance mode with features only.
+    range: Option<(f32, f32)>,
+    /// Its lower end and its span, as logarithms.
+    log_lo: f32,
+    log_span: f32,
+}
+
+impl<'a> Painter<'a> {
+    fn new(mode: ColourMode, inputs: &'a ColourInputs<'a>) -> Painter<'a> {
+        let range = match (mode, inputs.features) {
+            (ColourMode::Variance, Some(_)) => inputs.variance_range,
+            _ => None,
+        };
+        let (log_lo, log_span) = range
+            .map(|(lo, hi)| (lo.log10(), (hi.log10() - lo.log10()).max(1e-6)))
+            .unwrap_or((0.0, 1.0));
+        Painter {
+            mode,
+            inputs,
+            range,
+            log_lo,
+            log_span,
+        }
+    }
+
+    /// Point `i`'s colour (cloud order).
+    #[inline]
+    fn colour(&self, i: usize) -> [u8; 4] {
+        let inputs = self.inputs;
+        let cloud = inputs.cloud;
         let j = match inputs.kept {
             Some(kept) => kept[i],
             None => i as u32,
@@ -148,10 +300,10 @@ fn colours_in(mode: ColourMode, inputs: &ColourInputs<'_>, threads: usize) -> Ve
             };
         }
         let j = j as usize;
-        let rgb = match (mode, inputs.features, inputs.labels) {
+        let rgb = match (self.mode, inputs.features, inputs.labels) {
             (ColourMode::Paper, Some(_), Some(labels)) => {
                 if labels.texture[j] {
-                    theme::mix(theme::TEXTURE_DARK, theme::TEXTURE_BRIGHT, grey[i])
+                    theme::mix(theme::TEXTURE_DARK, theme::TEXTURE_BRIGHT, cloud.grey()[i])
                 } else {
                     theme::NOT_TEXTURE
                 }
@@ -172,8 +324,8 @@ fn colours_in(mode: ColourMode, inputs: &ColourInputs<'_>, threads: usize) -> Ve
             }
             (ColourMode::Variance, Some(f), _) => {
                 let v = f.variance[j];
-                if v > 0.0 && range.is_some() {
-                    theme::colormap((v.log10() - log_lo) / log_span)
+                if v > 0.0 && self.range.is_some() {
+                    theme::colormap((v.log10() - self.log_lo) / self.log_span)
                 } else {
                     theme::colormap(0.0)
                 }
@@ -188,40 +340,7 @@ fn colours_in(mode: ColourMode, inputs: &ColourInputs<'_>, threads: usize) -> Ve
             _ => original(cloud, i),
         };
         [rgb[0], rgb[1], rgb[2], 255]
-    };
-    let mut out = vec![[0u8; 4]; cloud.len()];
-    let chunk = cloud.len().div_ceil(threads.max(1)).max(1);
-    let fill = |start: usize, to: &mut [[u8; 4]]| {
-        for (k, c) in to.iter_mut().enumerate() {
-            *c = colour(start + k);
-        }
-    };
-    std::thread::scope(|s| {
-        let mut chunks = out.chunks_mut(chunk).enumerate();
-        let first = chunks.next();
-        let mut here = Vec::new();
-        for (n, to) in chunks {
-            // A thread that cannot start leaves its chunk to this one.
-            let start = n * chunk;
-            let spawned = std::thread::Builder::new().spawn_scoped(s, move || fill(start, to));
-            if spawned.is_err() {
-                here.push(n);
-            }
-        }
-        if let Some((_, to)) = first {
-            fill(0, to);
-        }
-        here
-    })
-    .into_iter()
-    .for_each(|n| {
-        let start = n * chunk;
-        let end = (start + chunk).min(out.len());
-        if let Some(to) = out.get_mut(start..end) {
-            fill(start, to);
-        }
-    });
-    out
+    }
 }
 
 /// A legend entry: a swatch (or a gradient between two colours) and its meaning.
@@ -298,8 +417,9 @@ mod tests {
     use super::*;
     use tactile_core::texture::{Control, FeatureParams, Thresholds, classify, compute_features};
 
-    #[test]
-    fn every_mode_colours_the_same_in_any_number_of_chunks() {
+    /// The demo scene, its features at r = 0.01, and a crop map that leaves every third point
+    /// outside the box (the others keep their own feature).
+    fn demo_with_crop() -> (PointCloud, Features, Vec<u32>) {
         let cloud = tactile_core::demo::demo_cloud();
         let params = FeatureParams {
             radius_m: 0.01,
@@ -307,11 +427,16 @@ mod tests {
         };
         let features =
             compute_features(&cloud, &params, Control::default()).expect("demo features");
-        let labels = classify(&features, &Thresholds::default()).expect("labels");
-        // Every third point outside the crop box; the others keep their own feature.
-        let kept: Vec<u32> = (0..cloud.len() as u32)
+        let kept = (0..cloud.len() as u32)
             .map(|i| if i % 3 == 0 { EXCLUDED } else { i })
             .collect();
+        (cloud, features, kept)
+    }
+
+    #[test]
+    fn every_mode_colours_the_same_in_any_number_of_chunks() {
+        let (cloud, features, kept) = demo_with_crop();
+        let labels = classify(&features, &Thresholds::default()).expect("labels");
         let range = variance_range(&features);
         assert!(range.is_some());
         for mode in ColourMode::ALL {
@@ -357,6 +482,98 @@ mod tests {
                 variance_range: None,
             };
             assert_eq!(colours_in(ColourMode::Original, &inputs, 2).len(), n);
+        }
+    }
+
+    #[test]
+    fn a_threshold_change_colours_again_only_the_changed_labels_as_a_whole_recolour_would() {
+        let (cloud, features, kept) = demo_with_crop();
+        let range = variance_range(&features);
+        // A slider's small steps, larger jumps, and back to where it started.
+        let steps = [
+            (0.15, 0.002),
+            (0.16, 0.002),
+            (0.17, 0.002),
+            (0.17, 0.0021),
+            (0.6, 0.002),
+            (0.0, 0.0),
+            (0.15, 0.002),
+            (0.15, 0.002),
+        ];
+        let labels: Vec<Classification> = steps
+            .iter()
+            .map(|&(normal, variance)| {
+                classify(&features, &Thresholds { normal, variance }).expect("labels")
+            })
+            .collect();
+        for mode in [ColourMode::Paper, ColourMode::Label] {
+            for (kept, show_excluded) in [
+                (None, false),
+                (Some(&kept[..]), false),
+                (Some(&kept[..]), true),
+            ] {
+                let inputs = |labels| ColourInputs {
+                    cloud: &cloud,
+                    features: Some(&features),
+                    labels: Some(labels),
+                    kept,
+                    show_excluded,
+                    variance_range: range,
+                };
+                for threads in [1, 2, 7] {
+                    let mut shown = colours(mode, &inputs(&labels[0]));
+                    let mut small_step = false;
+                    for pair in labels.windows(2) {
+                        let (before, after) = (&pair[0].texture, &pair[1]);
+                        let changed =
+                            recolour_in(mode, &inputs(after), before, &mut shown, threads)
+                                .expect("updated in place");
+                        assert!(
+                            shown == colours(mode, &inputs(after)),
+                            "{mode:?}, {threads} threads"
+                        );
+                        // Exactly the shown points whose label changed.
+                        let flipped = (0..cloud.len())
+                            .filter(|&i| {
+                                let j = kept.map_or(i as u32, |k| k[i]);
+                                j != EXCLUDED && before[j as usize] != after.texture[j as usize]
+                            })
+                            .count();
+                        assert_eq!(changed, flipped, "{mode:?}, {threads} threads");
+                        small_step |= changed > 0 && changed * 20 < cloud.len();
+                    }
+                    assert!(small_step, "no step changed a few labels only");
+                }
+            }
+        }
+        // Modes that show no labels, and inputs that do not match, are left to a whole
+        // recolour: the colours stay as they were.
+        let whole = |labels| ColourInputs {
+            cloud: &cloud,
+            features: Some(&features),
+            labels,
+            kept: None,
+            show_excluded: false,
+            variance_range: range,
+        };
+        let before = &labels[0].texture;
+        for mode in ColourMode::ALL {
+            let mut shown = colours(mode, &whole(Some(&labels[0])));
+            let untouched = shown.clone();
+            let none = |shown: &mut Vec<[u8; 4]>, inputs: &ColourInputs<'_>, before: &[bool]| {
+                recolour_changed_labels(mode, inputs, before, shown).is_none()
+            };
+            if !mode.uses_labels() {
+                assert!(
+                    none(&mut shown, &whole(Some(&labels[4])), before),
+                    "{mode:?}"
+                );
+            }
+            assert!(none(&mut shown, &whole(None), before), "{mode:?}");
+            assert!(none(&mut shown, &whole(Some(&labels[4])), &before[1..]));
+            let mut short = shown[1..].to_vec();
+            assert!(none(&mut short, &whole(Some(&labels[4])), before));
+            assert!(shown == untouched, "{mode:?}");
         }
     }
 }

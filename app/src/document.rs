@@ -256,6 +256,10 @@ pub struct Document {
     pub failed_key: Option<ComputeKey>,
     /// Colours for the viewport and what they were made from.
     pub colours: Option<(ColoursHandle, u64)>,
+    /// In a mode that shows the labels: the labels the colours show, with the key of the
+    /// colours' other inputs, so that a threshold change colours again only the points whose
+    /// label changed (see [`crate::colouring::recolour_changed_labels`]).
+    pub coloured_labels: Option<(u64, Vec<bool>)>,
     /// This cloud's camera.
     pub camera: OrbitCamera,
     /// The camera has not been fitted to the cloud yet.
@@ -293,6 +297,7 @@ impl Document {
             job: None,
             failed_key: None,
             colours: None,
+            coloured_labels: None,
             camera: OrbitCamera::default(),
             needs_fit: true,
         }

@@ -6,6 +6,7 @@ use egui_kittest::kittest::{NodeT, Queryable, by};
 use egui_kittest::{Harness, SnapshotOptions};
 use tactile_core::texture::{FeatureParams, Thresholds, classify, compute_features};
 use tactile_workbench::Workbench;
+use tactile_workbench::colouring::{self, ColourInputs};
 use tactile_workbench::viewport::ViewportRenderer;
 
 mod common;
@@ -358,6 +359,24 @@ fn assert_idle_frames_are_free_and_a_threshold_change_is_one_recolour(setup: &mu
     assert_eq!(
         doc.labels.as_ref().unwrap().texture_count,
         expected.texture_count
+    );
+    // Only the points whose label changed were coloured again, and the colours are those a
+    // whole recolour gives.
+    let computed = doc.computed.as_ref().unwrap();
+    let inputs = ColourInputs {
+        cloud: &doc.cloud,
+        features: Some(features),
+        labels: doc.labels.as_ref(),
+        kept: computed.kept.as_deref(),
+        show_excluded: bench.settings.show_excluded,
+        variance_range: computed.variance_range,
+    };
+    let whole = colouring::colours(bench.settings.colour_mode, &inputs);
+    assert!(doc.colours.as_ref().unwrap().0.colours[..] == whole[..]);
+    assert_eq!(
+        doc.coloured_labels.as_ref().map(|(_, shown)| &shown[..]),
+        Some(&expected.texture[..]),
+        "the labels the colours show"
     );
     // The frame that made the change drew it: its colours went up in that frame, once.
     let (p1, c1) = counters(&setup.render_state);
