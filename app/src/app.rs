@@ -729,6 +729,7 @@ impl Workbench {
                 self.next_generation += 1;
                 handle.generation = self.next_generation;
                 *made_with = key;
+                doc.recolours.changed_labels += 1;
                 if let Some((_, shown)) = doc.coloured_labels.as_mut() {
                     shown.copy_from_slice(&labels.texture);
                 }
@@ -745,6 +746,7 @@ impl Workbench {
             colours: colours.into(),
         };
         doc.colours = Some((handle, key));
+        doc.recolours.whole += 1;
         doc.coloured_labels = match &doc.labels {
             Some(labels) if uses_labels => Some((base, labels.texture.clone())),
             _ => None,

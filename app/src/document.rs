@@ -222,6 +222,16 @@ pub fn compute(
     })
 }
 
+/// How a document's colours were made, counted (as the renderer counts its uploads), so that
+/// tests and benches can tell a whole recolour from an update of the changed labels.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub struct Recolours {
+    /// Every point coloured.
+    pub whole: u64,
+    /// Only the points whose label changed coloured again.
+    pub changed_labels: u64,
+}
+
 /// A loaded cloud, its latest results and its view.
 pub struct Document {
     /// Unique within the session.
@@ -260,6 +270,8 @@ pub struct Document {
     /// colours' other inputs, so that a threshold change colours again only the points whose
     /// label changed (see [`crate::colouring::recolour_changed_labels`]).
     pub coloured_labels: Option<(u64, Vec<bool>)>,
+    /// How the colours were made so far.
+    pub recolours: Recolours,
     /// This cloud's camera.
     pub camera: OrbitCamera,
     /// The camera has not been fitted to the cloud yet.
@@ -298,6 +310,7 @@ impl Document {
             failed_key: None,
             colours: None,
             coloured_labels: None,
+            recolours: Recolours::default(),
             camera: OrbitCamera::default(),
             needs_fit: true,
         }

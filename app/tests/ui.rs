@@ -7,6 +7,7 @@ use egui_kittest::{Harness, SnapshotOptions};
 use tactile_core::texture::{FeatureParams, Thresholds, classify, compute_features};
 use tactile_workbench::Workbench;
 use tactile_workbench::colouring::{self, ColourInputs};
+use tactile_workbench::document::Recolours;
 use tactile_workbench::viewport::ViewportRenderer;
 
 mod common;
@@ -342,6 +343,7 @@ fn assert_idle_frames_are_free_and_a_threshold_change_is_one_recolour(setup: &mu
         "idle frames neither reclassify nor recolour"
     );
 
+    let recolours = setup.harness.state().active_document().unwrap().recolours;
     setup.harness.state_mut().settings.normal_threshold = 0.7;
     setup.harness.step();
     let bench = setup.harness.state();
@@ -362,6 +364,14 @@ fn assert_idle_frames_are_free_and_a_threshold_change_is_one_recolour(setup: &mu
     );
     // Only the points whose label changed were coloured again, and the colours are those a
     // whole recolour gives.
+    assert_eq!(
+        doc.recolours,
+        Recolours {
+            changed_labels: recolours.changed_labels + 1,
+            ..recolours
+        },
+        "a threshold change recolours the changed labels only"
+    );
     let computed = doc.computed.as_ref().unwrap();
     let inputs = ColourInputs {
         cloud: &doc.cloud,
