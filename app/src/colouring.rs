@@ -172,15 +172,9 @@ fn recolour_in(
     {
         return None;
     }
-    if let Some(kept) = inputs.kept
-        && (kept.len() != colours.len()
-            || kept
-                .iter()
-                .any(|&j| j != EXCLUDED && j as usize >= after.len()))
-    {
-        return None;
-    }
-    if inputs.kept.is_none() && after.len() != colours.len() {
+    // The crop map (made with the features) holds feature indices, as for [`colours`].
+    let shown = inputs.kept.map_or(after.len(), <[u32]>::len);
+    if shown != colours.len() {
         return None;
     }
     let painter = Painter::new(mode, inputs);
@@ -262,6 +256,8 @@ struct Painter<'a> {
     /// Its lower end and its span, as logarithms.
     log_lo: f32,
     log_span: f32,
+    /// The cloud's grey values.
+    grey: &'a [f32],
 }
 
 impl<'a> Painter<'a> {
@@ -279,6 +275,7 @@ impl<'a> Painter<'a> {
             range,
             log_lo,
             log_span,
+            grey: inputs.cloud.grey(),
         }
     }
 
@@ -303,7 +300,7 @@ impl<'a> Painter<'a> {
         let rgb = match (self.mode, inputs.features, inputs.labels) {
             (ColourMode::Paper, Some(_), Some(labels)) => {
                 if labels.texture[j] {
-                    theme::mix(theme::TEXTURE_DARK, theme::TEXTURE_BRIGHT, cloud.grey()[i])
+                    theme::mix(theme::TEXTURE_DARK, theme::TEXTURE_BRIGHT, self.grey[i])
                 } else {
                     theme::NOT_TEXTURE
                 }
