@@ -21,8 +21,9 @@
 //! the band packed by compress), and the band is passed once per eight of the queries, a
 //! float64 lane each (the exact test and the masked sums of eight queries in one register
 //! each, [`band_sums`]), each pass first narrowed to its own queries ([`band_sums_v4`]); with
-//! AVX2 and FMA the same blocks pass the band once per four queries ([`band_sums_v3`]);
-//! with neither, blocks have up to eight and
+//! AVX2 and FMA the same blocks sort their leaves eight points at a time too ([`GatherV3`]),
+//! pass the band once per four queries ([`band_sums_v3`]), and the whole of a group's work
+//! is compiled for AVX2 ([`MomentTree::group_sums`]); with neither, blocks have up to eight and
 //! the band is taken query by query, in one branch-free pass into a bit mask settled four
 //! points at a time in float32 wherever that is certain, and in float64 for the rare point
 //! within 2⁻²⁰ of the sphere (see [`Prefilter`]), then the members summed. All find the same
@@ -214,7 +215,7 @@ pub(crate) struct Scratch {
     boxes: [Vec<f32>; 6],
     /// One block's verdict per crossed leaf (see [`classify_leaves`]).
     verdicts: Vec<u8>,
-    /// A block's crossed leaves to scan, as point ranges (see [`GatherV4`]).
+    /// A block's crossed leaves to scan, as point ranges (see [`GatherV4`], [`GatherV3`]).
     #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     ranges: Vec<(u32, u32)>,
     /// The group's blocks (see [`split_blocks`]).
@@ -778,6 +779,64 @@ fn box_centre(points: impl Iterator<Item = [f64; 3]>) -> [f64; 3] {
 /// Points gathered eight at a time by [`GatherV4`] (and the band's room beyond its points).
 const GATHER: usize = 8;
 
+/// The tree's arrays that [`GatherV4`] and [`GatherV3`] read (each cut to one length, so
+/// that one bounds test covers all four), and the band's four that they write.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn gather_slices<'a>(tree: &'a MomentTree, band: &'a mut Band) -> (Source<'a>, [&'a mut [f64]; 4]) {
+    let [tx, ty, tz] = &tree.xyz;
+    let points = tx.len().min(ty.len()).min(tz.len()).min(tree.grey.len());
+    let source = Source {
+        xyz: [&tx[..points], &ty[..points], &tz[..points]],
+        grey: &tree.grey[..points],
+    };
+    let [bxs, bys, bzs] = &mut band.xyz;
+    let room = bxs.len().min(bys.len()).min(bzs.len()).min(band.grey.len());
+    let out = [
+        &mut bxs[..room],
+        &mut bys[..room],
+        &mut bzs[..room],
+        &mut band.grey[..room],
+    ];
+    (source, out)
+}
+
+/// The tree's points and grey values in tree order, as the gathers read them.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct Source<'a> {
+    xyz: [&'a [f32]; 3],
+    grey: &'a [f64],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Source<'_> {
+    /// The eight points from `from` (of which the first `len` are wanted): read even past a
+    /// leaf's end (the next leaf's, which the caller masks off), padded with zeros only at the
+    /// end of the tree.
+    #[inline(always)]
+    fn eight(&self, from: usize, len: usize) -> ([[f32; 8]; 3], [f64; 8]) {
+        let [tx, ty, tz] = self.xyz;
+        if from + GATHER <= self.grey.len() {
+            let to = from + GATHER;
+            let eight = |v: &[f32]| v[from..to].try_into().unwrap_or([0.0; 8]);
+            (
+                [eight(tx), eight(ty), eight(tz)],
+                self.grey[from..to].try_into().unwrap_or([0.0; 8]),
+            )
+        } else {
+            let pad32 = |v: &[f32]| {
+                let mut a = [0.0f32; GATHER];
+                a[..len].copy_from_slice(&v[from..from + len]);
+                a
+            };
+            let mut ga = [0.0f64; GATHER];
+            ga[..len].copy_from_slice(&self.grey[from..from + len]);
+            ([pad32(tx), pad32(ty), pad32(tz)], ga)
+        }
+    }
+}
+
 /// A block's pass over its group's crossed leaves on AVX-512, the same as the loop of
 /// [`MomentTree::block_sums`] but eight points at a time: a leaf all inside the block's
 /// sphere adds its moments; a crossed one has each point's float64 distance to the block's
@@ -812,49 +871,16 @@ impl pulp::WithSimd for GatherV4<'_> {
         let mut acc = VectorSums::splat(zero);
         let one = *std::hint::black_box(&v4.splat_f64x8(1.0));
         let mut count = 0usize;
-        // Each side's arrays cut to one length, so that one bounds test covers all four.
-        let [tx, ty, tz] = &self.tree.xyz;
-        let points = tx
-            .len()
-            .min(ty.len())
-            .min(tz.len())
-            .min(self.tree.grey.len());
-        let (tx, ty, tz) = (&tx[..points], &ty[..points], &tz[..points]);
-        let grey = &self.tree.grey[..points];
-        let [bxs, bys, bzs] = &mut self.band.xyz;
-        let room = bxs
-            .len()
-            .min(bys.len())
-            .min(bzs.len())
-            .min(self.band.grey.len());
-        let (bxs, bys, bzs) = (&mut bxs[..room], &mut bys[..room], &mut bzs[..room]);
-        let bgs = &mut self.band.grey[..room];
+        let (source, [bxs, bys, bzs, bgs]) = gather_slices(self.tree, self.band);
+        let room = bgs.len();
         for &(start, end) in self.ranges {
             let (start, end) = (start as usize, end as usize);
             for from in (start..end).step_by(GATHER) {
                 let len = (end - from).min(GATHER);
-                // Eight points read even past the leaf's end (the next leaf's, masked off
-                // below), padded only at the end of the tree.
-                let (x, y, z, g) = if from + GATHER <= points {
-                    let to = from + GATHER;
-                    (
-                        pulp::cast::<[f32; 8], f32x8>(tx[from..to].try_into().unwrap_or([0.0; 8])),
-                        pulp::cast::<[f32; 8], f32x8>(ty[from..to].try_into().unwrap_or([0.0; 8])),
-                        pulp::cast::<[f32; 8], f32x8>(tz[from..to].try_into().unwrap_or([0.0; 8])),
-                        pulp::cast::<[f64; 8], f64x8>(
-                            grey[from..to].try_into().unwrap_or([0.0; 8]),
-                        ),
-                    )
-                } else {
-                    let pad32 = |v: &[f32]| {
-                        let mut a = [0.0f32; GATHER];
-                        a[..len].copy_from_slice(&v[from..from + len]);
-                        pulp::cast::<[f32; 8], f32x8>(a)
-                    };
-                    let mut ga = [0.0f64; GATHER];
-                    ga[..len].copy_from_slice(&grey[from..from + len]);
-                    (pad32(tx), pad32(ty), pad32(tz), pulp::cast(ga))
-                };
+                // The leaf's next `len` points and those after them (masked off by `valid`).
+                let ([x, y, z], g) = source.eight(from, len);
+                let (x, y, z, g): (f32x8, f32x8, f32x8, f64x8) =
+                    (pulp::cast(x), pulp::cast(y), pulp::cast(z), pulp::cast(g));
                 let (x, y, z) = (
                     v4.convert_f32x8_to_f64x8(x),
                     v4.convert_f32x8_to_f64x8(y),
@@ -898,6 +924,178 @@ impl pulp::WithSimd for GatherV4<'_> {
             }
         }
         (reduce_v4(v4, &acc), count)
+    }
+}
+
+/// For [`GatherV3`]: the permutation (of float32 lanes, two to a float64 lane) that moves the
+/// float64 lanes a four-bit mask sets to the front, in order.
+#[cfg(target_arch = "x86_64")]
+const COMPRESS4: [[u32; 8]; 16] = {
+    let mut table = [[0u32; 8]; 16];
+    let mut bits = 0;
+    while bits < 16 {
+        let mut to = 0;
+        let mut lane = 0;
+        while lane < 4 {
+            if bits >> lane & 1 == 1 {
+                table[bits][2 * to] = 2 * lane as u32;
+                table[bits][2 * to + 1] = 2 * lane as u32 + 1;
+                to += 1;
+            }
+            lane += 1;
+        }
+        bits += 1;
+    }
+    table
+};
+
+/// [`GatherV4`] on AVX2: the same pass over a block's crossed leaves, eight points at a time.
+/// Each point's distance to the block's centre is taken in float32 exactly as the scalar
+/// loop takes it ([`sure_and_maybe`]: the same points are sure and in the band); the sure
+/// points' sums are added four at a time in float64 (masked by `and`, as in
+/// [`band_sums_v3`]), and the band's points are moved to the front of each half by one
+/// permutation a vector (AVX2 has no compress) and stored four at a time.
+///
+/// It replaced the scalar loop's bit masks, sums of the sure points one by one and copies of
+/// the band's points one by one (~22 instructions a band point, the tree's arrays reloaded
+/// around each store: ~6 % of one thread's samples at r = 0.02). Interleaved A/B on an AMD
+/// EPYC Zen 3, two threads, cup0226_raw, tree and features, medians of the best of 15 runs
+/// (eight rounds at r = 0.02, six at 0.05, four at 0.01): r = 0.02 64.3 → 57.4 ms, r = 0.05
+/// 116.6 → 107.4 ms, r = 0.01 56.1 → 51.5 ms (this compiled for AVX2 as in
+/// [`MomentTree::group_sums`], the base not); labelled PLYs byte-identical.
+#[cfg(target_arch = "x86_64")]
+struct GatherV3<'a> {
+    v3: pulp::x86::V3,
+    tree: &'a MomentTree,
+    /// The crossed leaves' point ranges to scan.
+    ranges: &'a [(u32, u32)],
+    /// The block's centre in float64 and float32 (the same point), and its mean grey.
+    centre: ([f64; 3], [f32; 3], f64),
+    bounds: Prefilter,
+    band: &'a mut Band,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl pulp::WithSimd for GatherV3<'_> {
+    type Output = (Sums, usize);
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> (Sums, usize) {
+        use core::arch::x86_64::{__m256, __m256d, __m256i};
+        let v3 = self.v3;
+        let (avx, avx2, fma) = (v3.avx, v3.avx2, v3.fma);
+        let (c, c32, gm) = self.centre;
+        let cs: [__m256d; 3] = c.map(|v| avx._mm256_set1_pd(v));
+        let c32s: [__m256; 3] = c32.map(|v| avx._mm256_set1_ps(v));
+        let gms = avx._mm256_set1_pd(gm);
+        let sure_in = avx._mm256_set1_ps(self.bounds.sure_in);
+        let sure_out = avx._mm256_set1_ps(self.bounds.sure_out);
+        let zero = avx._mm256_setzero_pd();
+        let mut n: __m256i = avx._mm256_setzero_si256();
+        let mut d = [zero; 3];
+        let mut dd = [zero; 6];
+        let (mut g, mut gg) = (zero, zero);
+        let mut count = 0usize;
+        let (source, [bxs, bys, bzs, bgs]) = gather_slices(self.tree, self.band);
+        let room = bgs.len();
+        for &(start, end) in self.ranges {
+            let (start, end) = (start as usize, end as usize);
+            for from in (start..end).step_by(GATHER) {
+                let len = (end - from).min(GATHER);
+                // The leaf's next `len` points and those after them (masked off by `valid`).
+                let (xyz, gs) = source.eight(from, len);
+                let [x, y, z]: [__m256; 3] = xyz.map(pulp::cast);
+                let valid = if len == GATHER {
+                    0xff
+                } else {
+                    (1u32 << len) - 1
+                };
+                // float32 distances as [`sure_and_maybe`] takes them (unfused, in its order).
+                let e32 = [
+                    avx._mm256_sub_ps(x, c32s[0]),
+                    avx._mm256_sub_ps(y, c32s[1]),
+                    avx._mm256_sub_ps(z, c32s[2]),
+                ];
+                let d2 = avx._mm256_add_ps(
+                    avx._mm256_add_ps(
+                        avx._mm256_mul_ps(e32[0], e32[0]),
+                        avx._mm256_mul_ps(e32[1], e32[1]),
+                    ),
+                    avx._mm256_mul_ps(e32[2], e32[2]),
+                );
+                // (18: less than or equal, ordered, quiet.)
+                let sure =
+                    avx._mm256_movemask_ps(avx._mm256_cmp_ps::<18>(d2, sure_in)) as u32 & valid;
+                let maybe =
+                    avx._mm256_movemask_ps(avx._mm256_cmp_ps::<18>(d2, sure_out)) as u32 & valid;
+                let between = maybe & !sure;
+                for half in 0..2 {
+                    let wide = |v: __m256| -> __m256d {
+                        if half == 0 {
+                            avx._mm256_cvtps_pd(avx._mm256_castps256_ps128(v))
+                        } else {
+                            avx._mm256_cvtps_pd(avx._mm256_extractf128_ps::<1>(v))
+                        }
+                    };
+                    let (px, py, pz) = (wide(x), wide(y), wide(z));
+                    let gh: [f64; 4] = [0, 1, 2, 3].map(|k| gs[4 * half + k]);
+                    let dg = avx._mm256_sub_pd(pulp::cast(gh), gms);
+                    let e = [
+                        avx._mm256_sub_pd(px, cs[0]),
+                        avx._mm256_sub_pd(py, cs[1]),
+                        avx._mm256_sub_pd(pz, cs[2]),
+                    ];
+                    // Both steps run whatever the masks (branches on them mispredict).
+                    let keep: __m256d = pulp::cast(KEEP[(sure >> (4 * half)) as usize & 15]);
+                    let m = e.map(|v| avx._mm256_and_pd(v, keep));
+                    let mg = avx._mm256_and_pd(dg, keep);
+                    dd = [
+                        fma._mm256_fmadd_pd(m[0], m[0], dd[0]),
+                        fma._mm256_fmadd_pd(m[0], m[1], dd[1]),
+                        fma._mm256_fmadd_pd(m[0], m[2], dd[2]),
+                        fma._mm256_fmadd_pd(m[1], m[1], dd[3]),
+                        fma._mm256_fmadd_pd(m[1], m[2], dd[4]),
+                        fma._mm256_fmadd_pd(m[2], m[2], dd[5]),
+                    ];
+                    d = [0, 1, 2].map(|a| avx._mm256_add_pd(d[a], m[a]));
+                    g = avx._mm256_add_pd(g, mg);
+                    gg = fma._mm256_fmadd_pd(mg, mg, gg);
+                    // A sure lane's mask is all ones, -1 as an integer.
+                    n = avx2._mm256_sub_epi64(n, pulp::cast(keep));
+                    let moved = (between >> (4 * half)) as usize & 15;
+                    let order: __m256i = pulp::cast(COMPRESS4[moved]);
+                    let pack = |v: __m256d| -> [f64; 4] {
+                        pulp::cast(avx2._mm256_permutevar8x32_ps(pulp::cast(v), order))
+                    };
+                    // The band has room for every candidate and [`GATHER`] more (see
+                    // `group_sums`), so these are always there.
+                    if count + 4 <= room {
+                        let to = count + 4;
+                        bxs[count..to].copy_from_slice(&pack(px));
+                        bys[count..to].copy_from_slice(&pack(py));
+                        bzs[count..to].copy_from_slice(&pack(pz));
+                        bgs[count..to].copy_from_slice(&pack(dg));
+                        count += moved.count_ones() as usize;
+                    } else {
+                        debug_assert!(false, "the band was reserved too small");
+                    }
+                }
+            }
+        }
+        let sum = |v: __m256d| -> f64 {
+            let l: [f64; 4] = pulp::cast(v);
+            (l[0] + l[1]) + (l[2] + l[3])
+        };
+        let counts: [u64; 4] = pulp::cast(n);
+        let sums = Sums {
+            // Counts of at most a band's length.
+            n: counts.iter().sum::<u64>() as u32,
+            d: d.map(sum),
+            dd: dd.map(sum),
+            g: sum(g),
+            gg: sum(gg),
+        };
+        (sums, count)
     }
 }
 
@@ -1249,6 +1447,32 @@ const MASK_WORDS: usize = 4;
 /// Subtrees at least this big are built in parallel.
 const PARALLEL_BUILD: usize = 1 << 12;
 
+/// [`MomentTree::group_sums`] as an operation that [`pulp::Simd::vectorize`] compiles for an
+/// instruction set.
+struct GroupSums<'a, F> {
+    tree: &'a MomentTree,
+    group: Group,
+    radius_m: f64,
+    scratch: &'a mut Scratch,
+    visit: F,
+}
+
+impl<F: FnMut(usize, &Sums)> pulp::WithSimd for GroupSums<'_, F> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let GroupSums {
+            tree,
+            group,
+            radius_m,
+            scratch,
+            visit,
+        } = self;
+        tree.group_sums_in(group, radius_m, scratch, visit);
+    }
+}
+
 impl MomentTree {
     /// Builds the tree with at most `leaf_size` points per leaf (at least [`MIN_LEAF`]: smaller
     /// leaves would spend more memory on nodes than the budget of 64 bytes per point allows).
@@ -1306,7 +1530,39 @@ impl MomentTree {
 
     /// The ball sums of every point of `group`, as `visit(cloud index, sums)`: one shared
     /// descent for the group, then block by block (see the module's doc).
+    ///
+    /// With the AVX2 lanes, all of it (the descent, the leaves' verdicts, the blocks' gather
+    /// and sums) is compiled for AVX2, BMI and FMA through [`pulp::Simd::vectorize`], not
+    /// only the lanes: the same operations, so the same results bit for bit (Rust fuses no
+    /// product by itself), in fewer instructions (VEX encodings, eight float32 lanes where
+    /// the compiler vectorises, `tzcnt` and `shrx` natively). Single thread, cup0226_raw,
+    /// r = 0.02, on an AMD EPYC Zen 3: 97.6 against 100.5 ms (best of six rounds of 15).
     pub fn group_sums(
+        &self,
+        group: Group,
+        radius_m: f64,
+        scratch: &mut Scratch,
+        visit: impl FnMut(usize, &Sums),
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if let BandKernel::Lanes(pulp::Arch::V3(v3)) = scratch.kernel {
+            return pulp::Simd::vectorize(
+                v3,
+                GroupSums {
+                    tree: self,
+                    group,
+                    radius_m,
+                    scratch,
+                    visit,
+                },
+            );
+        }
+        self.group_sums_in(group, radius_m, scratch, visit);
+    }
+
+    /// [`MomentTree::group_sums`], compiled for the instruction set it is inlined into.
+    #[inline(always)]
+    fn group_sums_in(
         &self,
         group: Group,
         radius_m: f64,
@@ -1390,6 +1646,7 @@ impl MomentTree {
     /// One query's sums from the group's shared sums and its crossed leaves, each leaf
     /// judged by its box and scanned when the sphere crosses it, all in float64: for the
     /// blocks whose bounds float32 cannot hold (see [`MomentTree::block_sums`]).
+    #[inline(always)]
     fn sums_by_leaves(&self, i: usize, r2: f64, shared: &Shared, scratch: &Scratch) -> Sums {
         let q64 = [0, 1, 2].map(|a| f64::from(self.xyz[a][i]));
         let gq = self.grey[i];
@@ -1418,6 +1675,7 @@ impl MomentTree {
     /// as wide as the ball, ρ ≥ r, has no sure points: its band is everything within r + ρ).
     /// False (nothing visited) where float32 cannot hold the band's bounds (r + ρ beyond
     /// 10¹⁵, see [`Prefilter`]).
+    #[inline(always)]
     fn block_sums(
         &self,
         range: std::ops::Range<usize>,
@@ -1466,7 +1724,7 @@ impl MomentTree {
         classify_leaves(&scratch.boxes, c32, band, &mut scratch.verdicts);
         #[cfg(target_arch = "x86_64")]
         let gathered = match kernel {
-            BandKernel::Lanes(pulp::Arch::V4(v4)) => {
+            BandKernel::Lanes(arch @ (pulp::Arch::V4(_) | pulp::Arch::V3(_))) => {
                 scratch.ranges.clear();
                 for (leaf, &verdict) in scratch.crossed.iter().zip(&scratch.verdicts) {
                     match verdict {
@@ -1477,17 +1735,31 @@ impl MomentTree {
                         _ => scratch.ranges.push((leaf.start, leaf.end)),
                     }
                 }
-                Some(pulp::Simd::vectorize(
-                    v4,
-                    GatherV4 {
+                match arch {
+                    pulp::Arch::V4(v4) => Some(pulp::Simd::vectorize(
                         v4,
-                        tree: self,
-                        ranges: &scratch.ranges,
-                        centre: (c64, gm),
-                        bounds: band,
-                        band: bp,
-                    },
-                ))
+                        GatherV4 {
+                            v4,
+                            tree: self,
+                            ranges: &scratch.ranges,
+                            centre: (c64, gm),
+                            bounds: band,
+                            band: bp,
+                        },
+                    )),
+                    pulp::Arch::V3(v3) => Some(pulp::Simd::vectorize(
+                        v3,
+                        GatherV3 {
+                            v3,
+                            tree: self,
+                            ranges: &scratch.ranges,
+                            centre: (c64, c32, gm),
+                            bounds: band,
+                            band: bp,
+                        },
+                    )),
+                    _ => None,
+                }
             }
             _ => None,
         };
@@ -1724,7 +1996,7 @@ fn smaller<T: PartialOrd>(a: T, b: T) -> T {
 /// Squared distances between a box and a query box (a point when `qlo == qhi`): the nearest
 /// pair's and the farthest pair's. By monotone rounding, no pair of points in the boxes computes
 /// (in float64, as `|p − q|²`) a distance below the first or above the second.
-#[inline]
+#[inline(always)]
 fn box_distances(lo: [f64; 3], hi: [f64; 3], qlo: [f64; 3], qhi: [f64; 3]) -> (f64, f64) {
     let (mut near, mut far) = (0.0f64, 0.0f64);
     for a in 0..3 {
@@ -1749,7 +2021,7 @@ const SCAN: u8 = 2;
 /// ([`Prefilter::band`]), whose margins cover float32's rounding (the box distances are sums
 /// of three squares of float32 differences of float32 values, like a point's); [`SCAN`],
 /// whose points are then tested one by one, is right in every case.
-#[inline]
+#[inline(always)]
 fn classify_leaves(boxes: &[Vec<f32>; 6], q: [f32; 3], pre: Prefilter, verdicts: &mut [u8]) {
     let [lx, ly, lz, hx, hy, hz] = boxes;
     let n = verdicts.len();
@@ -1832,7 +2104,7 @@ impl Prefilter {
 }
 
 /// Membership bits (`|p − q|² ≤ r²` in float64) of at most 64 points.
-#[inline]
+#[inline(always)]
 fn membership(xyz: [&[f32]; 3], q64: [f64; 3], r2: f64) -> u64 {
     let mut mask = 0u64;
     for (bit, ((&x, &y), &z)) in xyz[0].iter().zip(xyz[1]).zip(xyz[2]).enumerate() {
@@ -1845,7 +2117,7 @@ fn membership(xyz: [&[f32]; 3], q64: [f64; 3], r2: f64) -> u64 {
 }
 
 /// The same bits as [`membership`], settled in float32 where that is certain.
-#[inline]
+#[inline(always)]
 fn membership_prefiltered(
     xyz: [&[f32]; 3],
     q32: [f32; 3],
@@ -1868,7 +2140,7 @@ fn membership_prefiltered(
 
 /// Bits of the (at most 64) points whose float32 squared distance to `q32` is at most
 /// `sure_in`, and of those at most `sure_out`, four at a time.
-#[inline]
+#[inline(always)]
 fn sure_and_maybe(xyz: [&[f32]; 3], q32: [f32; 3], pre: Prefilter) -> (u64, u64) {
     let mut sure = [0u8; 64];
     let mut maybe = [0u8; 64];
@@ -1890,7 +2162,7 @@ fn sure_and_maybe(xyz: [&[f32]; 3], q32: [f32; 3], pre: Prefilter) -> (u64, u64)
 
 /// The first `chunks` eight bytes of 0 or 1 as the bits of a word (byte j → bit j), eight at
 /// a time.
-#[inline]
+#[inline(always)]
 fn pack_bits(bytes: &[u8; 64], chunks: usize) -> u64 {
     let mut mask = 0u64;
     for (k, chunk) in bytes.chunks_exact(8).take(chunks).enumerate() {
@@ -2377,6 +2649,108 @@ mod tests {
     }
 
     #[cfg(target_arch = "x86_64")]
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn avx2_gather_finds_the_scalar_loops_sure_points_and_band() {
+        let Some(v3) = pulp::x86::V3::try_new() else {
+            println!("skipped: this CPU has no AVX2 and FMA");
+            return;
+        };
+        // A cloud of 1,003 points (the last leaf ends short of eight at the tree's end, where
+        // the gather pads), grey values at random.
+        let mut random = centred_random(0xbb67_ae85_84ca_a73b);
+        let points: Vec<[f32; 3]> = (0..1003)
+            .map(|_| [random() as f32, random() as f32, 0.2 * random() as f32])
+            .collect();
+        let grey: Vec<f64> = (0..points.len()).map(|_| random() + 0.5).collect();
+        let tree = MomentTree::build(&points, &grey, 16);
+        let leaves: Vec<(u32, u32)> = tree
+            .nodes
+            .iter()
+            .filter(|n| n.left == LEAF)
+            .map(|n| (n.start, n.end))
+            .collect();
+        assert!(leaves.iter().any(|l| (l.1 - l.0) % 8 != 0), "no short leaf");
+        assert!(leaves.iter().any(|l| l.1 as usize == points.len()));
+        let kernel = BandKernel::Lanes(pulp::Arch::V3(v3));
+        for (centre, inner, outer) in [
+            ([0.0f32, 0.0, 0.0], 0.2, 0.3),
+            ([0.31, -0.12, 0.05], 0.12, 0.4),
+            ([-0.4, 0.4, 0.0], 0.0, 0.25),
+            ([0.1, 0.1, 0.1], 0.5, 0.9),
+        ] {
+            let c64 = centre.map(f64::from);
+            let gm = 0.45;
+            let Some(bounds) = Prefilter::band(inner, outer) else {
+                panic!("no bounds for {inner}, {outer}");
+            };
+            // Every leaf, the last included; and every other one.
+            for ranges in [leaves.clone(), leaves.iter().copied().step_by(2).collect()] {
+                let candidates: usize = ranges.iter().map(|r| (r.1 - r.0) as usize).sum();
+                let mut band = Band::default();
+                band.reserve(candidates + GATHER, kernel);
+                let (sums, count) = pulp::Simd::vectorize(
+                    v3,
+                    GatherV3 {
+                        v3,
+                        tree: &tree,
+                        ranges: &ranges,
+                        centre: (c64, centre, gm),
+                        bounds,
+                        band: &mut band,
+                    },
+                );
+                // The scalar loop of `block_sums`.
+                let mut expected = Sums::default();
+                let mut want = Band::default();
+                want.reserve(candidates + GATHER, kernel);
+                for a in 0..3 {
+                    want.xyz[a].resize(candidates + GATHER, 0.0);
+                }
+                let mut n = 0;
+                for &(start, end) in &ranges {
+                    let (start, end) = (start as usize, end as usize);
+                    for from in (start..end).step_by(64) {
+                        let to = (from + 64).min(end);
+                        let xyz = [0, 1, 2].map(|a| &tree.xyz[a][from..to]);
+                        let (sure, maybe) = sure_and_maybe(xyz, centre, bounds);
+                        tree.add_bits(sure, from..to, c64, gm, &mut expected);
+                        let out = (&mut want.xyz, &mut want.grey[..]);
+                        let source = (&tree.xyz, &tree.grey[..]);
+                        n += copy_points(source, maybe & !sure, from, out, n, (f64::from, gm));
+                    }
+                }
+                // Some points sure (none where the block is as wide as the ball), some in the band.
+                assert!(n > 0, "{centre:?}: nothing in the band");
+                assert_eq!(expected.n > 0, inner > 0.0, "{centre:?}: {expected:?}");
+                assert_eq!(count, n, "{centre:?}");
+                for a in 0..3 {
+                    assert_eq!(band.xyz[a][..n], want.xyz[a][..n], "{centre:?}");
+                }
+                assert_eq!(band.grey[..n], want.grey[..n], "{centre:?}");
+                assert_eq!(sums.n, expected.n, "{centre:?}");
+                let scale = outer * outer * f64::from(expected.n);
+                let close = |x: f64, y: f64, s: f64| (x - y).abs() <= 1e-13 * s;
+                for a in 0..3 {
+                    assert!(close(
+                        sums.d[a],
+                        expected.d[a],
+                        outer * f64::from(expected.n)
+                    ));
+                }
+                for a in 0..6 {
+                    assert!(
+                        close(sums.dd[a], expected.dd[a], scale),
+                        "{sums:?} {expected:?}"
+                    );
+                }
+                let n_sure = f64::from(expected.n);
+                assert!(close(sums.g, expected.g, n_sure), "{sums:?} {expected:?}");
+                assert!(close(sums.gg, expected.gg, n_sure), "{sums:?} {expected:?}");
+            }
+        }
+    }
+
     #[test]
     fn avx512_passes_narrowed_to_their_queries_find_the_same_members() {
         let Some(v4) = pulp::x86::V4::try_new() else {
