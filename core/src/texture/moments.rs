@@ -17,11 +17,11 @@
 //! point within r − ρ of c is in every query's ball and one beyond r + ρ in none (triangle
 //! inequality), so the first are summed once for the block and only the band between is
 //! tested for each query. On a CPU with AVX-512 blocks have up to 32 queries, their crossed
-//! leaves are sorted eight points at a time ([`GatherV4`]: masked sums of the sure points,
+//! leaves are sorted eight points at a time ([`Gather`]: masked sums of the sure points,
 //! the band packed by compress), and the band is passed once per eight of the queries, a
 //! float64 lane each (the exact test and the masked sums of eight queries in one register
 //! each, [`band_sums`]), each pass first narrowed to its own queries ([`band_sums_v4`]); with
-//! AVX2 and FMA the same blocks sort their leaves eight points at a time too ([`GatherV3`]),
+//! AVX2 and FMA the same blocks sort their leaves eight points at a time too ([`Gather`]),
 //! pass the band once per four queries ([`band_sums_v3`]), and the whole of a group's work
 //! is compiled for AVX2 ([`MomentTree::group_sums`]); with neither, blocks have up to eight and
 //! the band is taken query by query, in one branch-free pass into a bit mask settled four
@@ -215,7 +215,7 @@ pub(crate) struct Scratch {
     boxes: [Vec<f32>; 6],
     /// One block's verdict per crossed leaf (see [`classify_leaves`]).
     verdicts: Vec<u8>,
-    /// A block's crossed leaves to scan, as point ranges (see [`GatherV4`], [`GatherV3`]).
+    /// A block's crossed leaves to scan, as point ranges (see [`Gather`]).
     #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     ranges: Vec<(u32, u32)>,
     /// The group's blocks (see [`split_blocks`]).
@@ -318,7 +318,7 @@ fn copy_points<T>(
 }
 
 /// The twelve running sums of a vector of lanes — count, Σd, Σddᵀ, Σδg, Σδg² — for
-/// [`band_sums`] (a query a lane) and [`GatherV4`] (a point a lane).
+/// [`band_sums`] (a query a lane) and [`Gather`] (a point a lane).
 #[derive(Clone, Copy)]
 struct VectorSums<T> {
     n: T,
@@ -776,10 +776,10 @@ fn box_centre(points: impl Iterator<Item = [f64; 3]>) -> [f64; 3] {
     [0, 1, 2].map(|a| 0.5 * (lo[a] + hi[a]))
 }
 
-/// Points gathered eight at a time by [`GatherV4`] (and the band's room beyond its points).
+/// Points gathered eight at a time by [`Gather`] (and the band's room beyond its points).
 const GATHER: usize = 8;
 
-/// The tree's arrays that [`GatherV4`] and [`GatherV3`] read (each cut to one length, so
+/// The tree's arrays that [`Gather`]'s two kernels read (each cut to one length, so
 /// that one bounds test covers all four), and the band's four that they write.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
@@ -837,31 +837,57 @@ impl Source<'_> {
     }
 }
 
-/// A block's pass over its group's crossed leaves on AVX-512, the same as the loop of
-/// [`MomentTree::block_sums`] but eight points at a time: a leaf all inside the block's
-/// sphere adds its moments; a crossed one has each point's float64 distance to the block's
-/// centre taken, the points sure to be in every ball added (masked) to the sure sums and the
-/// band's points compressed into the band. Returns the sure sums about the centre and the
-/// band's length.
+/// A block's pass over its group's crossed leaves with AVX-512 or AVX2, the same as the loop
+/// of [`MomentTree::block_sums`] but eight points at a time: each point's distance to the
+/// block's centre taken, the points sure to be in every ball added (masked) to the sure sums
+/// and the band's points packed into the band (the leaves all inside the block's sphere
+/// add their moments before). Returns the sure sums about the centre and the band's length.
 #[cfg(target_arch = "x86_64")]
-struct GatherV4<'a> {
-    v4: pulp::x86::V4,
+struct Gather<'a, S> {
+    /// The instruction set's token (`()` until [`Gather::on`] gives one).
+    simd: S,
     tree: &'a MomentTree,
     /// The crossed leaves' point ranges to scan.
     ranges: &'a [(u32, u32)],
+    /// The block's centre (a float32 point, see [`MomentTree::block_sums`]) and its mean grey.
     centre: ([f64; 3], f64),
     bounds: Prefilter,
     band: &'a mut Band,
 }
 
 #[cfg(target_arch = "x86_64")]
-impl pulp::WithSimd for GatherV4<'_> {
+impl<'a> Gather<'a, ()> {
+    /// The same gather, for the instruction set `simd`.
+    fn on<S>(self, simd: S) -> Gather<'a, S> {
+        let Gather {
+            tree,
+            ranges,
+            centre,
+            bounds,
+            band,
+            ..
+        } = self;
+        Gather {
+            simd,
+            tree,
+            ranges,
+            centre,
+            bounds,
+            band,
+        }
+    }
+}
+
+/// The gather on AVX-512: the distances in float64 against the float32 bounds, the band's
+/// points packed by compress.
+#[cfg(target_arch = "x86_64")]
+impl pulp::WithSimd for Gather<'_, pulp::x86::V4> {
     type Output = (Sums, usize);
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) -> (Sums, usize) {
         use pulp::{Simd, b8, f32x8, f64x8};
-        let v4 = self.v4;
+        let v4 = self.simd;
         let (c, gm) = self.centre;
         let zero = v4.splat_f64x8(0.0);
         let cs = c.map(|v| v4.splat_f64x8(v));
@@ -927,7 +953,7 @@ impl pulp::WithSimd for GatherV4<'_> {
     }
 }
 
-/// For [`GatherV3`]: the permutation (of float32 lanes, two to a float64 lane) that moves the
+/// For [`Gather`]: the permutation (of float32 lanes, two to a float64 lane) that moves the
 /// float64 lanes a four-bit mask sets to the front, in order.
 #[cfg(target_arch = "x86_64")]
 const COMPRESS4: [[u32; 8]; 16] = {
@@ -949,7 +975,7 @@ const COMPRESS4: [[u32; 8]; 16] = {
     table
 };
 
-/// [`GatherV4`] on AVX2: the same pass over a block's crossed leaves, eight points at a time.
+/// The gather on AVX2: the same pass over a block's crossed leaves, eight points at a time.
 /// Each point's distance to the block's centre is taken in float32 exactly as the scalar
 /// loop takes it ([`sure_and_maybe`]: the same points are sure and in the band); the sure
 /// points' sums are added four at a time in float64 (masked by `and`, as in
@@ -964,27 +990,17 @@ const COMPRESS4: [[u32; 8]; 16] = {
 /// 116.6 → 107.4 ms, r = 0.01 56.1 → 51.5 ms (this compiled for AVX2 as in
 /// [`MomentTree::group_sums`], the base not); labelled PLYs byte-identical.
 #[cfg(target_arch = "x86_64")]
-struct GatherV3<'a> {
-    v3: pulp::x86::V3,
-    tree: &'a MomentTree,
-    /// The crossed leaves' point ranges to scan.
-    ranges: &'a [(u32, u32)],
-    /// The block's centre in float64 and float32 (the same point), and its mean grey.
-    centre: ([f64; 3], [f32; 3], f64),
-    bounds: Prefilter,
-    band: &'a mut Band,
-}
-
-#[cfg(target_arch = "x86_64")]
-impl pulp::WithSimd for GatherV3<'_> {
+impl pulp::WithSimd for Gather<'_, pulp::x86::V3> {
     type Output = (Sums, usize);
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) -> (Sums, usize) {
         use core::arch::x86_64::{__m256, __m256d, __m256i};
-        let v3 = self.v3;
+        let v3 = self.simd;
         let (avx, avx2, fma) = (v3.avx, v3.avx2, v3.fma);
-        let (c, c32, gm) = self.centre;
+        let (c, gm) = self.centre;
+        // The centre is a float32 point: this is it exactly.
+        let c32 = c.map(|v| v as f32);
         let cs: [__m256d; 3] = c.map(|v| avx._mm256_set1_pd(v));
         let c32s: [__m256; 3] = c32.map(|v| avx._mm256_set1_ps(v));
         let gms = avx._mm256_set1_pd(gm);
@@ -1735,29 +1751,17 @@ impl MomentTree {
                         _ => scratch.ranges.push((leaf.start, leaf.end)),
                     }
                 }
+                let gather = Gather {
+                    simd: (),
+                    tree: self,
+                    ranges: &scratch.ranges,
+                    centre: (c64, gm),
+                    bounds: band,
+                    band: bp,
+                };
                 match arch {
-                    pulp::Arch::V4(v4) => Some(pulp::Simd::vectorize(
-                        v4,
-                        GatherV4 {
-                            v4,
-                            tree: self,
-                            ranges: &scratch.ranges,
-                            centre: (c64, gm),
-                            bounds: band,
-                            band: bp,
-                        },
-                    )),
-                    pulp::Arch::V3(v3) => Some(pulp::Simd::vectorize(
-                        v3,
-                        GatherV3 {
-                            v3,
-                            tree: self,
-                            ranges: &scratch.ranges,
-                            centre: (c64, c32, gm),
-                            bounds: band,
-                            band: bp,
-                        },
-                    )),
+                    pulp::Arch::V4(v4) => Some(pulp::Simd::vectorize(v4, gather.on(v4))),
+                    pulp::Arch::V3(v3) => Some(pulp::Simd::vectorize(v3, gather.on(v3))),
                     _ => None,
                 }
             }
@@ -2689,17 +2693,15 @@ mod tests {
                 let candidates: usize = ranges.iter().map(|r| (r.1 - r.0) as usize).sum();
                 let mut band = Band::default();
                 band.reserve(candidates + GATHER, kernel);
-                let (sums, count) = pulp::Simd::vectorize(
-                    v3,
-                    GatherV3 {
-                        v3,
-                        tree: &tree,
-                        ranges: &ranges,
-                        centre: (c64, centre, gm),
-                        bounds,
-                        band: &mut band,
-                    },
-                );
+                let gather = Gather {
+                    simd: v3,
+                    tree: &tree,
+                    ranges: &ranges,
+                    centre: (c64, gm),
+                    bounds,
+                    band: &mut band,
+                };
+                let (sums, count) = pulp::Simd::vectorize(v3, gather);
                 // The scalar loop of `block_sums`.
                 let mut expected = Sums::default();
                 let mut want = Band::default();
