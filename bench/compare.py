@@ -177,15 +177,17 @@ def read_tactile_ply(path):
     with open(path, "rb") as f:
         data = f.read()
     end = data.index(b"end_header\n") + len(b"end_header\n")
+    header = data[:end].decode("ascii").splitlines()
+    if "format binary_little_endian 1.0" not in header:
+        raise ValueError(f"{path}: not a binary little-endian PLY")
     fields, count = [], None
-    for line in data[:end].decode("ascii").splitlines():
-        words = line.split()
+    for words in map(str.split, header):
         if words[:2] == ["element", "vertex"]:
             count = int(words[2])
         elif words[:1] == ["property"]:
             fields.append((words[2], PLY_TYPES[words[1]]))
-    if "format binary_little_endian 1.0" not in data[:end].decode("ascii") or count is None:
-        raise ValueError(f"{path}: not a binary little-endian PLY with a vertex element")
+    if count is None:
+        raise ValueError(f"{path}: no vertex element")
     return np.frombuffer(data, dtype=np.dtype(fields), count=count, offset=end)
 
 
