@@ -259,6 +259,10 @@ fn generated(positions: Vec<[f32; 3]>, rgb: Vec<[u8; 3]>, format: &str) -> Point
         .unwrap_or_else(|_| PointCloud::empty(CloudOrigin::default()))
 }
 
+/// The file name recordings made over the demo scene give as their cloud (`tactile demo --out
+/// demo.ply`): the app treats the embedded scene as this file.
+pub const DEMO_FILE_NAME: &str = "demo.ply";
+
 /// The default demo scene as a cloud.
 pub fn demo_cloud() -> PointCloud {
     DemoScene::default().generate()

@@ -852,3 +852,104 @@ fn a_missing_file_is_named_once_with_its_cause_once() {
         "the cause is repeated: {err} (expected one {cause:?})"
     );
 }
+
+#[test]
+fn extract_reads_a_preset_and_writes_pcd_too() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = dir.path().join("demo.ply");
+    ok(&["demo", "--out", s(&demo)]);
+    let preset = dir.path().join("preset.toml");
+    let p = tactile_core::dataset::Preset {
+        radius_m: 0.03,
+        normal_threshold: 0.25,
+        variance_threshold: 0.001,
+        leaf_size: 16,
+        ..Default::default()
+    };
+    std::fs::write(&preset, p.to_toml().unwrap()).unwrap();
+    let by_preset = dir.path().join("by_preset.ply");
+    let by_flags = dir.path().join("by_flags.ply");
+    ok(&[
+        "extract",
+        s(&demo),
+        "--preset",
+        s(&preset),
+        "--out",
+        s(&by_preset),
+    ]);
+    ok(&[
+        "extract",
+        s(&demo),
+        "--radius",
+        "0.03",
+        "--normal-threshold",
+        "0.25",
+        "--variance-threshold",
+        "0.001",
+        "--leaf-size",
+        "16",
+        "--out",
+        s(&by_flags),
+    ]);
+    assert_eq!(
+        std::fs::read(&by_preset).unwrap(),
+        std::fs::read(&by_flags).unwrap()
+    );
+    // A flag overrides the preset's value.
+    let json: serde_json::Value = serde_json::from_str(&ok(&[
+        "extract",
+        s(&demo),
+        "--preset",
+        s(&preset),
+        "--radius",
+        "0.04",
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(json["radius_m"], 0.04);
+    assert_eq!(json["normal_threshold"], 0.25);
+
+    // The same labels as PCD, field for field.
+    let pcd = dir.path().join("labelled.pcd");
+    ok(&[
+        "extract",
+        s(&demo),
+        "--preset",
+        s(&preset),
+        "--out",
+        s(&pcd),
+    ]);
+    let from_ply = tactile_core::io::load(&by_preset).unwrap();
+    let from_pcd = tactile_core::io::load(&pcd).unwrap();
+    assert_eq!(from_ply.positions(), from_pcd.positions());
+    assert_eq!(from_ply.rgb(), from_pcd.rgb());
+    for field in [
+        "abs_ny",
+        "variance",
+        "neighbors",
+        "degenerate",
+        "texture",
+        "nx",
+    ] {
+        assert_eq!(
+            from_ply.scalar(field).unwrap().values,
+            from_pcd.scalar(field).unwrap().values,
+            "{field}"
+        );
+    }
+
+    // A preset with a key it does not know, or a bad value, is refused naming the file.
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "radius_m = 0.05\nleaf_size = 32\nnormal_threshold = 0.15\nvariance_threshold = 0.002\nraduis = 3\n").unwrap();
+    let err = fails(&["extract", s(&demo), "--preset", s(&bad)]);
+    assert!(err.contains("bad.toml") && err.contains("raduis"), "{err}");
+    std::fs::write(
+        &bad,
+        "radius_m = -1\nleaf_size = 32\nnormal_threshold = 0.15\nvariance_threshold = 0.002\n",
+    )
+    .unwrap();
+    let err = fails(&["extract", s(&demo), "--preset", s(&bad)]);
+    assert!(err.contains("bad.toml") && err.contains("radius"), "{err}");
+    let err = fails(&["extract", s(&demo), "--out", s(&dir.path().join("x.xyz"))]);
+    assert!(err.contains(".ply or .pcd"), "{err}");
+}

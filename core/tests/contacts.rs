@@ -154,6 +154,47 @@ fn the_index_pad_touches_a_sphere_placed_where_it_will_be() {
             .unwrap()
             .is_empty()
     );
+
+    // Every finger is accounted for: the index touches, the others report how close they
+    // came, no nearer than brute force finds at the samples, and no farther than a step.
+    let search_result = contacts::search_contacts(&model, &grasp, &object, &params).unwrap();
+    assert_eq!(search_result.contacts.len(), 1);
+    assert_eq!(search_result.misses.len(), 4);
+    let pads = contacts::pads(&model);
+    for miss in &search_result.misses {
+        assert_ne!(miss.finger, Finger::Index);
+        let pad = pads.iter().find(|p| p.finger == miss.finger).unwrap();
+        let brute = grasp
+            .samples
+            .iter()
+            .map(|sample| {
+                let v = map
+                    .joint_values(&model, &sample.actuators, ActuatorUnits::Rad)
+                    .unwrap();
+                let c = forward(&model, &v)[pad.link].transform_point(pad.centre_link);
+                cloud
+                    .positions()
+                    .iter()
+                    .map(|p| {
+                        (0..3)
+                            .map(|k| (f64::from(p[k]) - c[k]).powi(2))
+                            .sum::<f64>()
+                            .sqrt()
+                    })
+                    .fold(f64::INFINITY, f64::min)
+                    - pad.radius_m
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(miss.closest_gap_m > params.tolerance_m, "{miss:?}");
+        assert!(
+            miss.closest_gap_m <= brute + 1e-9 && miss.closest_gap_m >= brute - params.tolerance_m,
+            "{miss:?} against {brute}"
+        );
+        assert!((0.0..=2.0).contains(&miss.time_s));
+    }
+    let far_result = contacts::search_contacts(&model, &far, &object, &params).unwrap();
+    assert!(far_result.contacts.is_empty());
+    assert_eq!(far_result.misses.len(), 5);
 }
 
 #[test]
@@ -195,20 +236,25 @@ fn first_contact_is_found_between_samples() {
     );
 }
 
-#[test]
-fn the_tactile_image_of_a_ridge_shows_the_ridge() {
-    // A plane y = 0 with a 2 mm ridge along z at |x| < 2 mm, a grid every 0.5 mm, ridge brighter.
+/// A plane y = 0 with a 2 mm ridge along z at |x| < 2 mm, brighter, on a grid every 0.5 mm
+/// of `2 half + 1` points a side.
+fn ridge_plane(half: i32) -> PointCloud {
     let mut points = Vec::new();
     let mut rgb = Vec::new();
-    for i in -40..=40 {
-        for j in -40..=40 {
+    for i in -half..=half {
+        for j in -half..=half {
             let (x, z) = (f64::from(i) * 0.0005, f64::from(j) * 0.0005);
             let ridge = x.abs() < 0.002;
             points.push([x as f32, if ridge { 0.002 } else { 0.0 }, z as f32]);
             rgb.push(if ridge { [230, 230, 230] } else { [40, 40, 40] });
         }
     }
-    let cloud = PointCloud::from_rgb(points, rgb, Default::default()).unwrap();
+    PointCloud::from_rgb(points, rgb, Default::default()).unwrap()
+}
+
+#[test]
+fn the_tactile_image_of_a_ridge_shows_the_ridge() {
+    let cloud = ridge_plane(40);
     let features = compute_features(
         &cloud,
         &FeatureParams {
@@ -300,4 +346,106 @@ fn localization_error_against_measured_fingertips() {
         (err(Finger::Thumb) - 0.003).abs() < 1e-12 && (err(Finger::Index) - 0.004).abs() < 1e-12
     );
     assert!((l.rmse_m - ((0.003f64.powi(2) + 0.004f64.powi(2)) / 2.0).sqrt()).abs() < 1e-12);
+}
+
+#[test]
+fn a_readout_over_a_cropped_cloud_uses_the_features_of_the_points_that_took_part() {
+    // The ridge plane; only the points with z >= 0 take part in the extraction.
+    let cloud = ridge_plane(30);
+    let keep: Vec<bool> = cloud.positions().iter().map(|p| p[2] >= 0.0).collect();
+    let part = cloud.select(&keep);
+    let params = FeatureParams {
+        radius_m: 0.003,
+        ..Default::default()
+    };
+    let features = compute_features(&part, &params, Control::default()).unwrap();
+    let labels = classify(
+        &features,
+        &Thresholds {
+            normal: 0.5,
+            variance: 0.01,
+        },
+    )
+    .unwrap();
+    let mut feature_of = vec![contacts::NOT_MEASURED; cloud.len()];
+    let mut k = 0;
+    for (i, kept) in keep.iter().enumerate() {
+        if *kept {
+            feature_of[i] = k;
+            k += 1;
+        }
+    }
+    // A contact on the boundary: half its patch took part.
+    let index = cloud
+        .positions()
+        .iter()
+        .position(|p| p[0] == 0.0 && p[2] == 0.0)
+        .unwrap();
+    let pad = [0.0, 0.01, 0.0];
+    let cparams = ContactParams::default();
+    let search = Neighbourhoods::build(cloud.positions(), 32).unwrap();
+    let mut near = Vec::new();
+    search.for_each_within(
+        cloud.positions()[index],
+        contacts::readout_reach_m(&cparams),
+        |j, _| near.push(j),
+    );
+    let mapped = contacts::readout_mapped(
+        &cloud,
+        contacts::Measured {
+            features: Some(&features),
+            labels: Some(&labels),
+            feature_of: Some(&feature_of),
+        },
+        index,
+        pad,
+        &cparams,
+        &near,
+    );
+    // The same figures from the part alone.
+    let part_index = feature_of[index] as usize;
+    let part_near: Vec<usize> = near
+        .iter()
+        .filter(|&&j| feature_of[j] != contacts::NOT_MEASURED)
+        .map(|&j| feature_of[j] as usize)
+        .collect();
+    let alone = contacts::readout_from(
+        &part,
+        Some(&features),
+        Some(&labels),
+        part_index,
+        pad,
+        &cparams,
+        &part_near,
+    );
+    assert!(
+        mapped.patch_points > alone.patch_points,
+        "the patch is the whole cloud's"
+    );
+    assert_eq!(mapped.texture_fraction, alone.texture_fraction);
+    assert_eq!(mapped.mean_abs_ny, alone.mean_abs_ny);
+    assert_eq!(mapped.mean_variance, alone.mean_variance);
+    assert!(mapped.texture_fraction.unwrap() > 0.0);
+    // A patch wholly outside the points that took part has no texture figures.
+    let outside = cloud
+        .positions()
+        .iter()
+        .position(|p| p[0] == 0.0 && p[2] < -0.012)
+        .unwrap();
+    let mut near = Vec::new();
+    search.for_each_within(cloud.positions()[outside], 0.0015, |j, _| near.push(j));
+    let none = contacts::readout_mapped(
+        &cloud,
+        contacts::Measured {
+            features: Some(&features),
+            labels: Some(&labels),
+            feature_of: Some(&feature_of),
+        },
+        outside,
+        pad,
+        &cparams,
+        &near,
+    );
+    assert_eq!(none.texture_fraction, None);
+    assert_eq!(none.mean_abs_ny, None);
 }

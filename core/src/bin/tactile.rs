@@ -103,22 +103,27 @@ enum Command {
     Extract {
         /// PCD or PLY file
         file: PathBuf,
-        /// Neighbourhood radius in metres
-        #[arg(long, default_value_t = 0.05)]
-        radius: f64,
-        /// Threshold on |n · up| (0..1)
-        #[arg(long, default_value_t = 0.15)]
-        normal_threshold: f64,
-        /// Threshold on the grey variance (>= 0)
-        #[arg(long, default_value_t = 0.002)]
-        variance_threshold: f64,
-        /// KD-tree leaf size (8, 16, 32, 64, 128 or 256)
-        #[arg(long, default_value_t = 32)]
-        leaf_size: usize,
-        /// Vertical axis: x, y or z
-        #[arg(long, default_value = "y")]
-        up: UpAxis,
-        /// Write the labelled cloud as binary PLY
+        /// Parameters from a preset file (TOML, as the app's File ▸ Export parameters writes
+        /// it); the options below override its values
+        #[arg(long, value_name = "PRESET.toml")]
+        preset: Option<PathBuf>,
+        /// Neighbourhood radius in metres [default: 0.05, the paper's]
+        #[arg(long)]
+        radius: Option<f64>,
+        /// Threshold on |n · up| (0..1) [default: 0.15]
+        #[arg(long)]
+        normal_threshold: Option<f64>,
+        /// Threshold on the grey variance (>= 0) [default: 0.002]
+        #[arg(long)]
+        variance_threshold: Option<f64>,
+        /// KD-tree leaf size (8, 16, 32, 64, 128 or 256) [default: 32]
+        #[arg(long)]
+        leaf_size: Option<usize>,
+        /// Vertical axis: x, y or z [default: y]
+        #[arg(long)]
+        up: Option<UpAxis>,
+        /// Write the labelled cloud as binary PLY (.ply) or PCD (.pcd); with a preset's crop
+        /// box, the points inside it
         #[arg(long)]
         out: Option<PathBuf>,
         /// Print one JSON object
@@ -465,6 +470,7 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Extract {
             file,
+            preset,
             radius,
             normal_threshold,
             variance_threshold,
@@ -477,26 +483,50 @@ fn run(cli: Cli) -> Result<()> {
             if repeat == 0 {
                 bail!("--repeat must be at least 1 (got 0)");
             }
-            let params = FeatureParams {
-                radius_m: radius,
-                leaf_size,
-                up,
+            let preset = match &preset {
+                Some(path) => tactile_core::dataset::Preset::load(path)?,
+                None => tactile_core::dataset::Preset::default(),
             };
+            let defaults = preset.feature_params();
+            let params = FeatureParams {
+                radius_m: radius.unwrap_or(defaults.radius_m),
+                leaf_size: leaf_size.unwrap_or(defaults.leaf_size),
+                up: up.unwrap_or(defaults.up),
+            };
+            let defaults = preset.thresholds();
             let thresholds = Thresholds {
-                normal: normal_threshold,
-                variance: variance_threshold,
+                normal: normal_threshold.unwrap_or(defaults.normal),
+                variance: variance_threshold.unwrap_or(defaults.variance),
             };
             params.validate()?;
             thresholds.validate()?;
             if let Some(out) = &out
-                && io::CloudFormat::from_extension(out) != Some(io::CloudFormat::Ply)
+                && io::CloudFormat::from_extension(out).is_none()
             {
                 bail!(
-                    "{}: the labelled output is PLY; use a .ply name",
+                    "{}: the labelled output is PLY or PCD; use a .ply or .pcd name",
                     out.display()
                 );
             }
             let (cloud, load_s) = load(&file)?;
+            let cloud = match preset.crop_box() {
+                Some(crop) => {
+                    let keep: Vec<bool> = cloud
+                        .positions()
+                        .iter()
+                        .map(|p| crop.contains(*p))
+                        .collect();
+                    let inside = cloud.select(&keep);
+                    if inside.is_empty() {
+                        bail!(
+                            "{}: no point lies inside the preset's crop box",
+                            file.display()
+                        );
+                    }
+                    inside
+                }
+                None => cloud,
+            };
             if let Some(w) = cloud.units_warning() {
                 eprintln!("tactile: warning: {w}");
             }
@@ -516,8 +546,7 @@ fn run(cli: Cli) -> Result<()> {
             let labels = texture::classify(&features, &thresholds)?;
             let classify_s = t.elapsed().as_secs_f64();
             if let Some(out) = &out {
-                let bytes = export::labelled_ply(&cloud, &features, &labels)
-                    .map_err(|p| tactile_core::Error::format(out, p))?;
+                let bytes = export::labelled_bytes(out, &cloud, &features, &labels)?;
                 io::atomic::write(out, &bytes)?;
             }
             let mut summary = export::Summary::new(&cloud, &features, &labels, load_s, classify_s);

@@ -35,7 +35,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::Error;
 use crate::preprocess::CropBox;
-use crate::texture::{FeatureParams, Thresholds};
+use crate::texture::{FeatureParams, Thresholds, UpAxis};
 
 /// The schema version this build reads and writes.
 pub const SCHEMA_VERSION: u32 = 1;
@@ -103,6 +103,9 @@ pub struct Preset {
     /// Pass-through crop before extraction.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub crop: Option<Crop>,
+    /// The vertical axis, when it is not the paper's Y.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub up: Option<UpAxis>,
     /// Keys this version does not know.
     #[serde(flatten)]
     pub extra: toml::Table,
@@ -119,19 +122,50 @@ impl Default for Preset {
             normal_threshold: t.normal,
             variance_threshold: t.variance,
             crop: None,
+            up: None,
             extra: toml::Table::new(),
         }
     }
 }
 
 impl Preset {
-    /// Feature parameters (Y up).
+    /// Feature parameters (Y up unless the preset says otherwise).
     pub fn feature_params(&self) -> FeatureParams {
         FeatureParams {
             radius_m: self.radius_m,
             leaf_size: self.leaf_size,
-            ..FeatureParams::default()
+            up: self.up.unwrap_or_default(),
         }
+    }
+
+    /// Reads a preset file: the keys of a manifest's `preset` table at the top level of a
+    /// TOML file (`leaf_size`, `radius_m`, `normal_threshold`, `variance_threshold`, optional
+    /// `up` and `[crop]` with `min_m`, `max_m`), every value checked.
+    pub fn load(path: &std::path::Path) -> Result<Preset, Error> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let problem = |message: String| {
+            Error::format(
+                path,
+                crate::FormatProblem::Data {
+                    line: None,
+                    message,
+                },
+            )
+        };
+        let preset: Preset = toml::from_str(&text).map_err(|e| problem(e.message().to_owned()))?;
+        if let Some(key) = preset.extra.keys().next() {
+            return Err(problem(format!("unknown key '{key}' in a preset")));
+        }
+        preset.validate().map_err(problem)?;
+        Ok(preset)
+    }
+
+    /// The preset as the TOML text [`Preset::load`] reads.
+    pub fn to_toml(&self) -> Result<String, String> {
+        let body = toml::to_string(self).map_err(|e| e.to_string())?;
+        Ok(format!(
+            "# Pseudo-Tactile Workbench parameters: tactile extract --preset FILE, or open it in the app\n{body}"
+        ))
     }
 
     /// Classification thresholds.

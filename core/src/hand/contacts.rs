@@ -194,19 +194,21 @@ fn pad_centres(
         .collect())
 }
 
-/// Finds each finger's first contact along a recording. Between samples the actuators are
-/// interpolated in steps small enough that no pad moves more than the tolerance.
-pub fn find_contacts(
+/// Finds each finger's first contact along a recording, and for the others their closest
+/// approach. Between samples the actuators are interpolated in steps small enough that no pad
+/// moves more than the tolerance.
+pub fn search_contacts(
     model: &RobotModel,
     recording: &Recording,
     object: &Object<'_>,
     params: &ContactParams,
-) -> Result<Vec<Contact>, String> {
+) -> Result<ContactSearch, String> {
     let map = ActuatorMap::for_model(model)?;
     let pads = pads(model);
     let units = recording.metadata.units;
     let t_cloud_wrist = recording.metadata.t_cloud_wrist.pose();
     let mut found: Vec<Option<Contact>> = vec![None; pads.len()];
+    let mut closest: Vec<Option<Miss>> = vec![None; pads.len()];
     let mut previous: Option<Vec<[f64; 3]>> = None;
     let samples = &recording.samples;
     for (i, sample) in samples.iter().enumerate() {
@@ -246,6 +248,13 @@ pub fn find_contacts(
                     return Err("the cloud is empty".to_owned());
                 };
                 let gap = d - pad.radius_m;
+                if closest[k].as_ref().is_none_or(|m| gap < m.closest_gap_m) {
+                    closest[k] = Some(Miss {
+                        finger: pad.finger,
+                        closest_gap_m: gap,
+                        time_s,
+                    });
+                }
                 if gap <= params.tolerance_m {
                     let p = object.cloud.positions()[index].map(f64::from);
                     found[k] = Some(Contact {
@@ -262,7 +271,47 @@ pub fn find_contacts(
         }
         previous = Some(centres);
     }
-    Ok(found.into_iter().flatten().collect())
+    let misses = found
+        .iter()
+        .zip(closest)
+        .filter(|(f, _)| f.is_none())
+        .filter_map(|(_, m)| m)
+        .collect();
+    Ok(ContactSearch {
+        contacts: found.into_iter().flatten().collect(),
+        misses,
+    })
+}
+
+/// Finds each finger's first contact along a recording (see [`search_contacts`]).
+pub fn find_contacts(
+    model: &RobotModel,
+    recording: &Recording,
+    object: &Object<'_>,
+    params: &ContactParams,
+) -> Result<Vec<Contact>, String> {
+    search_contacts(model, recording, object, params).map(|s| s.contacts)
+}
+
+/// A finger that never touches along a recording, and how close it came.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Miss {
+    /// Which finger.
+    pub finger: Finger,
+    /// Smallest gap between its pad's surface and the cloud over the recording.
+    pub closest_gap_m: f64,
+    /// When that gap was reached, seconds.
+    pub time_s: f64,
+}
+
+/// Every finger's outcome along a recording: first contacts, and the closest approach of the
+/// fingers that never touch.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ContactSearch {
+    /// Fingers that touch, in pad order.
+    pub contacts: Vec<Contact>,
+    /// Fingers that do not, in pad order.
+    pub misses: Vec<Miss>,
 }
 
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -326,12 +375,68 @@ pub fn readout_from(
     params: &ContactParams,
     near: &[usize],
 ) -> Readout {
+    readout_mapped(
+        cloud,
+        Measured {
+            features,
+            labels,
+            feature_of: None,
+        },
+        index,
+        pad_cloud,
+        params,
+        near,
+    )
+}
+
+/// Features and labels of a cloud, computed on all of its points or on a subset of them (a
+/// crop box, annotation exclusions).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Measured<'a> {
+    /// Features, indexed like `feature_of` says.
+    pub features: Option<&'a Features>,
+    /// Labels, indexed like the features.
+    pub labels: Option<&'a Classification>,
+    /// Cloud index → feature index, [`NOT_MEASURED`] for points that took no part; `None`
+    /// when the features cover the whole cloud in its order.
+    pub feature_of: Option<&'a [u32]>,
+}
+
+/// The entry of [`Measured::feature_of`] for a point that took no part in the extraction.
+pub const NOT_MEASURED: u32 = u32::MAX;
+
+impl Measured<'_> {
+    fn index(&self, i: usize) -> Option<usize> {
+        match self.feature_of {
+            None => Some(i),
+            Some(map) => map
+                .get(i)
+                .filter(|&&j| j != NOT_MEASURED)
+                .map(|&j| j as usize),
+        }
+    }
+}
+
+/// [`readout_from`] for features computed on part of the cloud: the patch's geometry comes
+/// from every cloud point, its texture figures from the points that took part.
+pub fn readout_mapped(
+    cloud: &PointCloud,
+    measured: Measured<'_>,
+    index: usize,
+    pad_cloud: [f64; 3],
+    params: &ContactParams,
+    near: &[usize],
+) -> Readout {
+    let Measured {
+        features, labels, ..
+    } = measured;
     let positions = cloud.positions();
     let p = positions[index].map(f64::from);
     let towards_pad = normalise(sub(pad_cloud, p)).unwrap_or([0.0, 1.0, 0.0]);
     let normal = features
-        .filter(|f| !f.degenerate[index])
-        .map(|f| f.normals[index].map(f64::from))
+        .zip(measured.index(index))
+        .filter(|(f, k)| !f.degenerate[*k])
+        .map(|(f, k)| f.normals[k].map(f64::from))
         .and_then(normalise)
         .map_or(towards_pad, |n| {
             if dot(n, towards_pad) < 0.0 {
@@ -354,16 +459,22 @@ pub fn readout_from(
     let mut height_m = vec![f64::NAN; cells * cells];
     let mut tex = vec![false; cells * cells];
     let (mut patch, mut texture, mut abs_ny, mut variance) = (0usize, 0usize, 0.0, 0.0);
+    // Points of the patch that took part in the extraction: the texture figures' denominator.
+    let mut measured_points = 0usize;
     for &j in near {
         let d = sub(positions[j].map(f64::from), p);
+        let k = measured.index(j);
         if dot(d, d).sqrt() <= params.patch_radius_m {
             patch += 1;
-            if let Some(l) = labels {
-                texture += usize::from(l.texture[j]);
-            }
-            if let Some(f) = features {
-                abs_ny += f64::from(f.abs_ny[j]);
-                variance += f64::from(f.variance[j]);
+            if let Some(k) = k {
+                measured_points += 1;
+                if let Some(l) = labels {
+                    texture += usize::from(l.texture[k]);
+                }
+                if let Some(f) = features {
+                    abs_ny += f64::from(f.abs_ny[k]);
+                    variance += f64::from(f.variance[k]);
+                }
             }
         }
         let (a, b, h) = (dot(d, u), dot(d, v), dot(d, normal));
@@ -375,16 +486,18 @@ pub fn readout_from(
         if height_m[at].is_nan() || h > height_m[at] {
             height_m[at] = h;
         }
-        if labels.is_some_and(|l| l.texture[j]) {
+        if k.is_some_and(|k| labels.is_some_and(|l| l.texture[k])) {
             tex[at] = true;
         }
     }
-    let n = patch.max(1) as f64;
+    let n = measured_points.max(1) as f64;
+    // A patch wholly outside the measured points has no texture figures.
+    let any = measured.feature_of.is_none() || measured_points > 0;
     Readout {
         patch_points: patch,
-        texture_fraction: labels.map(|_| texture as f64 / n),
-        mean_abs_ny: features.map(|_| abs_ny / n),
-        mean_variance: features.map(|_| variance / n),
+        texture_fraction: labels.filter(|_| any).map(|_| texture as f64 / n),
+        mean_abs_ny: features.filter(|_| any).map(|_| abs_ny / n),
+        mean_variance: features.filter(|_| any).map(|_| variance / n),
         normal,
         image: TactileImage {
             cells,

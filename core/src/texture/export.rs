@@ -1,7 +1,7 @@
 //! Writing extraction results: the labelled PLY and the JSON-ready summary.
 
 use super::{Classification, Features, Thresholds};
-use crate::cloud::PointCloud;
+use crate::cloud::{PointCloud, ScalarField};
 use crate::error::FormatProblem;
 use crate::io::Encoding;
 use crate::io::ply::{Column, ColumnData, columns_to_bytes};
@@ -14,17 +14,7 @@ pub fn labelled_ply(
     features: &Features,
     labels: &Classification,
 ) -> Result<Vec<u8>, FormatProblem> {
-    if features.len() != cloud.len() || labels.texture.len() != cloud.len() {
-        return Err(FormatProblem::Data {
-            line: None,
-            message: format!(
-                "{} features and {} labels for {} points",
-                features.len(),
-                labels.texture.len(),
-                cloud.len()
-            ),
-        });
-    }
+    check_lengths(cloud, features, labels)?;
     let pos = cloud.positions();
     let grey = cloud.grey();
     let rgb = cloud.rgb();
@@ -239,6 +229,146 @@ impl Summary {
             0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
         };
     }
+}
+
+/// The labelled cloud as binary PCD, with the fields of [`labelled_ply`]: `x y z rgb nx ny nz
+/// abs_ny variance neighbors degenerate texture`, every field F4 (PCD viewers read one type per
+/// cloud best), colour packed as `rgb`.
+pub fn labelled_pcd(
+    cloud: &PointCloud,
+    features: &Features,
+    labels: &Classification,
+) -> Result<Vec<u8>, FormatProblem> {
+    check_lengths(cloud, features, labels)?;
+    let mut parts = cloud.clone().into_parts();
+    if parts.rgb.is_none() {
+        parts.rgb = Some(
+            parts
+                .grey
+                .iter()
+                .map(|g| [(g * 255.0).round() as u8; 3])
+                .collect(),
+        );
+    }
+    let column = |name: &str, values: Vec<f32>| ScalarField {
+        name: name.to_owned(),
+        values,
+    };
+    let f = features;
+    parts.scalars = vec![
+        column("nx", f.normals.iter().map(|n| n[0]).collect()),
+        column("ny", f.normals.iter().map(|n| n[1]).collect()),
+        column("nz", f.normals.iter().map(|n| n[2]).collect()),
+        column("abs_ny", f.abs_ny.clone()),
+        column("variance", f.variance.clone()),
+        // Neighbour counts are below 2^24, so F4 holds them exactly.
+        column(
+            "neighbors",
+            f.neighbours.iter().map(|&c| c as f32).collect(),
+        ),
+        column(
+            "degenerate",
+            f.degenerate
+                .iter()
+                .map(|&d| f32::from(u8::from(d)))
+                .collect(),
+        ),
+        column(
+            "texture",
+            labels
+                .texture
+                .iter()
+                .map(|&t| f32::from(u8::from(t)))
+                .collect(),
+        ),
+    ];
+    let labelled = PointCloud::from_parts(parts).map_err(|e| FormatProblem::Data {
+        line: None,
+        message: e.to_string(),
+    })?;
+    crate::io::pcd::to_bytes(&labelled, Encoding::BinaryLittleEndian)
+}
+
+/// The labelled cloud in the format its file name asks for (`.ply` or `.pcd`).
+pub fn labelled_bytes(
+    path: &std::path::Path,
+    cloud: &PointCloud,
+    features: &Features,
+    labels: &Classification,
+) -> Result<Vec<u8>, crate::Error> {
+    use crate::io::CloudFormat;
+    let bytes = match CloudFormat::from_extension(path) {
+        Some(CloudFormat::Ply) => labelled_ply(cloud, features, labels),
+        Some(CloudFormat::Pcd) => labelled_pcd(cloud, features, labels),
+        None => Err(FormatProblem::Unsupported(
+            "the labelled cloud is written as .ply or .pcd; give one of those names".into(),
+        )),
+    };
+    bytes.map_err(|p| crate::Error::format(path, p))
+}
+
+/// The points `keep` selects, with their features and labels (the texture points alone, for
+/// instance), in the same order.
+pub fn select_labelled(
+    cloud: &PointCloud,
+    features: &Features,
+    labels: &Classification,
+    keep: &[bool],
+) -> Result<(PointCloud, Features, Classification), FormatProblem> {
+    check_lengths(cloud, features, labels)?;
+    if keep.len() != cloud.len() {
+        return Err(FormatProblem::Data {
+            line: None,
+            message: format!("{} flags for {} points", keep.len(), cloud.len()),
+        });
+    }
+    fn pick<T: Clone>(values: &[T], keep: &[bool]) -> Vec<T> {
+        values
+            .iter()
+            .zip(keep)
+            .filter(|(_, k)| **k)
+            .map(|(v, _)| v.clone())
+            .collect()
+    }
+    let f = Features {
+        normals: pick(&features.normals, keep),
+        abs_ny: pick(&features.abs_ny, keep),
+        variance: pick(&features.variance, keep),
+        neighbours: pick(&features.neighbours, keep),
+        degenerate: pick(&features.degenerate, keep),
+        params: features.params,
+        grey_informative: features.grey_informative,
+        cloud_name: features.cloud_name.clone(),
+        tree_s: features.tree_s,
+        features_s: features.features_s,
+    };
+    let texture = pick(&labels.texture, keep);
+    let l = Classification {
+        texture_count: texture.iter().filter(|&&t| t).count(),
+        degenerate_count: f.degenerate.iter().filter(|&&d| d).count(),
+        texture,
+        thresholds: labels.thresholds,
+    };
+    Ok((cloud.select(keep), f, l))
+}
+
+fn check_lengths(
+    cloud: &PointCloud,
+    features: &Features,
+    labels: &Classification,
+) -> Result<(), FormatProblem> {
+    if features.len() != cloud.len() || labels.texture.len() != cloud.len() {
+        return Err(FormatProblem::Data {
+            line: None,
+            message: format!(
+                "{} features and {} labels for {} points",
+                features.len(),
+                labels.texture.len(),
+                cloud.len()
+            ),
+        });
+    }
+    Ok(())
 }
 
 #[cfg(test)]
