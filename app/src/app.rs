@@ -24,12 +24,70 @@ pub struct UiError {
     pub message: String,
 }
 
+impl UiError {
+    /// The banner's text: the file once, then the reason (a reason that already starts with
+    /// the file is not prefixed again).
+    pub fn text(&self) -> String {
+        match self
+            .message
+            .strip_prefix(self.source.as_str())
+            .and_then(|m| m.strip_prefix(": "))
+        {
+            Some(_) => format!("Error: {}", self.message),
+            None => format!("Error: {}: {}", self.source, self.message),
+        }
+    }
+}
+
+/// Texture points as shown: computed labels with annotation overrides applied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TextureCount {
+    /// Texture points.
+    pub texture: usize,
+    /// Points that took part in the extraction.
+    pub points: usize,
+    /// Labels the overrides changed.
+    pub overridden: usize,
+}
+
+impl TextureCount {
+    /// Texture points as a fraction of the points that took part.
+    pub fn fraction(&self) -> f64 {
+        if self.points == 0 {
+            0.0
+        } else {
+            self.texture as f64 / self.points as f64
+        }
+    }
+
+    /// "2485 texture (7.66 %)", with the overrides named when they changed anything.
+    pub fn text(&self) -> String {
+        format!("{} texture{}", self.texture, self.details())
+    }
+
+    /// "2485 (7.66 %)", with the overrides named when they changed anything.
+    pub fn figures(&self) -> String {
+        format!("{}{}", self.texture, self.details())
+    }
+
+    fn details(&self) -> String {
+        let mut text = format!(" ({:.2} %)", self.fraction() * 100.0);
+        if self.overridden > 0 {
+            text.push_str(&format!(", {} set by annotation", self.overridden));
+        }
+        text
+    }
+}
+
 /// A cloud being loaded.
 pub struct PendingLoad {
     /// The file, or `None` for the demo scene.
     pub path: Option<PathBuf>,
     /// The job.
     pub job: Job<(PointCloud, f64)>,
+    /// The document (by id) the cloud replaces when it arrives, e.g. the dataset's tab when
+    /// the browser moves to another object; `None` opens a new tab.
+    pub replaces: Option<u64>,
 }
 
 /// The whole workbench.
@@ -54,8 +112,10 @@ pub struct Workbench {
     pub screenshot_path: String,
     /// State of the 3D view.
     pub view: panels::view::ViewState,
-    /// A file dialog running on another thread.
-    pub dialog: Option<Receiver<Vec<PathBuf>>>,
+    /// File dialogs: the desktop's where it answers, else the in-app browser.
+    pub dialogs: crate::file_dialog::FileDialogs,
+    /// Saves of results running.
+    pub saves: Vec<Job<String>>,
     /// Screenshot saves reporting back.
     pub screenshot_results: Vec<Receiver<Result<PathBuf, String>>>,
     /// The hand: model, recording playback, contacts (`None` if the bundled model failed).
@@ -74,6 +134,10 @@ pub struct Workbench {
     pub import: Option<panels::import::ImportForm>,
     /// Show the panels; off, only the 3D view is drawn (replays for demos).
     pub chrome: bool,
+    /// Frame the hand once a cloud is shown (`--fit-hand` before the cloud has loaded).
+    pub fit_hand_pending: bool,
+    /// The whole window's area last frame, for exports with the panels.
+    pub window_rect: Option<egui::Rect>,
     ctx: Option<egui::Context>,
     next_generation: u64,
 }
@@ -92,7 +156,8 @@ impl Workbench {
             path_entry: String::new(),
             screenshot_path: "workbench-screenshot.png".to_owned(),
             view: panels::view::ViewState::default(),
-            dialog: None,
+            dialogs: Default::default(),
+            saves: Vec::new(),
             screenshot_results: Vec::new(),
             hand: crate::hand_view::HandState::new().ok(),
             pending_recording: None,
@@ -102,6 +167,8 @@ impl Workbench {
             annotate: panels::annotate::AnnotateState::new(),
             import: None,
             chrome: true,
+            fit_hand_pending: false,
+            window_rect: None,
             ctx: None,
             next_generation: 1,
         }
@@ -136,9 +203,32 @@ impl Workbench {
                     self.open_dataset(dir);
                 }
             }
+            "toml" => self.open_preset(path),
             "csv" | "json" => self.open_recording(path),
             "urdf" => self.open_model(path),
             _ => self.open_path(path),
+        }
+    }
+
+    /// Applies a preset file's parameters (as File ▸ Export ▸ Parameters writes them).
+    pub fn open_preset(&mut self, path: &Path) {
+        match tactile_core::dataset::Preset::load(path) {
+            Ok(p) => {
+                let s = &mut self.settings;
+                s.leaf_size = p.leaf_size;
+                s.radius_m = p.radius_m;
+                s.normal_threshold = p.normal_threshold;
+                s.variance_threshold = p.variance_threshold;
+                s.up = p.up.unwrap_or_default();
+                s.crop.enabled = p.crop.is_some();
+                if let Some(c) = p.crop {
+                    s.crop.min_m = c.min_m;
+                    s.crop.max_m = c.max_m;
+                }
+                self.notes
+                    .push(format!("applied the parameters of {}", path.display()));
+            }
+            Err(e) => self.report(path.display().to_string(), e.to_string()),
         }
     }
 
@@ -183,6 +273,7 @@ impl Workbench {
             return;
         };
         if let Some(p) = d.current_preset().cloned() {
+            self.settings.up = p.up.unwrap_or_default();
             self.settings.leaf_size = p.leaf_size;
             self.settings.radius_m = p.radius_m;
             self.settings.normal_threshold = p.normal_threshold;
@@ -207,7 +298,15 @@ impl Workbench {
                 self.active = Some(i);
                 self.view.clear_pick();
             }
-            None => self.open_path(&cloud),
+            None => {
+                // Browsing reuses the dataset's tab rather than opening one per object.
+                let tab = self
+                    .documents
+                    .iter()
+                    .find(|doc| doc.path.as_ref().is_some_and(|p| p.starts_with(&d.dir)))
+                    .map(|doc| doc.id);
+                self.start_load(&cloud, tab);
+            }
         }
     }
 
@@ -226,6 +325,7 @@ impl Workbench {
                     min_m: s.crop.min_m,
                     max_m: s.crop.max_m,
                 }),
+            up: (s.up != tactile_core::texture::UpAxis::default()).then_some(s.up),
             ..Default::default()
         }
     }
@@ -295,7 +395,12 @@ impl Workbench {
             .recording
             .as_ref()
             .ok_or("open a recording first: the export replays it")?;
-        let size = self.view.view_rect.map_or([800, 600], |r| {
+        let rect = if hand.export_with_panels {
+            self.window_rect
+        } else {
+            self.view.view_rect
+        };
+        let size = rect.map_or([800, 600], |r| {
             [r.width().max(64.0) as u32, r.height().max(64.0) as u32]
         });
         let request = crate::export::ExportRequest {
@@ -309,6 +414,7 @@ impl Workbench {
             frames,
             gif,
             frames_dir,
+            with_panels: hand.export_with_panels,
         };
         let job = crate::export::start(request, self.waker());
         self.exports.push(job);
@@ -407,11 +513,19 @@ impl Workbench {
             },
             self.waker(),
         );
-        self.loads.push(PendingLoad { path: None, job });
+        self.loads.push(PendingLoad {
+            path: None,
+            job,
+            replaces: None,
+        });
     }
 
-    /// Starts loading a cloud file (PCD or PLY).
+    /// Starts loading a cloud file (PCD or PLY) into a new tab.
     pub fn open_path(&mut self, path: &Path) {
+        self.start_load(path, None);
+    }
+
+    fn start_load(&mut self, path: &Path, replaces: Option<u64>) {
         let path = path.to_path_buf();
         let for_job = path.clone();
         let job = Job::spawn(
@@ -426,7 +540,43 @@ impl Workbench {
         self.loads.push(PendingLoad {
             path: Some(path),
             job,
+            replaces,
         });
+    }
+
+    /// Texture points of the active document as the user sees them: the labels with the
+    /// dataset's overrides applied (when it shows the dataset's view), and how many labels the
+    /// overrides changed. `None` until labels exist.
+    pub fn texture_count(&self) -> Option<TextureCount> {
+        let doc = self.active_document()?;
+        let labels = doc.labels.as_ref()?;
+        let computed = doc.computed.as_ref()?;
+        let mut count = TextureCount {
+            texture: labels.texture_count,
+            points: labels.texture.len(),
+            overridden: 0,
+        };
+        let overrides = self
+            .active_is_dataset_view()
+            .then(|| self.dataset.as_ref()?.current_overrides())
+            .flatten();
+        if let Some(o) = overrides {
+            for (set, forced) in [(&o.texture, true), (&o.not_texture, false)] {
+                for &i in set {
+                    if let Some(j) = computed.feature_index(i as usize)
+                        && labels.texture.get(j).is_some_and(|&t| t != forced)
+                    {
+                        count.overridden += 1;
+                        if forced {
+                            count.texture += 1;
+                        } else {
+                            count.texture -= 1;
+                        }
+                    }
+                }
+            }
+        }
+        Some(count)
     }
 
     /// The active document.
@@ -448,22 +598,64 @@ impl Workbench {
         Ok(())
     }
 
-    /// Frames the hand (and what it touches) in the active view.
+    /// Frames the hand (and what it touches) in the active view; before any cloud has
+    /// arrived, as soon as one does.
     pub fn fit_to_hand(&mut self) {
-        let Some(hand) = self.hand.as_ref() else {
+        let Some((min, max)) = self.hand.as_ref().and_then(|h| h.bounds()) else {
             return;
         };
-        let poses = hand.link_poses();
-        let mut min = [f32::INFINITY; 3];
-        let mut max = [f32::NEG_INFINITY; 3];
-        for p in &poses {
-            for k in 0..3 {
-                min[k] = min[k].min(p.translation[k] as f32 - 0.03);
-                max[k] = max[k].max(p.translation[k] as f32 + 0.03);
+        let aspect = self.view_aspect();
+        match self.active.and_then(|i| self.documents.get_mut(i)) {
+            Some(doc) => {
+                doc.camera.fit(min, max, aspect);
+                doc.needs_fit = false;
+                self.fit_hand_pending = false;
             }
+            None => self.fit_hand_pending = true,
         }
-        if let Some(doc) = self.active.and_then(|i| self.documents.get_mut(i)) {
-            doc.camera.fit(min, max, 1.6);
+    }
+
+    /// Width over height of the 3D view (that of the default window before the first frame).
+    fn view_aspect(&self) -> f32 {
+        self.view
+            .view_rect
+            .map_or(1.6, |r| r.width() / r.height().max(1.0))
+    }
+
+    /// Puts the hand (posed by hand, no recording) beside the active cloud as seen from the
+    /// camera, its fingers pointing at the cloud, and frames both.
+    pub fn place_hand_in_front(&mut self) {
+        let aspect = self.view_aspect();
+        let (Some(hand), Some(doc)) = (
+            self.hand.as_mut(),
+            self.active.and_then(|i| self.documents.get_mut(i)),
+        ) else {
+            return;
+        };
+        let Some(b) = doc.cloud.bounds() else {
+            return;
+        };
+        let reach_m = hand.reach_m();
+        let centre = glam::Vec3::from(b.center());
+        let half = glam::Vec3::from(b.size()) / 2.0;
+        // Screen-right in the cloud frame: the hand comes in from the left.
+        let right = doc
+            .camera
+            .view()
+            .row(0)
+            .truncate()
+            .normalize_or(glam::Vec3::X);
+        let side = half.dot(right.abs());
+        let wrist = centre - right * (side + reach_m as f32 * 0.9);
+        let q = glam::Quat::from_rotation_arc(glam::Vec3::Z, right);
+        hand.manual_wrist = tactile_core::hand::recording::WristPose {
+            xyz: wrist.to_array().map(f64::from),
+            quat_xyzw: q.to_array().map(f64::from),
+        };
+        if let Some((hmin, hmax)) = hand.bounds() {
+            let min: [f32; 3] = std::array::from_fn(|k| hmin[k].min(b.min[k]));
+            let max: [f32; 3] = std::array::from_fn(|k| hmax[k].max(b.max[k]));
+            doc.camera.fit(min, max, aspect);
             doc.needs_fit = false;
         }
     }
@@ -475,6 +667,7 @@ impl Workbench {
             || self.hand.as_ref().is_some_and(|h| h.contacts_job.is_some())
             || !self.model_loads.is_empty()
             || !self.exports.is_empty()
+            || !self.saves.is_empty()
             || self.import.as_ref().is_some_and(|f| f.job.is_some())
     }
 
@@ -505,16 +698,17 @@ impl Workbench {
     pub fn process_jobs(&mut self) {
         self.take_model_loads();
         self.take_exports();
+        self.take_saves();
         panels::import::take_finished(self);
         let mut finished = Vec::new();
         self.loads.retain(|load| match load.job.poll() {
             Some(outcome) => {
-                finished.push((load.path.clone(), outcome));
+                finished.push((load.path.clone(), load.replaces, outcome));
                 false
             }
             None => true,
         });
-        for (path, outcome) in finished {
+        for (path, replaces, outcome) in finished {
             let source = path
                 .as_ref()
                 .map_or("demo scene".to_owned(), |p| p.display().to_string());
@@ -538,9 +732,17 @@ impl Workbench {
                     }
                     let id = self.generation();
                     let generation = self.generation();
-                    self.documents
-                        .push(Document::new(id, name, path, cloud, load_s, generation));
-                    self.active = Some(self.documents.len() - 1);
+                    let doc = Document::new(id, name, path, cloud, load_s, generation);
+                    match replaces.and_then(|r| self.documents.iter().position(|d| d.id == r)) {
+                        Some(i) => {
+                            self.documents[i] = doc;
+                            self.active = Some(i);
+                        }
+                        None => {
+                            self.documents.push(doc);
+                            self.active = Some(self.documents.len() - 1);
+                        }
+                    }
                     self.view.clear_pick();
                 }
                 JobOutcome::Failed(message) => self.report(source, message),
@@ -758,8 +960,9 @@ impl Workbench {
         if self.ctx.is_none() {
             self.ctx = Some(ui.ctx().clone());
         }
+        self.window_rect = Some(ui.max_rect());
         self.take_dropped_files(ui);
-        self.take_dialog_result();
+        self.take_dialog_result(ui.ctx());
         self.take_screenshot_results();
         if let Some(d) = self.dataset.as_mut()
             && let Err(e) = d.autosave_if_due()
@@ -779,6 +982,9 @@ impl Workbench {
         }
         self.process_jobs();
         self.update_colours();
+        if self.fit_hand_pending && self.active_document().is_some() {
+            self.fit_to_hand();
+        }
 
         if self.chrome {
             panels::menu::show(ui, self);
@@ -792,8 +998,9 @@ impl Workbench {
         egui::CentralPanel::default()
             .frame(egui::Frame::NONE)
             .show(ui, |ui| {
-                panels::errors::show(ui, self);
+                let rect = ui.available_rect_before_wrap();
                 panels::view::show(ui, self);
+                panels::errors::show(ui, self, rect);
             });
 
         // Changes made by the panels this frame take effect in this frame.
@@ -818,55 +1025,130 @@ impl Workbench {
         }
     }
 
-    /// Opens the platform file dialog on its own thread (it may be unavailable: then nothing
-    /// happens and the path field, drag and drop and recent files remain).
-    pub fn start_dialog(&mut self) {
-        self.start_file_dialog(false);
+    /// Opens a file dialog for `purpose` (the desktop's, or the in-app browser where there is
+    /// none); what is chosen is opened or saved when the dialog closes.
+    pub fn start_dialog(&mut self, purpose: crate::file_dialog::Purpose) {
+        let name = match purpose {
+            crate::file_dialog::Purpose::Save(kind) => kind.default_name(&self.active_stem()),
+            _ => String::new(),
+        };
+        let waker = self.waker();
+        self.dialogs.start(purpose, &name, waker);
     }
 
-    /// Like [`Workbench::start_dialog`], for a dataset folder (or files, `folder` false).
-    pub fn start_file_dialog(&mut self, folder: bool) {
-        let (sender, receiver) = std::sync::mpsc::channel();
-        let waker = self.waker();
-        let spawned = std::thread::Builder::new()
-            .name("file dialog".to_owned())
-            .spawn(move || {
-                let picked = if folder {
-                    rfd::FileDialog::new()
-                        .set_title("Open a dataset folder (with dataset.toml)")
-                        .pick_folder()
-                        .into_iter()
-                        .collect()
-                } else {
-                    rfd::FileDialog::new()
-                        .add_filter("Point clouds", &["pcd", "ply"])
-                        .add_filter("Grasp recordings", &["csv", "json"])
-                        .add_filter("Robot models", &["urdf"])
-                        .add_filter("Dataset manifests", &["toml"])
-                        .add_filter("All files", &["*"])
-                        .pick_files()
-                        .unwrap_or_default()
-                };
-                let _ = sender.send(picked);
-                waker();
-            });
-        match spawned {
-            Ok(_) => self.dialog = Some(receiver),
-            Err(e) => self.report("file dialog".to_owned(), e.to_string()),
+    /// File stem of the active cloud, for proposed file names.
+    fn active_stem(&self) -> String {
+        self.active_document()
+            .and_then(|d| d.path.as_ref())
+            .and_then(|p| p.file_stem())
+            .map_or("demo".to_owned(), |s| s.to_string_lossy().into_owned())
+    }
+
+    fn take_dialog_result(&mut self, ctx: &egui::Context) {
+        use crate::file_dialog::Purpose;
+        let (chosen, note) = self.dialogs.show(ctx);
+        if let Some(note) = note {
+            self.notes.push(note);
+        }
+        let Some(chosen) = chosen else { return };
+        match chosen.purpose {
+            Purpose::Open => {
+                for path in &chosen.paths {
+                    self.open_any(path);
+                }
+            }
+            Purpose::OpenFolder => {
+                if let Some(dir) = chosen.paths.first() {
+                    self.open_dataset(dir);
+                }
+            }
+            Purpose::Save(kind) => {
+                if let Some(path) = chosen.paths.first() {
+                    self.save_results(kind, path);
+                }
+            }
         }
     }
 
-    fn take_dialog_result(&mut self) {
-        let Some(receiver) = &self.dialog else { return };
-        match receiver.try_recv() {
-            Ok(paths) => {
-                self.dialog = None;
-                for path in paths {
-                    self.open_any(&path);
-                }
+    /// Saves the active result: the labelled cloud or its texture points (in the background;
+    /// PLY or PCD by the name) or the parameters as a preset. Problems become a banner, the
+    /// saved file a note in the status bar.
+    pub fn save_results(&mut self, kind: crate::save::SaveKind, path: &Path) {
+        if let Err(message) = self.try_save(kind, path) {
+            self.report(path.display().to_string(), message);
+        }
+    }
+
+    fn try_save(&mut self, kind: crate::save::SaveKind, path: &Path) -> Result<(), String> {
+        use crate::save::SaveKind;
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .unwrap_or_default();
+        if kind == SaveKind::Parameters {
+            if ext != "toml" {
+                return Err("parameters are saved as a .toml preset; give a .toml name".into());
             }
-            Err(std::sync::mpsc::TryRecvError::Empty) => {}
-            Err(std::sync::mpsc::TryRecvError::Disconnected) => self.dialog = None,
+            let text = self.preset_from_settings().to_toml()?;
+            tactile_core::io::atomic::write(path, text.as_bytes()).map_err(|e| e.to_string())?;
+            self.notes
+                .push(format!("saved the parameters to {}", path.display()));
+            return Ok(());
+        }
+        if !matches!(ext.as_str(), "ply" | "pcd") {
+            return Err("a cloud is saved as .ply or .pcd; give one of those names".into());
+        }
+        let doc = self.active_document().ok_or("open a cloud first")?;
+        let (Some(computed), Some(labels)) = (&doc.computed, &doc.labels) else {
+            return Err("the texture labels are not computed yet: wait for them".into());
+        };
+        let mut labels = labels.clone();
+        let kept_indices = computed.kept_indices.clone();
+        if self.active_is_dataset_view()
+            && let Some(o) = self.dataset.as_ref().and_then(|d| d.current_overrides())
+        {
+            let identity: Vec<u32>;
+            let kept = match &kept_indices {
+                Some(k) => k.as_slice(),
+                None => {
+                    identity = (0..labels.texture.len() as u32).collect();
+                    &identity
+                }
+            };
+            o.apply(&mut labels, kept);
+        }
+        let labelled = crate::save::Labelled {
+            cloud: doc.cloud.clone(),
+            kept_indices,
+            features: computed.features.clone(),
+            labels,
+        };
+        let waker = self.waker();
+        self.saves.push(crate::save::start(
+            kind,
+            path.to_path_buf(),
+            labelled,
+            waker,
+        ));
+        Ok(())
+    }
+
+    fn take_saves(&mut self) {
+        let mut finished = Vec::new();
+        self.saves.retain(|job| match job.poll() {
+            Some(outcome) => {
+                finished.push((job.label.clone(), outcome));
+                false
+            }
+            None => true,
+        });
+        for (label, outcome) in finished {
+            match outcome {
+                JobOutcome::Done(note) => self.notes.push(note),
+                JobOutcome::Failed(m) => self.report(label, m),
+                JobOutcome::Panicked(m) => self.report(label, format!("the save crashed: {m}")),
+            }
         }
     }
 

@@ -33,6 +33,8 @@ pub struct ExportRequest {
     pub gif: PathBuf,
     /// A folder for `frame_0000.png`, … (created if missing).
     pub frames_dir: Option<PathBuf>,
+    /// Draw the panels around the view; off, the 3D view alone (never its buttons).
+    pub with_panels: bool,
 }
 
 /// An export in flight.
@@ -68,7 +70,7 @@ pub fn run(
     let state = crate::screenshot::headless_render_state()?;
     let adapter = crate::screenshot::adapter_description(&state);
     let mut bench = Workbench::new(request.settings.clone(), adapter);
-    bench.chrome = false;
+    bench.chrome = request.with_panels;
     match &request.cloud {
         Some(path) => bench.open_path(path),
         None => bench.open_demo(),

@@ -6,14 +6,14 @@ use std::sync::Arc;
 
 use glam::{Mat3, Vec3};
 use tactile_core::PointCloud;
-use tactile_core::hand::contacts::{self, Contact, ContactParams, Object, Readout};
+use tactile_core::hand::contacts::{self, Contact, ContactParams, Miss, Object, Readout};
 use tactile_core::hand::model::{Geometry, Shape};
 use tactile_core::hand::recording::{HandSide, Recording, WristPose};
 use tactile_core::hand::{
     ActuatorMap, ActuatorUnits, FINGERS, Finger, MeshLibrary, Pose, RobotModel, TriangleMesh,
     forward,
 };
-use tactile_core::texture::{Classification, Features, Neighbourhoods};
+use tactile_core::texture::Neighbourhoods;
 
 use crate::jobs::Job;
 use crate::theme;
@@ -28,6 +28,9 @@ pub struct FoundContact {
     /// Cloud indices within reach of the readout.
     pub near: Vec<usize>,
 }
+
+/// The contact search's result: contacts with their neighbourhoods, and the fingers that miss.
+pub type ContactSearch = (Vec<FoundContact>, Vec<Miss>);
 
 /// A contact's readout as the panel shows it: finger, first-contact time, readout, image texture.
 pub type ShownReadout = (Finger, f64, Readout, egui::TextureHandle);
@@ -64,8 +67,10 @@ pub struct HandState {
     pub visible: bool,
     /// Contacts of the current recording against the active cloud.
     pub contacts: Vec<FoundContact>,
+    /// The fingers of the recording that never touch the cloud, with their closest gap.
+    pub misses: Vec<Miss>,
     /// The contact search in flight and the (recording, cloud) it is for.
-    pub contacts_job: Option<(Job<Vec<FoundContact>>, u64)>,
+    pub contacts_job: Option<(Job<ContactSearch>, u64)>,
     contacts_for: Option<u64>,
     mesh: Option<(u64, MeshSet)>,
     mesh_generation: u64,
@@ -77,6 +82,8 @@ pub struct HandState {
     pub export_frames: usize,
     /// Also write the frames as PNG files (in `<gif name>_frames/`).
     pub export_pngs: bool,
+    /// Export the whole window (panels and view) rather than the 3D view alone.
+    pub export_with_panels: bool,
     /// Changes whenever the recording does.
     pub recording_generation: u64,
     /// Poses keyed from the manual sliders, for a new recording.
@@ -121,6 +128,7 @@ impl HandState {
             // Shown once a recording is opened, or by ticking "Hand" for manual posing.
             visible: false,
             contacts: Vec::new(),
+            misses: Vec::new(),
             contacts_job: None,
             contacts_for: None,
             mesh: None,
@@ -129,6 +137,7 @@ impl HandState {
             export_path: "replay.gif".to_owned(),
             export_frames: 30,
             export_pngs: false,
+            export_with_panels: false,
             recording_generation: 0,
             keyed: Vec::new(),
             key_interval_s: 0.5,
@@ -170,6 +179,7 @@ impl HandState {
         self.mesh = None;
         self.recording_generation += 1;
         self.contacts.clear();
+        self.misses.clear();
         self.contacts_generation += 1;
         self.contacts_for = None;
         if let Some(e) = dropped {
@@ -205,6 +215,7 @@ impl HandState {
         self.visible = true;
         self.recording_generation += 1;
         self.contacts.clear();
+        self.misses.clear();
         self.contacts_generation += 1;
         self.contacts_for = None;
         Ok(())
@@ -313,6 +324,37 @@ impl HandState {
             .into_iter()
             .map(|p| wrist * p)
             .collect()
+    }
+
+    /// Box around the hand's links now, cloud frame, with a margin for their thickness.
+    pub fn bounds(&self) -> Option<([f32; 3], [f32; 3])> {
+        let poses = self.link_poses();
+        if poses.is_empty() {
+            return None;
+        }
+        let mut min = [f32::INFINITY; 3];
+        let mut max = [f32::NEG_INFINITY; 3];
+        for p in &poses {
+            for k in 0..3 {
+                min[k] = min[k].min(p.translation[k] as f32 - 0.03);
+                max[k] = max[k].max(p.translation[k] as f32 + 0.03);
+            }
+        }
+        Some((min, max))
+    }
+
+    /// How far the hand reaches from the wrist now, metres.
+    pub fn reach_m(&self) -> f64 {
+        let wrist = self.wrist().translation;
+        self.link_poses()
+            .iter()
+            .map(|p| {
+                (0..3)
+                    .map(|k| (p.translation[k] - wrist[k]).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .fold(0.0, f64::max)
     }
 
     /// Fingertip positions in the cloud frame now.
@@ -437,9 +479,9 @@ impl HandState {
                 self.contacts_job = None;
                 self.contacts_for = Some(key);
                 self.contacts_generation += 1;
-                self.contacts = match outcome {
+                (self.contacts, self.misses) = match outcome {
                     crate::jobs::JobOutcome::Done(found) => found,
-                    _ => Vec::new(),
+                    _ => (Vec::new(), Vec::new()),
                 };
                 return;
             } else {
@@ -457,12 +499,13 @@ impl HandState {
                     Neighbourhoods::build(cloud.positions(), 32).map_err(|e| e.to_string())?;
                 let object = Object::geometric(&cloud, &search);
                 let params = ContactParams::default();
-                let found = contacts::find_contacts(&model, &recording, &object, &params)?;
+                let outcome = contacts::search_contacts(&model, &recording, &object, &params)?;
                 let reach = contacts::readout_reach_m(&params);
                 let wrist = recording.metadata.t_cloud_wrist.pose();
                 let map = ActuatorMap::for_model(&model)?;
                 let pads = contacts::pads(&model);
-                Ok(found
+                let found = outcome
+                    .contacts
                     .into_iter()
                     .map(|contact| {
                         let mut near = Vec::new();
@@ -490,7 +533,8 @@ impl HandState {
                             near,
                         }
                     })
-                    .collect())
+                    .collect();
+                Ok((found, outcome.misses))
             },
             waker,
         );
@@ -501,17 +545,15 @@ impl HandState {
     pub fn readouts(
         &self,
         cloud: &PointCloud,
-        features: Option<&Features>,
-        labels: Option<&Classification>,
+        measured: contacts::Measured<'_>,
     ) -> Vec<(Finger, f64, Readout)> {
         let params = ContactParams::default();
         self.contacts
             .iter()
             .map(|c| {
-                let r = contacts::readout_from(
+                let r = contacts::readout_mapped(
                     cloud,
-                    features,
-                    labels,
+                    measured,
                     c.contact.point_index,
                     c.pad_cloud,
                     &params,

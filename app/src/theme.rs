@@ -26,12 +26,16 @@ pub const LABEL_OTHER: [u8; 3] = [120, 124, 132];
 pub const DEGENERATE: [u8; 3] = [255, 40, 200];
 /// Points outside the crop box, when they are shown.
 pub const EXCLUDED: [u8; 3] = [58, 60, 66];
+/// The lasso's outline and the brush's circle while annotating.
+pub const ANNOTATION_OUTLINE: Color32 = Color32::from_rgb(255, 240, 120);
 /// Error banners.
 pub const ERROR_FILL: Color32 = Color32::from_rgb(90, 24, 28);
 /// Error text.
 pub const ERROR_TEXT: Color32 = Color32::from_rgb(255, 200, 200);
 /// Text of a rejected numeric entry.
 pub const INVALID_ENTRY: Color32 = Color32::from_rgb(255, 110, 110);
+/// Warnings that need no action to dismiss (a recording made for another cloud).
+pub const WARNING: Color32 = Color32::from_rgb(255, 190, 70);
 /// Histogram bars.
 pub const HISTOGRAM: Color32 = Color32::from_rgb(110, 150, 210);
 /// The threshold line on a histogram.
@@ -97,6 +101,18 @@ pub const FINGERS: [[u8; 4]; 5] = [
     [120, 230, 120, 255],
     [90, 200, 255, 255],
     [220, 130, 255, 255],
+];
+
+/// The actuator curves, in the order of the actuators (bus IDs 31–38).
+pub const ACTUATORS: [Color32; 8] = [
+    Color32::from_rgb(230, 95, 85),
+    Color32::from_rgb(240, 160, 60),
+    Color32::from_rgb(225, 215, 80),
+    Color32::from_rgb(120, 210, 110),
+    Color32::from_rgb(70, 200, 190),
+    Color32::from_rgb(90, 150, 240),
+    Color32::from_rgb(170, 120, 240),
+    Color32::from_rgb(230, 120, 200),
 ];
 
 /// A point the user marked as texture.

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use egui::accesskit::Role;
 use egui_kittest::Harness;
-use egui_kittest::kittest::{Queryable, by};
+use egui_kittest::kittest::{NodeT, Queryable, by};
 use tactile_core::dataset::{Annotations, Manifest, Object, Status};
 use tactile_workbench::Workbench;
 
@@ -371,4 +371,134 @@ fn every_hostile_file_opens_to_an_error_and_the_app_keeps_working() {
         .as_ref()
         .map(|l| l.texture_count);
     assert!(after.is_some() && (before.is_none() || after != before || after == Some(0)));
+}
+
+/// Pixels of the annotation outline's colour in `image` inside `rect` (points = pixels here).
+fn outline_pixels(image: &image::RgbaImage, rect: egui::Rect) -> usize {
+    let [r, g, b, _] = tactile_workbench::theme::ANNOTATION_OUTLINE.to_array();
+    let mut n = 0;
+    for y in rect.min.y.max(0.0) as u32..(rect.max.y as u32).min(image.height()) {
+        for x in rect.min.x.max(0.0) as u32..(rect.max.x as u32).min(image.width()) {
+            let p = image.get_pixel(x, y).0;
+            let close = |a: u8, b: u8| a.abs_diff(b) <= 40;
+            if close(p[0], r) && close(p[1], g) && close(p[2], b) {
+                n += 1;
+            }
+        }
+    }
+    n
+}
+
+#[test]
+fn the_lasso_and_brush_draw_over_the_scene_and_counts_include_the_overrides() {
+    let dir = tempfile::tempdir().unwrap();
+    make_dataset(dir.path());
+    let mut h = harness(dir.path());
+    h.set_render_every_step(true);
+    let view = h.state().view.view_rect.unwrap();
+    let c = view.center() + egui::vec2(0.0, -60.0);
+    h.get_by_label("Lasso").click();
+    h.run_steps(2);
+    // Mid-drag: the outline so far is drawn.
+    h.drag_at(c);
+    h.step();
+    for p in [c + egui::vec2(60.0, 0.0), c + egui::vec2(60.0, 60.0)] {
+        h.hover_at(p);
+        h.step();
+    }
+    let image = h.render().unwrap();
+    let around = egui::Rect::from_min_max(c - egui::vec2(5.0, 5.0), c + egui::vec2(65.0, 65.0));
+    assert!(
+        outline_pixels(&image, around) > 60,
+        "the lasso's outline shows while drawing"
+    );
+    h.hover_at(c + egui::vec2(0.0, 60.0));
+    h.step();
+    h.drop_at(c + egui::vec2(0.0, 60.0));
+    h.run_steps(3);
+    settle(&mut h);
+    // The status bar counts the overrides in, and says so.
+    let count = h.state().texture_count().unwrap();
+    assert!(count.overridden > 0, "{count:?}");
+    let labels = h
+        .state()
+        .active_document()
+        .unwrap()
+        .labels
+        .as_ref()
+        .unwrap()
+        .texture_count;
+    assert_eq!(count.texture, labels + count.overridden);
+    h.get_by_label(&count.text());
+    assert!(count.text().contains("set by annotation"));
+
+    // The brush shows its circle, of its radius, under the pointer.
+    h.get_by_label("Brush").click();
+    h.run_steps(2);
+    let at = view.center() + egui::vec2(-150.0, 120.0);
+    h.hover_at(at);
+    h.run_steps(2);
+    let image = h.render().unwrap();
+    let r = h.state().annotate.brush_px;
+    let ring = egui::Rect::from_center_size(at, egui::vec2(2.0 * r + 6.0, 2.0 * r + 6.0));
+    let inner = egui::Rect::from_center_size(at, egui::vec2(r, r));
+    assert!(outline_pixels(&image, ring) > 40, "the brush circle shows");
+    assert_eq!(outline_pixels(&image, inner), 0, "a circle, not a disc");
+}
+
+#[test]
+fn browsing_reuses_the_tab_and_annotation_needs_the_datasets_view() {
+    let dir = tempfile::tempdir().unwrap();
+    make_dataset(dir.path());
+    let mut h = harness(dir.path());
+    assert_eq!(h.state().documents.len(), 1);
+    for _ in 0..2 {
+        h.get_by_label("Next").click();
+        settle(&mut h);
+    }
+    assert!(active_path(&h).ends_with("vial.ply"), "{}", active_path(&h));
+    assert_eq!(h.state().documents.len(), 1, "one tab for the dataset");
+
+    // Another cloud in front: the tools say why they are off, and a drag orbits.
+    h.state_mut().open_demo();
+    settle(&mut h);
+    assert_eq!(h.state().documents.len(), 2);
+    h.get_by_label_contains("is not this dataset's view");
+    assert!(h.get_by_label("Lasso").accesskit_node().is_disabled());
+    let camera = h.state().active_document().unwrap().camera;
+    let view = h.state().view.view_rect.unwrap();
+    h.drag_at(view.center());
+    h.step();
+    h.hover_at(view.center() + egui::vec2(40.0, 10.0));
+    h.step();
+    h.drop_at(view.center() + egui::vec2(40.0, 10.0));
+    h.step();
+    assert_ne!(h.state().active_document().unwrap().camera, camera);
+}
+
+#[test]
+fn excluded_points_are_counted_as_excluded_not_as_cropped() {
+    let dir = tempfile::tempdir().unwrap();
+    make_dataset(dir.path());
+    let mut h = harness(dir.path());
+    h.state_mut().annotate.tool = tactile_workbench::panels::annotate::Tool::Lasso;
+    h.get_by_label("Exclude").click();
+    h.run_steps(2);
+    let c = h.state().view.view_rect.unwrap().center();
+    lasso_square(&mut h, c, 30.0);
+    settle(&mut h);
+    assert!(!h.state().settings.crop.enabled);
+    let excluded = h
+        .state()
+        .dataset
+        .as_ref()
+        .unwrap()
+        .current_overrides()
+        .unwrap()
+        .excluded
+        .len();
+    assert!(excluded > 0);
+    h.get_by_label("Excluded by annotation");
+    h.get_by_label(&excluded.to_string());
+    assert!(h.query_by_label("Inside the crop box").is_none());
 }

@@ -494,7 +494,7 @@ fn scrubbing_the_timeline_moves_the_fingertips_and_contacts_appear() {
     settle(h);
     let hand = h.state().hand.as_ref().unwrap();
     assert!(hand.contacts.len() >= 3, "{} contacts", hand.contacts.len());
-    h.get_by_label("index at 2.00 s");
+    h.get_by_label("index: touching since 2.00 s");
     // Scrubbing pauses playback.
     assert!(!h.state().hand.as_ref().unwrap().playing);
 }

@@ -50,6 +50,7 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
     let mut apply_checked = false;
     let mut recover = None;
     let mut metadata_edited = false;
+    let in_view = bench.active_is_dataset_view();
     // Keyboard first: the list's scroll area would take PageUp/PageDown for itself.
     // Next/previous object, undo/redo (not while typing).
     let typing = ui.ctx().memory(|m| m.focused().is_some());
@@ -119,37 +120,71 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                 ui.separator();
                 ui.strong("Annotate");
                 let a = &mut bench.annotate;
-                ui.horizontal(|ui| {
-                    ui.selectable_value(&mut a.tool, Tool::Off, "Off");
-                    ui.selectable_value(&mut a.tool, Tool::Brush, "Brush");
-                    ui.selectable_value(&mut a.tool, Tool::Lasso, "Lasso");
-                });
-                ui.horizontal_wrapped(|ui| {
-                    ui.selectable_value(&mut a.value, Some(Override::Texture), "Texture");
-                    ui.selectable_value(&mut a.value, Some(Override::NotTexture), "Not texture");
-                    ui.selectable_value(&mut a.value, Some(Override::Excluded), "Exclude");
-                    ui.selectable_value(&mut a.value, None, "Clear");
-                });
-                if a.tool == Tool::Brush {
-                    let l = ui.label("Brush radius (px)");
-                    ui.add(egui::Slider::new(&mut a.brush_px, 2.0..=120.0))
-                        .labelled_by(l.id);
+                if !in_view {
+                    ui.weak(
+                        "The active cloud is not this dataset's view: pick an object \
+                         (or its tab) to annotate",
+                    );
                 }
-                ui.horizontal(|ui| {
-                    if ui
-                        .add_enabled(!d.undo.is_empty(), egui::Button::new("Undo"))
-                        .on_hover_text("Ctrl+Z")
-                        .clicked()
-                    {
-                        d.undo();
+                ui.add_enabled_ui(in_view, |ui| {
+                    ui.horizontal(|ui| {
+                        ui.selectable_value(&mut a.tool, Tool::Off, "Off");
+                        ui.selectable_value(&mut a.tool, Tool::Brush, "Brush");
+                        ui.selectable_value(&mut a.tool, Tool::Lasso, "Lasso");
+                    });
+                    ui.horizontal_wrapped(|ui| {
+                        ui.selectable_value(&mut a.value, Some(Override::Texture), "Texture");
+                        ui.selectable_value(
+                            &mut a.value,
+                            Some(Override::NotTexture),
+                            "Not texture",
+                        );
+                        ui.selectable_value(&mut a.value, Some(Override::Excluded), "Exclude");
+                        ui.selectable_value(&mut a.value, None, "Clear");
+                    });
+                    if a.tool == Tool::Brush {
+                        ui.horizontal(|ui| {
+                            let l = ui.label("Brush radius (px)");
+                            let mut r = f64::from(a.brush_px);
+                            let (response, moved) = super::numeric::slider(ui, &mut r, |v| {
+                                egui::Slider::new(v, 2.0..=120.0).show_value(false)
+                            });
+                            response.labelled_by(l.id);
+                            let typed = super::numeric::entry(
+                                ui,
+                                "brush radius",
+                                l.id,
+                                &mut r,
+                                44.0,
+                                |v| {
+                                    if (1.0..=500.0).contains(&v) {
+                                        Ok(())
+                                    } else {
+                                        Err(format!("the brush radius is 1 to 500 px, not {v}"))
+                                    }
+                                },
+                            );
+                            if moved || typed {
+                                a.brush_px = r.round() as f32;
+                            }
+                        });
                     }
-                    if ui
-                        .add_enabled(!d.redo.is_empty(), egui::Button::new("Redo"))
-                        .on_hover_text("Ctrl+Shift+Z")
-                        .clicked()
-                    {
-                        d.redo();
-                    }
+                    ui.horizontal(|ui| {
+                        if ui
+                            .add_enabled(!d.undo.is_empty(), egui::Button::new("Undo"))
+                            .on_hover_text("Ctrl+Z")
+                            .clicked()
+                        {
+                            d.undo();
+                        }
+                        if ui
+                            .add_enabled(!d.redo.is_empty(), egui::Button::new("Redo"))
+                            .on_hover_text("Ctrl+Shift+Z")
+                            .clicked()
+                        {
+                            d.redo();
+                        }
+                    });
                 });
                 if let Some(v) = d.current_overrides() {
                     ui.weak(format!(
@@ -244,22 +279,17 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                             ui.end_row();
                         }
                         let l = ui.label("Fingers");
-                        let mut n = o.finger_count.unwrap_or(0);
-                        if ui
-                            .add(egui::DragValue::new(&mut n).range(0..=5).custom_formatter(
-                                |v, _| {
-                                    if v == 0.0 {
-                                        "unknown".to_owned()
-                                    } else {
-                                        format!("{v}")
-                                    }
-                                },
-                            ))
-                            .labelled_by(l.id)
-                            .changed()
-                        {
-                            o.finger_count = (n > 0).then_some(n);
-                        }
+                        let name =
+                            |n: Option<u8>| n.map_or("unknown".to_owned(), |n| n.to_string());
+                        egui::ComboBox::from_id_salt("finger count")
+                            .selected_text(name(o.finger_count))
+                            .show_ui(ui, |ui| {
+                                for n in [None, Some(2), Some(3), Some(4), Some(5)] {
+                                    ui.selectable_value(&mut o.finger_count, n, name(n));
+                                }
+                            })
+                            .response
+                            .labelled_by(l.id);
                         ui.end_row();
                         let l = ui.label("Status");
                         egui::ComboBox::from_id_salt("object status")

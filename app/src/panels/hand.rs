@@ -10,21 +10,38 @@ use tactile_core::hand::{ActuatorUnits, Finger};
 use crate::app::Workbench;
 use crate::theme;
 
+/// Smallest height of the actuator plot; the panel is resizable above it.
+const MIN_PLOT_HEIGHT: f32 = 120.0;
+
 /// Shows the bottom hand panel.
 pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
     let mut frame_hand = false;
+    let mut place_hand = false;
+    let shown_cloud = bench.active_document().map(|d| match &d.path {
+        Some(p) => p
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        None => tactile_core::demo::DEMO_FILE_NAME.to_owned(),
+    });
     let mut save_keyed = false;
     let mut export = false;
     egui::Panel::bottom("hand")
         .resizable(true)
-        .default_size(150.0)
+        .default_size(300.0)
         .show(ui, |ui| {
             let Some(hand) = bench.hand.as_mut() else {
                 ui.label("The hand model could not be loaded");
                 return;
             };
             ui.horizontal(|ui| {
-                ui.checkbox(&mut hand.visible, "Hand");
+                if ui.checkbox(&mut hand.visible, "Hand").changed()
+                    && hand.visible
+                    && hand.recording.is_none()
+                    && hand.manual_wrist == Default::default()
+                {
+                    place_hand = true;
+                }
                 ui.checkbox(&mut hand.translucent, "See-through")
                     .on_hover_text("Draw the hand translucent over the cloud");
                 ui.checkbox(&mut hand.gizmo, "Gizmo").on_hover_text(
@@ -66,6 +83,23 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                         r.metadata.fingers,
                         r.samples.len()
                     ));
+                    let recorded = std::path::Path::new(&r.metadata.cloud)
+                        .file_name()
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_default();
+                    if let Some(shown) = &shown_cloud
+                        && !recorded.is_empty()
+                        && recorded != *shown
+                    {
+                        ui.colored_label(
+                            theme::WARNING,
+                            format!("Warning: recorded over {recorded}, shown over {shown}"),
+                        )
+                        .on_hover_text(
+                            "The recording's wrist pose was chosen for another cloud: \
+                             contacts found here may mean nothing",
+                        );
+                    }
                 }
             });
             let Some(hand) = bench.hand.as_mut() else {
@@ -84,10 +118,11 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                     }
                     let end = hand.duration_s();
                     let label = ui.label("Time (s)");
-                    let scrub = ui
-                        .add(egui::Slider::new(&mut hand.time_s, 0.0..=end).max_decimals(3))
-                        .labelled_by(label.id);
-                    if scrub.dragged() || scrub.changed() {
+                    let (scrub, scrubbed) = super::numeric::slider(ui, &mut hand.time_s, |t| {
+                        egui::Slider::new(t, 0.0..=end).max_decimals(3)
+                    });
+                    scrub.labelled_by(label.id);
+                    if scrubbed {
                         hand.playing = false;
                     }
                     let label = ui.label("Speed");
@@ -117,6 +152,7 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                             .unwrap_or_default();
                         hand.recording = None;
                         hand.contacts.clear();
+                        hand.misses.clear();
                         hand.contacts_generation += 1;
                     }
                 });
@@ -127,9 +163,26 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                     )
                     .labelled_by(label.id);
                     let label = ui.label("frames");
-                    ui.add(egui::DragValue::new(&mut hand.export_frames).range(2..=1000))
-                        .labelled_by(label.id);
+                    let mut frames = hand.export_frames as f64;
+                    if super::numeric::entry(
+                        ui,
+                        "export frames",
+                        label.id,
+                        &mut frames,
+                        50.0,
+                        |v| {
+                            if v.fract() == 0.0 && (2.0..=1000.0).contains(&v) {
+                                Ok(())
+                            } else {
+                                Err(format!("the frame count is a whole number in 2..1000, not {v}"))
+                            }
+                        },
+                    ) {
+                        hand.export_frames = frames as usize;
+                    }
                     ui.checkbox(&mut hand.export_pngs, "PNG frames too");
+                    ui.checkbox(&mut hand.export_with_panels, "with the panels")
+                        .on_hover_text("Off: the 3D view alone, without its buttons");
                     if ui
                         .button("Export GIF")
                         .on_hover_text(
@@ -152,12 +205,20 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                         hand.key_pose();
                     }
                     let label = ui.label("every (s)");
-                    ui.add(
-                        egui::DragValue::new(&mut hand.key_interval_s)
-                            .range(0.01..=60.0)
-                            .speed(0.05),
-                    )
-                    .labelled_by(label.id);
+                    super::numeric::entry(
+                        ui,
+                        "key interval",
+                        label.id,
+                        &mut hand.key_interval_s,
+                        50.0,
+                        |v| {
+                            if (0.01..=60.0).contains(&v) {
+                                Ok(())
+                            } else {
+                                Err(format!("keys are 0.01 to 60 s apart, not {v}"))
+                            }
+                        },
+                    );
                     ui.label(format!("{} keyed", hand.keyed.len()));
                     if !hand.keyed.is_empty() && ui.button("Clear keys").clicked() {
                         hand.keyed.clear();
@@ -173,6 +234,9 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
         });
     if frame_hand {
         bench.fit_to_hand();
+    }
+    if place_hand {
+        bench.place_hand_in_front();
     }
     if save_keyed {
         save_keyed_recording(bench);
@@ -239,13 +303,25 @@ fn curves(ui: &mut egui::Ui, hand: &crate::hand_view::HandState) {
         ActuatorUnits::Deg => "deg",
         ActuatorUnits::Ticks => "ticks",
     };
+    // The legend sits above the curves, never over them; drag the panel's top edge to give
+    // the plot more height.
+    ui.horizontal_wrapped(|ui| {
+        for (k, name) in ACTUATOR_NAMES.iter().enumerate() {
+            let (rect, _) = ui.allocate_exact_size(egui::vec2(16.0, 10.0), egui::Sense::hover());
+            ui.painter().line_segment(
+                [rect.left_center(), rect.right_center()],
+                egui::Stroke::new(3.0, theme::ACTUATORS[k]),
+            );
+            ui.label(*name);
+        }
+    });
     Plot::new("actuator curves")
-        .height(ui.available_height().max(60.0))
+        .height(ui.available_height().max(MIN_PLOT_HEIGHT))
         .allow_drag(false)
         .allow_zoom(false)
         .allow_scroll(false)
-        .legend(egui_plot::Legend::default())
         .y_axis_label(units)
+        .x_axis_label("s")
         .show(ui, |plot_ui| {
             for (k, name) in ACTUATOR_NAMES.iter().enumerate() {
                 let points: PlotPoints = r
@@ -253,7 +329,7 @@ fn curves(ui: &mut egui::Ui, hand: &crate::hand_view::HandState) {
                     .iter()
                     .map(|s| [s.time_s, s.actuators[k]])
                     .collect();
-                plot_ui.line(Line::new(*name, points));
+                plot_ui.line(Line::new(*name, points).color(theme::ACTUATORS[k]));
             }
             plot_ui.vline(VLine::new("now", hand.time_s).color(theme::THRESHOLD_LINE));
         });
@@ -269,8 +345,29 @@ fn manual(ui: &mut egui::Ui, hand: &mut crate::hand_view::HandState) {
                     "{} ({})",
                     ACTUATOR_NAMES[k], hand.map.actuators[k].bus_id
                 ));
-                ui.add(egui::Slider::new(&mut hand.manual[k], lo..=hi).max_decimals(3))
-                    .labelled_by(label.id);
+                ui.horizontal(|ui| {
+                    let (response, _) = super::numeric::slider(ui, &mut hand.manual[k], |v| {
+                        egui::Slider::new(v, lo..=hi)
+                            .max_decimals(3)
+                            .show_value(false)
+                    });
+                    response.labelled_by(label.id);
+                    let (lo, hi) = (lo.min(hi), hi.max(lo));
+                    super::numeric::entry(
+                        ui,
+                        &format!("actuator {k}"),
+                        label.id,
+                        &mut hand.manual[k],
+                        52.0,
+                        |v| {
+                            if (lo..=hi).contains(&v) {
+                                Ok(())
+                            } else {
+                                Err(format!("outside the joint's limits {lo:.3}..{hi:.3} rad"))
+                            }
+                        },
+                    );
+                });
                 if k % 4 == 3 {
                     ui.end_row();
                 }
@@ -345,7 +442,7 @@ pub fn readouts(ui: &mut egui::Ui, bench: &mut Workbench) {
         });
         return;
     }
-    if hand.contacts.is_empty() {
+    if hand.contacts.is_empty() && hand.misses.is_empty() {
         ui.label("no finger touches the cloud");
         return;
     }
@@ -368,13 +465,17 @@ pub fn readouts(ui: &mut egui::Ui, bench: &mut Workbench) {
         h.finish()
     };
     if hand.readout_cache.as_ref().is_none_or(|(k, _)| *k != key) {
-        // Features index the cloud directly only without a crop.
-        let (features, labels) = match &doc.computed {
-            Some(c) if c.kept.is_none() => (Some(&c.features), doc.labels.as_ref()),
-            _ => (None, None),
+        // With a crop box or exclusions the features cover part of the cloud: mapped.
+        let measured = match &doc.computed {
+            Some(c) => tactile_core::hand::contacts::Measured {
+                features: Some(&c.features),
+                labels: doc.labels.as_ref(),
+                feature_of: c.kept.as_deref(),
+            },
+            None => Default::default(),
         };
         let shown = hand
-            .readouts(&doc.cloud, features, labels)
+            .readouts(&doc.cloud, measured)
             .into_iter()
             .map(|(finger, time_s, r)| {
                 let (rgb, side) = r.image.to_rgb(1);
@@ -392,31 +493,47 @@ pub fn readouts(ui: &mut egui::Ui, bench: &mut Workbench) {
     let Some((_, shown)) = &hand.readout_cache else {
         return;
     };
-    for (finger, time_s, r, texture) in shown {
-        let [cr, cg, cb, _] = theme::FINGERS[finger_index(*finger)];
-        ui.colored_label(
-            egui::Color32::from_rgb(cr, cg, cb),
-            format!("{} at {time_s:.2} s", finger.name()),
-        );
-        ui.horizontal(|ui| {
-            ui.image((texture.id(), egui::vec2(64.0, 64.0)));
-            ui.vertical(|ui| {
-                let fmt = |v: Option<f64>, digits: usize| {
-                    v.map_or("—".to_owned(), |x| format!("{x:.digits$}"))
-                };
-                ui.label(format!(
-                    "texture {} of {} pts",
-                    fmt(r.texture_fraction, 2),
-                    r.patch_points
-                ));
-                ui.label(format!("abs_ny {}", fmt(r.mean_abs_ny, 3)));
-                ui.label(format!(
-                    "variance {}",
-                    r.mean_variance
-                        .map_or("—".to_owned(), |v| format!("{v:.2e}"))
-                ));
+    // Every finger, in the hand's order: its readout when it touches, else its closest gap.
+    for finger in tactile_core::hand::FINGERS {
+        let [cr, cg, cb, _] = theme::FINGERS[finger_index(finger)];
+        let colour = egui::Color32::from_rgb(cr, cg, cb);
+        if let Some((_, time_s, r, texture)) = shown.iter().find(|s| s.0 == finger) {
+            let when = if *time_s <= hand.time_s + 1e-9 {
+                format!("touching since {time_s:.2} s")
+            } else {
+                format!("touches at {time_s:.2} s")
+            };
+            ui.colored_label(colour, format!("{}: {when}", finger.name()));
+            ui.horizontal(|ui| {
+                ui.image((texture.id(), egui::vec2(64.0, 64.0)));
+                ui.vertical(|ui| {
+                    let fmt = |v: Option<f64>, digits: usize| {
+                        v.map_or("—".to_owned(), |x| format!("{x:.digits$}"))
+                    };
+                    ui.label(format!(
+                        "texture {} of {} pts",
+                        fmt(r.texture_fraction, 2),
+                        r.patch_points
+                    ));
+                    ui.label(format!("abs_ny {}", fmt(r.mean_abs_ny, 3)));
+                    ui.label(format!(
+                        "variance {}",
+                        r.mean_variance
+                            .map_or("—".to_owned(), |v| format!("{v:.2e}"))
+                    ));
+                });
             });
-        });
+        } else if let Some(miss) = hand.misses.iter().find(|m| m.finger == finger) {
+            ui.colored_label(
+                colour,
+                format!(
+                    "{}: no contact, closest gap {:.1} mm at {:.2} s",
+                    finger.name(),
+                    miss.closest_gap_m * 1e3,
+                    miss.time_s
+                ),
+            );
+        }
     }
 }
 

@@ -26,7 +26,7 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
         &computed.abs_ny_histogram,
         bench.settings.normal_threshold,
     ) {
-        bench.settings.normal_threshold = x.clamp(0.0, 1.0);
+        bench.settings.normal_threshold = super::numeric::round_significant(x.clamp(0.0, 1.0), 3);
     }
     ui.label("log10 variance (drag to set the variance threshold)");
     let log_threshold = if bench.settings.variance_threshold > 0.0 {
@@ -40,7 +40,8 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
         &computed.variance_histogram,
         log_threshold,
     ) {
-        bench.settings.variance_threshold = 10f64.powf(x).clamp(0.0, 0.25);
+        bench.settings.variance_threshold =
+            super::numeric::round_significant(10f64.powf(x).clamp(0.0, 0.25), 3);
     }
     // The log histogram already counted what it could not place: the zero variances.
     let zero_variance = computed.variance_histogram.left_out;
@@ -105,21 +106,31 @@ fn counts(ui: &mut egui::Ui, bench: &Workbench) {
         ui.label("Points");
         ui.label(doc.cloud.len().to_string());
         ui.end_row();
+        let excluded = bench
+            .active_is_dataset_view()
+            .then(|| bench.dataset.as_ref()?.current_overrides())
+            .flatten()
+            .map_or(0, |o| o.excluded.len());
+        if excluded > 0 {
+            ui.label("Excluded by annotation");
+            ui.label(excluded.to_string());
+            ui.end_row();
+        }
         if let Some(c) = &doc.computed
             && c.kept.is_some()
         {
-            ui.label("Inside the crop box");
+            ui.label("Taking part")
+                .on_hover_text("Points inside the crop box and not excluded by annotation");
             ui.label(c.features.len().to_string());
             ui.end_row();
         }
         match (&doc.labels, &doc.labels_error) {
             (Some(labels), _) => {
                 ui.label("Texture points");
-                ui.label(format!(
-                    "{} ({:.2} %)",
-                    labels.texture_count,
-                    labels.texture_fraction() * 100.0
-                ));
+                match bench.texture_count() {
+                    Some(count) => ui.label(count.figures()),
+                    None => ui.label(labels.texture_count.to_string()),
+                };
                 ui.end_row();
                 ui.label("Degenerate points");
                 ui.label(labels.degenerate_count.to_string());

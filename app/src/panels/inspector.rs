@@ -6,11 +6,16 @@ use crate::theme;
 
 /// Shows the right panel.
 pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
+    // The content wraps to the panel's width: nothing in it may widen the panel (the view
+    // would jump as colour modes or picked points change).
     egui::Panel::right("inspector")
-        .default_size(250.0)
+        .default_size(270.0)
+        .size_range(200.0..=600.0)
         .resizable(true)
         .show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| contents(ui, bench));
+            egui::ScrollArea::vertical()
+                .auto_shrink([false, false])
+                .show(ui, |ui| contents(ui, bench));
         });
 }
 
@@ -19,7 +24,7 @@ fn contents(ui: &mut egui::Ui, bench: &mut Workbench) {
         let label = ui.heading("Colours");
         egui::ComboBox::from_id_salt("colour mode")
             .selected_text(bench.settings.colour_mode.label())
-            .width(230.0)
+            .width(ui.available_width() - 8.0)
             .show_ui(ui, |ui| {
                 for mode in colouring::ColourMode::ALL {
                     ui.selectable_value(&mut bench.settings.colour_mode, mode, mode.label());
@@ -34,7 +39,7 @@ fn contents(ui: &mut egui::Ui, bench: &mut Workbench) {
         for entry in colouring::legend(bench.settings.colour_mode, range) {
             ui.horizontal(|ui| {
                 swatch(ui, &entry.colours);
-                ui.label(&entry.text);
+                ui.add(egui::Label::new(&entry.text).wrap());
             });
         }
         if bench.settings.crop.enabled && bench.settings.show_excluded {
@@ -89,17 +94,16 @@ fn point(ui: &mut egui::Ui, bench: &Workbench) {
             "index",
             format!("{i}{}", if pinned { " (pinned)" } else { "" }),
         );
-        row(
-            "x, y, z (m)",
-            format!("{:.4}, {:.4}, {:.4}", p[0], p[1], p[2]),
-        );
+        for (axis, v) in ["x (m)", "y (m)", "z (m)"].iter().zip(p) {
+            row(axis, format!("{v:.4}"));
+        }
         row("grey", format!("{:.4}", doc.cloud.grey()[i]));
         let Some(computed) = &doc.computed else {
             row("features", "computing…".to_owned());
             return;
         };
         let Some(j) = computed.feature_index(i) else {
-            row("features", "outside the crop box".to_owned());
+            row("features", "none: cropped or excluded".to_owned());
             return;
         };
         let f = &computed.features;

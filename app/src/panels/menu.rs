@@ -67,8 +67,16 @@ fn open_entry(bench: &mut Workbench) {
 }
 
 fn file_menu(ui: &mut egui::Ui, bench: &mut Workbench) {
-    if ui.button("Open…").clicked() {
-        bench.start_dialog();
+    use crate::file_dialog::Purpose;
+    use crate::save::SaveKind;
+    if ui
+        .button("Open…")
+        .on_hover_text(
+            "Clouds (.pcd, .ply), recordings (.csv, .json), robot models (.urdf), presets (.toml)",
+        )
+        .clicked()
+    {
+        bench.start_dialog(Purpose::Open);
         ui.close();
     }
     if ui
@@ -76,9 +84,45 @@ fn file_menu(ui: &mut egui::Ui, bench: &mut Workbench) {
         .on_hover_text("A folder with dataset.toml; or type its path in Open:")
         .clicked()
     {
-        bench.start_file_dialog(true);
+        bench.start_dialog(Purpose::OpenFolder);
         ui.close();
     }
+    let labelled = bench.active_document().is_some_and(|d| d.labels.is_some());
+    ui.menu_button("Export", |ui| {
+        let why = "Open a cloud and wait for its labels";
+        for (kind, text, hover) in [
+            (
+                SaveKind::Labelled,
+                "Labelled cloud…",
+                "Every point with its normal, abs_ny, variance, neighbours and label, as tactile extract --out writes it (.ply or .pcd)",
+            ),
+            (
+                SaveKind::TexturePoints,
+                "Texture points…",
+                "Only the texture points, with the same properties (.ply or .pcd)",
+            ),
+        ] {
+            let response = ui
+                .add_enabled(labelled, egui::Button::new(text))
+                .on_hover_text(hover)
+                .on_disabled_hover_text(why);
+            if response.clicked() {
+                bench.start_dialog(Purpose::Save(kind));
+                ui.close();
+            }
+        }
+        if ui
+            .button("Parameters…")
+            .on_hover_text("The current parameters as a preset (.toml) for tactile extract --preset or File ▸ Open")
+            .clicked()
+        {
+            bench.start_dialog(Purpose::Save(SaveKind::Parameters));
+            ui.close();
+        }
+        if bench.active_is_dataset_view() {
+            ui.weak("The dataset's overrides are applied, excluded points left out");
+        }
+    });
     if bench.dataset.is_some() && ui.button("Save dataset").clicked() {
         bench.save_dataset();
         ui.close();

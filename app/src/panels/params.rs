@@ -78,13 +78,18 @@ fn parameters(ui: &mut egui::Ui, s: &mut Settings) {
 
             let label = ui.label("Radius (m)");
             ui.vertical(|ui| {
-                ui.add(
-                    egui::Slider::new(&mut s.radius_m, RADIUS_SLIDER_M)
+                let (response, changed) = numeric::slider(ui, &mut s.radius_m, |v| {
+                    egui::Slider::new(v, RADIUS_SLIDER_M)
                         .logarithmic(true)
-                        .show_value(false),
-                )
-                .labelled_by(label.id)
-                .on_hover_text("Neighbourhood radius; changing it recomputes in the background");
+                        .show_value(false)
+                });
+                if changed {
+                    s.radius_m = numeric::round_significant(s.radius_m, 3);
+                }
+                response.labelled_by(label.id).on_hover_text(
+                    "Neighbourhood radius; changing it recomputes in the background. \
+                     Type a value beyond the slider's range in the field below",
+                );
                 numeric::entry(
                     ui,
                     "radius entry",
@@ -98,7 +103,12 @@ fn parameters(ui: &mut egui::Ui, s: &mut Settings) {
 
             let label = ui.label("Normal threshold");
             ui.vertical(|ui| {
-                ui.add(egui::Slider::new(&mut s.normal_threshold, 0.0..=1.0).show_value(false))
+                let (response, _) = numeric::slider(ui, &mut s.normal_threshold, |v| {
+                    egui::Slider::new(v, 0.0..=1.0)
+                        .max_decimals(3)
+                        .show_value(false)
+                });
+                response
                     .labelled_by(label.id)
                     .on_hover_text("abs_ny must be at least this");
                 numeric::entry(
@@ -114,14 +124,18 @@ fn parameters(ui: &mut egui::Ui, s: &mut Settings) {
 
             let label = ui.label("Variance threshold");
             ui.vertical(|ui| {
-                ui.add(
-                    egui::Slider::new(&mut s.variance_threshold, VARIANCE_SLIDER)
+                let (response, changed) = numeric::slider(ui, &mut s.variance_threshold, |v| {
+                    egui::Slider::new(v, VARIANCE_SLIDER)
                         .logarithmic(true)
                         .smallest_positive(1e-6)
-                        .show_value(false),
-                )
-                .labelled_by(label.id)
-                .on_hover_text("Grey variance must be at least this");
+                        .show_value(false)
+                });
+                if changed {
+                    s.variance_threshold = numeric::round_significant(s.variance_threshold, 3);
+                }
+                response
+                    .labelled_by(label.id)
+                    .on_hover_text("Grey variance must be at least this");
                 numeric::entry(
                     ui,
                     "variance entry",
@@ -157,6 +171,7 @@ fn parameters(ui: &mut egui::Ui, s: &mut Settings) {
         s.up = defaults.up;
         s.normal_threshold = defaults.normal_threshold;
         s.variance_threshold = defaults.variance_threshold;
+        numeric::reset_all(ui.ctx());
     }
 }
 

@@ -11,13 +11,9 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                     ui.strong(&doc.name);
                     ui.separator();
                     ui.label(format!("{} points", doc.cloud.len()));
-                    if let Some(labels) = &doc.labels {
+                    if let Some(count) = bench.texture_count() {
                         ui.separator();
-                        ui.label(format!(
-                            "{} texture ({:.2} %)",
-                            labels.texture_count,
-                            labels.texture_fraction() * 100.0
-                        ));
+                        ui.label(count.text());
                     }
                     if let Some(c) = &doc.computed {
                         ui.separator();
@@ -69,9 +65,25 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
             if let Some(i) = cancel {
                 bench.exports[i].job.cancel();
             }
+            let mut dismiss_note = false;
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
                 ui.weak(format!("wgpu: {}", bench.adapter));
+                if let Some(note) = bench.notes.last() {
+                    ui.separator();
+                    if ui
+                        .small_button("Dismiss")
+                        .on_hover_text("Dismiss the note")
+                        .clicked()
+                    {
+                        dismiss_note = true;
+                    }
+                    ui.add(egui::Label::new(note.as_str()).truncate())
+                        .on_hover_text(note.as_str());
+                }
             });
+            if dismiss_note {
+                bench.notes.clear();
+            }
         });
     });
 }

@@ -99,7 +99,8 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
         && bench.dataset.as_ref().is_some_and(|d| {
             d.current_cloud().as_deref() == doc.path.as_deref() && doc.path.is_some()
         });
-    if annotating {
+    // Drawn after the scene, so that the outline and the brush show over the points.
+    let annotation_overlay = if annotating {
         annotate_input(
             ui,
             &response,
@@ -107,8 +108,10 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
             doc,
             &mut bench.annotate,
             bench.dataset.as_mut(),
-        );
-    }
+        )
+    } else {
+        Vec::new()
+    };
     if !gizmo_owns_pointer && !annotating {
         camera_input(ui, &response, rect, &mut doc.camera, bounds);
     }
@@ -188,8 +191,12 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
             );
         }
     }
-    // After the callback, so that the buttons paint over the scene.
-    toolbar(ui, rect, &mut doc.camera, bounds);
+    ui.painter_at(rect).extend(annotation_overlay);
+    // After the callback, so that the buttons paint over the scene; never in exports, which
+    // show the scene alone.
+    if bench.chrome {
+        toolbar(ui, rect, &mut doc.camera, bounds);
+    }
 }
 
 /// Brush and lasso strokes on the dataset view shown (primary button; the others still pan
@@ -201,9 +208,13 @@ fn annotate_input(
     doc: &mut Document,
     state: &mut super::annotate::AnnotateState,
     dataset: Option<&mut crate::dataset_view::DatasetState>,
-) {
+) -> Vec<egui::Shape> {
     use super::annotate::{Tool, brush_hits, lasso_hits};
-    let Some(dataset) = dataset else { return };
+    let mut overlay = Vec::new();
+    let Some(dataset) = dataset else {
+        return overlay;
+    };
+    let stroke = egui::Stroke::new(1.5, theme::ANNOTATION_OUTLINE);
     let pointer = ui.input(|i| i.pointer.interact_pos());
     let primary = response.dragged_by(egui::PointerButton::Primary);
     let n = doc.cloud.len();
@@ -218,12 +229,9 @@ fn annotate_input(
             } else {
                 state.stroking = false;
             }
-            if let Some(p) = response.hover_pos() {
-                ui.painter_at(rect).circle_stroke(
-                    p,
-                    state.brush_px,
-                    egui::Stroke::new(1.5, egui::Color32::from_rgb(255, 240, 120)),
-                );
+            if let Some(p) = response.hover_pos().or(pos) {
+                overlay.push(egui::Shape::circle_stroke(p, state.brush_px, stroke));
+                ui.ctx().set_cursor_icon(egui::CursorIcon::Crosshair);
             }
         }
         Tool::Lasso => {
@@ -246,10 +254,10 @@ fn annotate_input(
             if state.lasso.len() > 1 {
                 let mut outline = state.lasso.clone();
                 outline.push(state.lasso[0]);
-                ui.painter_at(rect).add(egui::Shape::line(
-                    outline,
-                    egui::Stroke::new(1.5, egui::Color32::from_rgb(255, 240, 120)),
-                ));
+                overlay.push(egui::Shape::line(outline, stroke));
+            }
+            if response.hovered() {
+                ui.ctx().set_cursor_icon(egui::CursorIcon::Crosshair);
             }
         }
     }
@@ -260,6 +268,7 @@ fn annotate_input(
     {
         doc.camera.pan(Vec2::new(delta.x, delta.y), rect.height());
     }
+    overlay
 }
 
 fn camera_input(
@@ -351,6 +360,11 @@ fn picking(ui: &egui::Ui, response: &egui::Response, rect: egui::Rect, view: &mu
     }
     if response.clicked() {
         view.selected = view.hovered;
+    }
+    // Esc unpins, unless it is closing a menu or leaving a text field.
+    let typing = ui.ctx().memory(|m| m.focused().is_some());
+    if !typing && ui.input(|i| i.key_pressed(egui::Key::Escape)) {
+        view.selected = None;
     }
 }
 

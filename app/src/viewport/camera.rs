@@ -111,10 +111,28 @@ impl OrbitCamera {
         self.distance_m = (self.distance_m * factor).clamp(1e-4, 1e5);
     }
 
-    /// Frames an axis-aligned box so that it fills the view, keeping the direction.
+    /// Frames an axis-aligned box so that it fills the view, centred, keeping the direction
+    /// unless it sees a flat box edge-on (then it turns to the default oblique view).
     pub fn fit(&mut self, min: [f32; 3], max: [f32; 3], aspect: f32) {
         let min = Vec3::from(min);
         let max = Vec3::from(max);
+        let size = max - min;
+        let thin = size.min_element();
+        if thin < 0.25 * size.max_element() {
+            let axis = if thin == size.x {
+                Vec3::X
+            } else if thin == size.y {
+                Vec3::Y
+            } else {
+                Vec3::Z
+            };
+            // Within about 10° of the flat box's plane: a sliver.
+            if self.back().dot(axis).abs() < 0.17 {
+                let home = OrbitCamera::default();
+                self.yaw_rad = home.yaw_rad;
+                self.pitch_rad = home.pitch_rad;
+            }
+        }
         let radius = ((max - min).length() / 2.0).max(1e-3);
         let half_fov = (FOV_Y_RAD / 2.0) * aspect.min(1.0);
         self.target = ((min + max) / 2.0).into();
@@ -185,6 +203,25 @@ mod tests {
         let p = camera.project(under, size).unwrap();
         assert!((p - cursor).length() < 1e-2, "{p}");
         assert!((camera.distance_m - 0.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn fit_turns_away_from_an_edge_on_view_of_a_flat_box_and_centres_it() {
+        let mut camera = OrbitCamera::default();
+        // Wander off: far pan, zoom, and a view level with a table-top scene.
+        camera.pan(Vec2::new(5000.0, -3000.0), 400.0);
+        camera.zoom_to(20.0, Vec2::new(0.9, 0.9), 1.5);
+        camera.set_view(StandardView::Front);
+        let (min, max) = ([-0.3, 0.0, -0.2], [0.3, 0.02, 0.2]);
+        camera.fit(min, max, 1.5);
+        assert!(camera.pitch_rad > 0.3, "{camera:?}");
+        let size = Vec2::new(600.0, 400.0);
+        let centre = camera.project(Vec3::new(0.0, 0.01, 0.0), size).unwrap();
+        assert!((centre - size / 2.0).length() < 1e-2, "{centre}");
+        // A view from above the same box is kept.
+        camera.set_view(StandardView::Top);
+        camera.fit(min, max, 1.5);
+        assert_eq!(camera.pitch_rad, MAX_PITCH_RAD);
     }
 
     #[test]
