@@ -662,13 +662,34 @@ impl Workbench {
 
     /// Whether any load or computation is running.
     pub fn busy(&self) -> bool {
-        !self.loads.is_empty()
-            || self.documents.iter().any(|d| d.job.is_some())
-            || self.hand.as_ref().is_some_and(|h| h.contacts_job.is_some())
-            || !self.model_loads.is_empty()
-            || !self.exports.is_empty()
-            || !self.saves.is_empty()
-            || self.import.as_ref().is_some_and(|f| f.job.is_some())
+        !self.running().is_empty()
+    }
+
+    /// What runs in the background now, by its label.
+    pub fn running(&self) -> Vec<&str> {
+        let mut labels: Vec<&str> = Vec::new();
+        labels.extend(self.loads.iter().map(|l| l.job.label.as_str()));
+        labels.extend(
+            self.documents
+                .iter()
+                .filter_map(|d| d.job.as_ref().map(|(j, _)| j.label.as_str())),
+        );
+        labels.extend(
+            self.hand
+                .as_ref()
+                .and_then(|h| h.contacts_job.as_ref())
+                .map(|(j, _)| j.label.as_str()),
+        );
+        labels.extend(self.model_loads.iter().map(|(_, j)| j.label.as_str()));
+        labels.extend(self.exports.iter().map(|e| e.job.label.as_str()));
+        labels.extend(self.saves.iter().map(|j| j.label.as_str()));
+        labels.extend(
+            self.import
+                .as_ref()
+                .and_then(|f| f.job.as_ref())
+                .map(|j| j.label.as_str()),
+        );
+        labels
     }
 
     /// Runs the job bookkeeping until nothing is pending (headless rendering and tests).
@@ -782,8 +803,59 @@ impl Workbench {
         (!o.excluded.is_empty()).then_some((&o.excluded, d.exclusions_generation))
     }
 
+    /// Takes the results of finished computations, of every document: one that is not active
+    /// any more still gets what it asked for, and nothing is left running unseen.
+    fn collect_computations(&mut self, active_key: ComputeKey) {
+        let params = self.settings.feature_params();
+        let mut failures = Vec::new();
+        for (i, doc) in self.documents.iter_mut().enumerate() {
+            let Some((job, job_key)) = &doc.job else {
+                continue;
+            };
+            let Some(outcome) = job.poll() else {
+                continue;
+            };
+            let job_key = *job_key;
+            doc.job = None;
+            match outcome {
+                JobOutcome::Done(mut computed) => {
+                    if computed.features.params.up != params.up {
+                        computed.set_up(&params);
+                    }
+                    self.next_generation += 1;
+                    doc.computed = Some(computed);
+                    doc.computed_generation = self.next_generation;
+                    doc.classified_with = None;
+                    doc.failed_key = None;
+                }
+                JobOutcome::Failed(message) => {
+                    // The active document's job for other parameters was superseded; only
+                    // failures of what is asked for now are shown.
+                    if self.active != Some(i) || job_key == active_key {
+                        doc.failed_key = Some(job_key);
+                        failures.push(UiError {
+                            source: doc.name.clone(),
+                            message,
+                        });
+                    }
+                }
+                JobOutcome::Panicked(message) => {
+                    doc.failed_key = Some(job_key);
+                    failures.push(UiError {
+                        source: doc.name.clone(),
+                        message: format!("the computation crashed ({message}); the app carries on"),
+                    });
+                }
+            }
+        }
+        for e in failures {
+            self.report(e.source, e.message);
+        }
+    }
+
     fn update_active_computation(&mut self) {
         let key = self.desired_key();
+        self.collect_computations(key);
         // The excluded points, copied only when a computation is about to start.
         let needs_start = self
             .active
@@ -807,40 +879,6 @@ impl Workbench {
         let Some(doc) = self.active.and_then(|i| self.documents.get_mut(i)) else {
             return;
         };
-        // Collect a finished job.
-        if let Some((job, job_key)) = &doc.job
-            && let Some(outcome) = job.poll()
-        {
-            let job_key = *job_key;
-            doc.job = None;
-            match outcome {
-                JobOutcome::Done(mut computed) => {
-                    if computed.features.params.up != params.up {
-                        computed.set_up(&params);
-                    }
-                    doc.computed = Some(computed);
-                    doc.computed_generation = generation;
-                    doc.classified_with = None;
-                    doc.failed_key = None;
-                }
-                JobOutcome::Failed(message) => {
-                    // A cancelled job was superseded; only real failures are shown.
-                    if job_key == key {
-                        doc.failed_key = Some(job_key);
-                        let source = doc.name.clone();
-                        self.errors.push(UiError { source, message });
-                    }
-                }
-                JobOutcome::Panicked(message) => {
-                    doc.failed_key = Some(job_key);
-                    let source = doc.name.clone();
-                    self.errors.push(UiError {
-                        source,
-                        message: format!("the computation crashed ({message}); the app carries on"),
-                    });
-                }
-            }
-        }
         // Start (or restart) the computation the parameters ask for.
         let have = doc.computed.as_ref().map(|c| c.key);
         let running = doc.job.as_ref().map(|(_, k)| *k);
@@ -1032,6 +1070,15 @@ impl Workbench {
             crate::file_dialog::Purpose::Save(kind) => kind.default_name(&self.active_stem()),
             _ => String::new(),
         };
+        // Without a folder of its own yet, the dialog starts beside the active cloud.
+        if self.dialogs.last_dir.is_none() {
+            self.dialogs.last_dir = self
+                .active_document()
+                .and_then(|d| d.path.as_ref())
+                .and_then(|p| p.parent())
+                .filter(|d| !d.as_os_str().is_empty())
+                .map(Path::to_path_buf);
+        }
         let waker = self.waker();
         self.dialogs.start(purpose, &name, waker);
     }

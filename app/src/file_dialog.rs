@@ -143,6 +143,7 @@ impl FileDialogs {
                 .default_filename(default_name),
         }
         .id(egui::Id::unique("workbench file dialog"))
+        .anchor(egui::Align2::CENTER_CENTER, [0.0, 0.0])
         .initial_path(dir)
         .default_size([640.0, 460.0])
         .show_new_folder(matches!(purpose, Purpose::Save(_)))

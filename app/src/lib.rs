@@ -6,6 +6,7 @@
 //! the egui_kittest tests and the headless `--screenshot` mode all run.
 
 pub mod app;
+pub mod automation;
 pub mod colouring;
 pub mod dataset_view;
 pub mod document;

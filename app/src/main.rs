@@ -8,6 +8,7 @@ use anyhow::{Context as _, bail};
 use clap::Parser;
 use tactile_core::texture::{FeatureParams, Thresholds, UpAxis};
 use tactile_workbench::Workbench;
+use tactile_workbench::automation::{Automation, StateSummary};
 use tactile_workbench::colouring::ColourMode;
 use tactile_workbench::settings::Settings;
 
@@ -91,6 +92,10 @@ struct Args {
     /// In the window: once the first result is shown, save a screenshot here and quit (smoke tests).
     #[arg(long, hide = true, value_name = "OUT.png")]
     window_screenshot_and_exit: Option<PathBuf>,
+    /// In the window: keep this JSON file current with the widgets on screen and the state, for
+    /// scripted driving (see the `automation` module).
+    #[arg(long, hide = true, value_name = "FILE.json")]
+    automation_file: Option<PathBuf>,
 }
 
 fn parse_mode(s: &str) -> Result<ColourMode, String> {
@@ -307,11 +312,17 @@ struct WindowApp {
     bench: Workbench,
     screenshot_and_exit: Option<PathBuf>,
     screenshot_requested: bool,
+    automation: Option<std::sync::Arc<std::sync::Mutex<StateSummary>>>,
 }
 
 impl eframe::App for WindowApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         self.bench.ui(ui);
+        if let Some(state) = &self.automation
+            && let Ok(mut s) = state.lock()
+        {
+            *s = StateSummary::of(&self.bench);
+        }
         if let Some(path) = &self.screenshot_and_exit {
             let ready = self
                 .bench
@@ -370,10 +381,16 @@ fn window(args: Args) -> anyhow::Result<()> {
             args.open(&mut bench);
             args.seek(&mut bench, false)?;
             let screenshot_and_exit = args.window_screenshot_and_exit.clone();
+            let automation = args.automation_file.clone().map(|path| {
+                let (plugin, state) = Automation::new(path);
+                cc.egui_ctx.add_plugin(plugin);
+                state
+            });
             Ok(Box::new(WindowApp {
                 bench,
                 screenshot_and_exit,
                 screenshot_requested: false,
+                automation,
             }))
         }),
     );

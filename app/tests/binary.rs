@@ -2,8 +2,11 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
+
+mod common;
+use common::window::{Xvfb, private_runtime_dir, which};
 
 const BIN: &str = env!("CARGO_BIN_EXE_tactile-workbench");
 
@@ -13,17 +16,6 @@ fn count_near(image: &image::RgbaImage, rgb: [u8; 3], tolerance: i32) -> usize {
         .pixels()
         .filter(|p| (0..3).all(|k| (i32::from(p.0[k]) - i32::from(rgb[k])).abs() <= tolerance))
         .count()
-}
-
-fn private_runtime_dir(dir: &Path) -> std::path::PathBuf {
-    let runtime = dir.join("xdg-runtime");
-    std::fs::create_dir_all(&runtime).unwrap();
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        std::fs::set_permissions(&runtime, std::fs::Permissions::from_mode(0o700)).unwrap();
-    }
-    runtime
 }
 
 #[test]
@@ -78,76 +70,6 @@ fn bad_parameters_are_refused_not_clamped() {
     assert!(stderr.contains("normal threshold"), "{stderr}");
 }
 
-/// An Xvfb server of the test's own, stopped (and its socket and lock removed) when dropped.
-struct Xvfb {
-    child: std::process::Child,
-    display: u32,
-}
-
-impl Xvfb {
-    /// Starts Xvfb on a free display and waits until it accepts connections.
-    ///
-    /// `-displayfd` lets the server pick a display no other server (or stale socket of a killed
-    /// one) holds, and it writes the number only once it is ready: a fixed display number with a
-    /// wait for its socket raced against stale sockets left in `/tmp/.X11-unix`.
-    fn start(program: &Path) -> Result<Self, String> {
-        let mut child = Command::new(program)
-            .args([
-                "-displayfd",
-                "1",
-                "-screen",
-                "0",
-                "1280x800x24",
-                "-nolisten",
-                "tcp",
-            ])
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .map_err(|e| format!("cannot start Xvfb: {e}"))?;
-        let stdout = child.stdout.take().ok_or("Xvfb has no stdout")?;
-        let (sender, receiver) = std::sync::mpsc::channel();
-        std::thread::spawn(move || {
-            let mut line = String::new();
-            let read = std::io::BufRead::read_line(&mut std::io::BufReader::new(stdout), &mut line);
-            let _ = sender.send(read.map(|_| line));
-        });
-        let mut server = Self { child, display: 0 };
-        let line = match receiver.recv_timeout(Duration::from_secs(30)) {
-            Ok(Ok(line)) => line,
-            Ok(Err(e)) => return Err(format!("reading Xvfb's display number: {e}")),
-            Err(_) => return Err("Xvfb gave no display number within 30 s".into()),
-        };
-        server.display = line
-            .trim()
-            .parse()
-            .map_err(|_| format!("Xvfb exited or printed no display number: {line:?}"))?;
-        Ok(server)
-    }
-}
-
-impl Drop for Xvfb {
-    fn drop(&mut self) {
-        // SIGTERM first so that Xvfb removes its socket and lock file; SIGKILL leaves both behind.
-        let terminated = Command::new("kill")
-            .args(["-TERM", &self.child.id().to_string()])
-            .status()
-            .is_ok_and(|s| s.success());
-        if terminated {
-            let started = Instant::now();
-            while started.elapsed() < Duration::from_secs(5) {
-                if matches!(self.child.try_wait(), Ok(Some(_))) {
-                    return;
-                }
-                std::thread::sleep(Duration::from_millis(20));
-            }
-        }
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
 #[test]
 fn the_window_opens_under_xvfb_renders_and_saves_a_screenshot() {
     let Ok(xvfb) = which("Xvfb") else {
@@ -157,7 +79,7 @@ fn the_window_opens_under_xvfb_renders_and_saves_a_screenshot() {
         eprintln!("skipped: Xvfb is not installed (CI installs it)");
         return;
     };
-    let server = Xvfb::start(&xvfb).unwrap();
+    let server = Xvfb::start(&xvfb, "1280x800x24").unwrap();
     let display = server.display;
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("window.png");
@@ -199,14 +121,6 @@ fn the_window_opens_under_xvfb_renders_and_saves_a_screenshot() {
         green > 5_000,
         "the window's screenshot shows the cloud: {green} green pixels"
     );
-}
-
-fn which(name: &str) -> Result<std::path::PathBuf, ()> {
-    let path = std::env::var_os("PATH").ok_or(())?;
-    std::env::split_paths(&path)
-        .map(|d| d.join(name))
-        .find(|p| p.is_file())
-        .ok_or(())
 }
 
 #[test]

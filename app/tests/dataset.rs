@@ -502,3 +502,17 @@ fn excluded_points_are_counted_as_excluded_not_as_cropped() {
     h.get_by_label(&excluded.to_string());
     assert!(h.query_by_label("Inside the crop box").is_none());
 }
+
+#[test]
+fn annotating_does_not_move_the_view() {
+    let dir = tempfile::tempdir().unwrap();
+    make_dataset(dir.path());
+    let mut h = harness(dir.path());
+    let view = h.state().view.view_rect.unwrap();
+    h.get_by_label("Lasso").click();
+    h.run_steps(2);
+    lasso_square(&mut h, view.center(), 60.0);
+    settle(&mut h);
+    assert!(h.state().texture_count().unwrap().overridden > 0);
+    assert_eq!(h.state().view.view_rect.unwrap(), view);
+}

@@ -364,7 +364,7 @@ fn file_open_works_without_a_desktop_dialog() {
     let mut h = demo_without_desktop_dialogs(dir.path());
     h.get_by_label("File").click();
     h.run_steps(2);
-    h.get_by_label("Open…").click();
+    h.get_by_label_contains("Open…").click();
     // The workbench's own browser lists the folder.
     h.run_steps(6);
     assert!(h.state().dialogs.is_open());
@@ -436,7 +436,7 @@ fn export(h: &mut Harness<'static, Workbench>, item: &str) {
     h.run_steps(2);
     h.get_by_label("Export").hover();
     h.run_steps(2);
-    h.get_by_label(item).click();
+    h.get_by_label_contains(item).click();
     h.run_steps(4);
     h.get_by_label("Save").click();
     h.step();
@@ -572,4 +572,32 @@ fn fit_hand_before_the_cloud_arrives_frames_the_hand_once_it_does() {
     );
     assert!(hand_extent < cloud_extent, "the hand is the smaller frame");
     assert!(!bench.fit_hand_pending);
+}
+
+#[test]
+fn a_computation_finishes_for_a_tab_left_while_it_ran() {
+    let dir = tempfile::tempdir().unwrap();
+    let other = dir.path().join("other.ply");
+    tactile_core::io::save(&tactile_core::demo::demo_cloud(), &other).unwrap();
+    let (mut h, _) = common::harness(
+        |bench| {
+            bench.open_demo();
+            bench.open_path(&other);
+        },
+        false,
+    );
+    assert_eq!(h.state().active_document().unwrap().name, "other.ply");
+    // A new radius starts other.ply's job; the user turns to the demo's tab at once.
+    h.state_mut().settings.radius_m = 0.03;
+    h.step();
+    h.get_by_label("demo scene").click();
+    settle(&mut h);
+    let bench = h.state();
+    assert!(!bench.busy(), "still running: {:?}", bench.running());
+    let left = bench
+        .documents
+        .iter()
+        .find(|d| d.name == "other.ply")
+        .unwrap();
+    assert_eq!(left.computed.as_ref().unwrap().key.radius_m, 0.03);
 }

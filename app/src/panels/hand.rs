@@ -34,7 +34,7 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                 ui.label("The hand model could not be loaded");
                 return;
             };
-            ui.horizontal(|ui| {
+            ui.horizontal_wrapped(|ui| {
                 if ui.checkbox(&mut hand.visible, "Hand").changed()
                     && hand.visible
                     && hand.recording.is_none()
@@ -106,7 +106,7 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                 return;
             };
             if hand.recording.is_some() {
-                ui.horizontal(|ui| {
+                ui.horizontal_wrapped(|ui| {
                     if ui
                         .button(if hand.playing { "Pause" } else { "Play" })
                         .clicked()
@@ -156,7 +156,7 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                         hand.contacts_generation += 1;
                     }
                 });
-                ui.horizontal(|ui| {
+                ui.horizontal_wrapped(|ui| {
                     let label = ui.label("Export replay to");
                     ui.add(
                         egui::TextEdit::singleline(&mut hand.export_path).desired_width(180.0),

@@ -127,10 +127,10 @@ fn counts(ui: &mut egui::Ui, bench: &Workbench) {
         match (&doc.labels, &doc.labels_error) {
             (Some(labels), _) => {
                 ui.label("Texture points");
-                match bench.texture_count() {
-                    Some(count) => ui.label(count.figures()),
-                    None => ui.label(labels.texture_count.to_string()),
-                };
+                let text = bench
+                    .texture_count()
+                    .map_or(labels.texture_count.to_string(), |c| c.figures());
+                ui.add(egui::Label::new(text).wrap());
                 ui.end_row();
                 ui.label("Degenerate points");
                 ui.label(labels.degenerate_count.to_string());

@@ -6,14 +6,14 @@ use crate::theme;
 
 /// Shows the right panel.
 pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
-    // The content wraps to the panel's width: nothing in it may widen the panel (the view
-    // would jump as colour modes or picked points change).
+    // The content wraps to the panel's width, and scrolls sideways where it cannot: nothing in
+    // it may widen the panel (the view would jump as colour modes or picked points change).
     egui::Panel::right("inspector")
         .default_size(270.0)
         .size_range(200.0..=600.0)
         .resizable(true)
         .show(ui, |ui| {
-            egui::ScrollArea::vertical()
+            egui::ScrollArea::both()
                 .auto_shrink([false, false])
                 .show(ui, |ui| contents(ui, bench));
         });

@@ -5,8 +5,21 @@ use std::path::PathBuf;
 use crate::app::Workbench;
 use crate::colouring::ColourMode;
 
+/// Ctrl+O: File ▸ Open…
+const OPEN: egui::KeyboardShortcut =
+    egui::KeyboardShortcut::new(egui::Modifiers::COMMAND, egui::Key::O);
+/// Ctrl+S: save the dataset.
+const SAVE: egui::KeyboardShortcut =
+    egui::KeyboardShortcut::new(egui::Modifiers::COMMAND, egui::Key::S);
+/// Ctrl+Shift+E: File ▸ Export ▸ Labelled cloud…
+const EXPORT: egui::KeyboardShortcut = egui::KeyboardShortcut::new(
+    egui::Modifiers::COMMAND.plus(egui::Modifiers::SHIFT),
+    egui::Key::E,
+);
+
 /// Shows the menu bar.
 pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
+    shortcuts(ui, bench);
     egui::Panel::top("menu").show(ui, |ui| {
         egui::MenuBar::new().ui(ui, |ui| {
             ui.menu_button("File", |ui| file_menu(ui, bench));
@@ -56,6 +69,29 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
     });
 }
 
+fn shortcuts(ui: &mut egui::Ui, bench: &mut Workbench) {
+    use crate::file_dialog::Purpose;
+    if bench.dialogs.is_open() {
+        return;
+    }
+    let (open, save, export) = ui.input_mut(|i| {
+        (
+            i.consume_shortcut(&OPEN),
+            i.consume_shortcut(&SAVE),
+            i.consume_shortcut(&EXPORT),
+        )
+    });
+    if open {
+        bench.start_dialog(Purpose::Open);
+    }
+    if save && bench.dataset.is_some() {
+        bench.save_dataset();
+    }
+    if export && bench.active_document().is_some_and(|d| d.labels.is_some()) {
+        bench.start_dialog(Purpose::Save(crate::save::SaveKind::Labelled));
+    }
+}
+
 fn open_entry(bench: &mut Workbench) {
     let text = bench.path_entry.trim().trim_matches('"').trim_matches('\'');
     if text.is_empty() {
@@ -69,8 +105,9 @@ fn open_entry(bench: &mut Workbench) {
 fn file_menu(ui: &mut egui::Ui, bench: &mut Workbench) {
     use crate::file_dialog::Purpose;
     use crate::save::SaveKind;
+    let ctx = ui.ctx().clone();
     if ui
-        .button("Open…")
+        .add(egui::Button::new("Open…").shortcut_text(ctx.format_shortcut(&OPEN)))
         .on_hover_text(
             "Clouds (.pcd, .ply), recordings (.csv, .json), robot models (.urdf), presets (.toml)",
         )
@@ -90,20 +127,22 @@ fn file_menu(ui: &mut egui::Ui, bench: &mut Workbench) {
     let labelled = bench.active_document().is_some_and(|d| d.labels.is_some());
     ui.menu_button("Export", |ui| {
         let why = "Open a cloud and wait for its labels";
-        for (kind, text, hover) in [
+        for (kind, text, hover, shortcut) in [
             (
                 SaveKind::Labelled,
                 "Labelled cloud…",
                 "Every point with its normal, abs_ny, variance, neighbours and label, as tactile extract --out writes it (.ply or .pcd)",
+                ctx.format_shortcut(&EXPORT),
             ),
             (
                 SaveKind::TexturePoints,
                 "Texture points…",
                 "Only the texture points, with the same properties (.ply or .pcd)",
+                String::new(),
             ),
         ] {
             let response = ui
-                .add_enabled(labelled, egui::Button::new(text))
+                .add_enabled(labelled, egui::Button::new(text).shortcut_text(shortcut))
                 .on_hover_text(hover)
                 .on_disabled_hover_text(why);
             if response.clicked() {
@@ -123,7 +162,11 @@ fn file_menu(ui: &mut egui::Ui, bench: &mut Workbench) {
             ui.weak("The dataset's overrides are applied, excluded points left out");
         }
     });
-    if bench.dataset.is_some() && ui.button("Save dataset").clicked() {
+    if bench.dataset.is_some()
+        && ui
+            .add(egui::Button::new("Save dataset").shortcut_text(ctx.format_shortcut(&SAVE)))
+            .clicked()
+    {
         bench.save_dataset();
         ui.close();
     }

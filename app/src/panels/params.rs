@@ -44,18 +44,21 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
         .default_size(310.0)
         .resizable(true)
         .show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| {
-                ui.heading("Parameters");
-                parameters(ui, &mut bench.settings);
-                ui.separator();
-                crop(
-                    ui,
-                    &mut bench.settings.crop,
-                    bench.active.and_then(|i| bench.documents.get(i)),
-                );
-                ui.separator();
-                histograms::show(ui, bench);
-            });
+            // Scrolls sideways rather than widen the panel (the view would jump).
+            egui::ScrollArea::both()
+                .auto_shrink([false, false])
+                .show(ui, |ui| {
+                    ui.heading("Parameters");
+                    parameters(ui, &mut bench.settings);
+                    ui.separator();
+                    crop(
+                        ui,
+                        &mut bench.settings.crop,
+                        bench.active.and_then(|i| bench.documents.get(i)),
+                    );
+                    ui.separator();
+                    histograms::show(ui, bench);
+                });
         });
 }
 

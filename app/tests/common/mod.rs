@@ -3,6 +3,8 @@
 
 use std::time::Duration;
 
+pub mod window;
+
 use egui_kittest::Harness;
 use tactile_workbench::Workbench;
 use tactile_workbench::settings::Settings;
