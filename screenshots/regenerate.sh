@@ -3,8 +3,14 @@
 # server; Mesa's lavapipe is enough). Run from anywhere: bash screenshots/regenerate.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release -p tactile-workbench
-bin=target/release/tactile-workbench
+# PROFILE=debug uses the debug build (the same images, rendered slower, no release build).
+profile="${PROFILE:-release}"
+if [ "$profile" = release ]; then
+  cargo build --release -p tactile-workbench
+else
+  cargo build -p tactile-workbench
+fi
+bin=target/$profile/tactile-workbench
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 out=screenshots
 
@@ -32,11 +38,22 @@ if [ -f "$seed/cup_1.pcd" ]; then
   ds=$(mktemp -d)
   mkdir -p "$ds/clouds"
   for f in cup_1 cup_2 beverage_1 beverage_2 cap_1 cap_2 vc_1 vc_2; do ln -s "$(realpath "$seed/$f.pcd")" "$ds/clouds/$f.pcd"; done
-  cargo run --release -q -p tactile-core --bin tactile -- dataset init "$ds" --name "seed clouds" > /dev/null
+  cargo run --profile "${profile/debug/dev}" -q -p tactile-core --bin tactile -- dataset init "$ds" --name "seed clouds" > /dev/null
   sed -i 's/^material = ""/material = "plastic"/' "$ds/dataset.toml"
   "$bin" --screenshot "$out/dataset-browser.png" "$ds"
   rm -rf "$ds"
 else
   echo "note: $seed is absent; cup_1-paper.png and dataset-browser.png left as they are"
+fi
+# The real window, driven by the window tour test (Xvfb and xdotool): a lassoed dataset view and
+# the workbench's own file dialog exporting the labelled cloud.
+if command -v Xvfb > /dev/null && command -v xdotool > /dev/null && command -v import > /dev/null; then
+  tour=$(mktemp -d)
+  TOUR_SHOTS="$tour" cargo test -q -p tactile-workbench --test window_tour > /dev/null
+  cp "$tour/4-annotated.png" "$out/window-annotated.png"
+  cp "$tour/5-export-dialog.png" "$out/window-export-dialog.png"
+  rm -rf "$tour"
+else
+  echo "note: Xvfb, xdotool or ImageMagick missing; the window-*.png images left as they are"
 fi
 ls -l "$out"/*.png "$out"/*.gif

@@ -358,6 +358,9 @@ fn a_person_tours_the_main_workflow_in_the_real_window() {
     // Export the labelled cloud (Ctrl+Shift+E) through the workbench's own file dialog.
     w.xdotool(&["key", "ctrl+shift+e"]);
     let name = w.find(Some("TextInput"), "cup_labelled.ply");
+    // After the window's fade-in.
+    std::thread::sleep(Duration::from_millis(800));
+    w.screenshot("5-export-dialog");
     w.type_into(name, exported.to_str().unwrap());
     w.wait("the export written", |s| {
         s["note"]
@@ -373,7 +376,7 @@ fn a_person_tours_the_main_workflow_in_the_real_window() {
         .filter(|&&t| t == 1.0)
         .count();
     assert_eq!(texture as u64, marked, "the export carries the overrides");
-    w.screenshot("5-exported");
+    w.screenshot("6-exported");
     assert!(
         w.read().unwrap()["state"]["errors"]
             .as_array()
