@@ -88,6 +88,9 @@ pub struct PendingLoad {
     /// The document (by id) the cloud replaces when it arrives, e.g. the dataset's tab when
     /// the browser moves to another object; `None` opens a new tab.
     pub replaces: Option<u64>,
+    /// Order of the request: the newest requested cloud becomes the active one, whichever
+    /// finishes loading first.
+    pub requested: u64,
 }
 
 /// The whole workbench.
@@ -138,6 +141,8 @@ pub struct Workbench {
     pub fit_hand_pending: bool,
     /// The whole window's area last frame, for exports with the panels.
     pub window_rect: Option<egui::Rect>,
+    /// The newest cloud load asked for ([`PendingLoad::requested`]).
+    latest_request: u64,
     ctx: Option<egui::Context>,
     next_generation: u64,
 }
@@ -169,6 +174,7 @@ impl Workbench {
             chrome: true,
             fit_hand_pending: false,
             window_rect: None,
+            latest_request: 0,
             ctx: None,
             next_generation: 1,
         }
@@ -513,10 +519,13 @@ impl Workbench {
             },
             self.waker(),
         );
+        let requested = self.generation();
+        self.latest_request = requested;
         self.loads.push(PendingLoad {
             path: None,
             job,
             replaces: None,
+            requested,
         });
     }
 
@@ -537,10 +546,13 @@ impl Workbench {
             },
             self.waker(),
         );
+        let requested = self.generation();
+        self.latest_request = requested;
         self.loads.push(PendingLoad {
             path: Some(path),
             job,
             replaces,
+            requested,
         });
     }
 
@@ -724,12 +736,13 @@ impl Workbench {
         let mut finished = Vec::new();
         self.loads.retain(|load| match load.job.poll() {
             Some(outcome) => {
-                finished.push((load.path.clone(), load.replaces, outcome));
+                finished.push((load.path.clone(), load.replaces, load.requested, outcome));
                 false
             }
             None => true,
         });
-        for (path, replaces, outcome) in finished {
+        for (path, replaces, requested, outcome) in finished {
+            let newer_requested = self.latest_request > requested;
             let source = path
                 .as_ref()
                 .map_or("demo scene".to_owned(), |p| p.display().to_string());
@@ -754,17 +767,23 @@ impl Workbench {
                     let id = self.generation();
                     let generation = self.generation();
                     let doc = Document::new(id, name, path, cloud, load_s, generation);
-                    match replaces.and_then(|r| self.documents.iter().position(|d| d.id == r)) {
+                    let at = match replaces
+                        .and_then(|r| self.documents.iter().position(|d| d.id == r))
+                    {
                         Some(i) => {
                             self.documents[i] = doc;
-                            self.active = Some(i);
+                            i
                         }
                         None => {
                             self.documents.push(doc);
-                            self.active = Some(self.documents.len() - 1);
+                            self.documents.len() - 1
                         }
+                    };
+                    // A cloud asked for later comes (or came) too: that one is the active one.
+                    if !newer_requested || self.active.is_none() {
+                        self.active = Some(at);
+                        self.view.clear_pick();
                     }
-                    self.view.clear_pick();
                 }
                 JobOutcome::Failed(message) => self.report(source, message),
                 JobOutcome::Panicked(message) => self.report(

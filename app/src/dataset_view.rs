@@ -341,12 +341,13 @@ impl DatasetState {
                     last.changes.extend(changes);
                 }
                 _ => self.undo.push(Stroke {
-                    object: id,
-                    view,
+                    object: id.clone(),
+                    view: view.clone(),
                     changes,
                 }),
             }
-            self.redo.clear();
+            // A new stroke ends this view's redo history, not the other views'.
+            self.redo.retain(|s| s.object != id || s.view != view);
             self.overrides_generation += 1;
         }
         n
@@ -378,21 +379,48 @@ impl DatasetState {
         }
     }
 
-    /// Undoes the last stroke.
+    /// The (object id, view name) shown.
+    fn current_view_key(&self) -> Option<(String, String)> {
+        let o = self.current.and_then(|i| self.manifest.objects.get(i))?;
+        Some((o.id.clone(), view_name(o, self.view)))
+    }
+
+    /// Position in `strokes` of the newest stroke made on the view shown.
+    fn newest_here(&self, strokes: &[Stroke]) -> Option<usize> {
+        let (object, view) = self.current_view_key()?;
+        strokes
+            .iter()
+            .rposition(|s| s.object == object && s.view == view)
+    }
+
+    /// Whether the view shown has a stroke to undo.
+    pub fn can_undo(&self) -> bool {
+        self.newest_here(&self.undo).is_some()
+    }
+
+    /// Whether the view shown has an undone stroke to redo.
+    pub fn can_redo(&self) -> bool {
+        self.newest_here(&self.redo).is_some()
+    }
+
+    /// Undoes the last stroke made on the view shown (each view has its own history, so that
+    /// Undo never changes a view the user cannot see).
     pub fn undo(&mut self) -> bool {
-        let Some(s) = self.undo.pop() else {
+        let Some(k) = self.newest_here(&self.undo) else {
             return false;
         };
+        let s = self.undo.remove(k);
         self.replay(&s, false);
         self.redo.push(s);
         true
     }
 
-    /// Redoes the last undone stroke.
+    /// Redoes the last stroke undone on the view shown.
     pub fn redo(&mut self) -> bool {
-        let Some(s) = self.redo.pop() else {
+        let Some(k) = self.newest_here(&self.redo) else {
             return false;
         };
+        let s = self.redo.remove(k);
         self.replay(&s, true);
         self.undo.push(s);
         true
@@ -476,6 +504,35 @@ mod tests {
         assert!(d.undo() && d.undo());
         assert!(!d.undo());
         assert!(d.current_overrides().unwrap().is_empty());
+    }
+
+    #[test]
+    fn each_view_undoes_its_own_strokes() {
+        let (_dir, mut d) = dataset();
+        d.current = Some(0);
+        d.ensure_annotations(0).unwrap();
+        d.mark(&[1, 2], Some(Override::Texture), 10);
+        // On another object: its own history, and object a's stroke untouched by its Undo.
+        d.current = Some(1);
+        d.ensure_annotations(1).unwrap();
+        assert!(!d.can_undo());
+        assert!(!d.undo());
+        d.mark(&[5], Some(Override::NotTexture), 10);
+        assert!(d.can_undo());
+        assert!(d.undo());
+        assert!(d.current_overrides().unwrap().is_empty());
+        assert!(!d.can_undo() && d.can_redo());
+        d.current = Some(0);
+        assert_eq!(d.current_overrides().unwrap().texture.len(), 2);
+        assert!(d.can_undo() && !d.can_redo());
+        // A stroke here does not end b's redo.
+        d.mark(&[7], Some(Override::Texture), 10);
+        d.current = Some(1);
+        assert!(d.redo());
+        assert_eq!(
+            d.current_overrides().unwrap().get(5),
+            Some(Override::NotTexture)
+        );
     }
 
     #[test]

@@ -32,6 +32,31 @@ impl Drop for Window {
 }
 
 impl Window {
+    /// Starts the workbench on `display` with `args`, its settings, runtime files and
+    /// automation file in `dir`.
+    fn launch(display: &str, dir: &Path, args: &[&str], shots: PathBuf) -> Window {
+        let file = dir.join("automation.json");
+        let child = Command::new(BIN)
+            .args(["--fresh", "--automation-file", file.to_str().unwrap()])
+            .args(args)
+            .env("DISPLAY", display)
+            .env_remove("WAYLAND_DISPLAY")
+            // No desktop portal here: File dialogs are the workbench's own.
+            .env_remove("DBUS_SESSION_BUS_ADDRESS")
+            .env("XDG_RUNTIME_DIR", private_runtime_dir(dir))
+            .env("XDG_DATA_HOME", dir.join("data"))
+            .env("HOME", dir)
+            .current_dir(dir)
+            .spawn()
+            .unwrap();
+        Window {
+            child,
+            display: display.to_owned(),
+            file,
+            shots,
+        }
+    }
+
     fn read(&self) -> Option<Value> {
         let text = std::fs::read_to_string(&self.file).ok()?;
         serde_json::from_str(&text).ok()
@@ -195,23 +220,51 @@ fn make_dataset(dir: &Path) {
     m.save(dir).unwrap();
 }
 
+/// An X server for the window, or `None` (with the reason printed) outside CI when Xvfb,
+/// xdotool or ImageMagick is missing; in CI their absence is a failure.
+fn x_server() -> Option<Xvfb> {
+    let missing: Vec<&str> = ["Xvfb", "xdotool", "import"]
+        .into_iter()
+        .filter(|p| which(p).is_err())
+        .collect();
+    if !missing.is_empty() {
+        if std::env::var_os("CI").is_some() {
+            panic!("{missing:?} missing in CI: .ci/run should have installed them");
+        }
+        eprintln!("skipped: {missing:?} not installed (CI installs them)");
+        return None;
+    }
+    Some(Xvfb::start(&which("Xvfb").unwrap(), "1400x900x24").unwrap())
+}
+
+#[test]
+fn a_recording_given_on_the_command_line_plays_in_the_window() {
+    let Some(server) = x_server() else { return };
+    let display = format!(":{}", server.display);
+    let dir = tempfile::tempdir().unwrap();
+    let recording = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../assets/recordings/demo_2_fingers.csv")
+        .canonicalize()
+        .unwrap();
+    let mut w = Window::launch(
+        &display,
+        dir.path(),
+        &["--recording", recording.to_str().unwrap(), "--fit-hand"],
+        dir.path().to_path_buf(),
+    );
+    let v = w.wait("the recording playing", |s| s["playing"] == true);
+    let t0 = v["state"]["time_s"].as_f64().unwrap();
+    w.wait("time passing", |s| {
+        s["playing"] == true && s["time_s"].as_f64().unwrap() != t0
+    });
+    w.find(Some("Button"), "Pause");
+    drop(w);
+    drop(server);
+}
+
 #[test]
 fn a_person_tours_the_main_workflow_in_the_real_window() {
-    let Ok(xvfb) = which("Xvfb") else {
-        if std::env::var_os("CI").is_some() {
-            panic!("Xvfb is missing in CI: .ci/run should have installed it");
-        }
-        eprintln!("skipped: Xvfb is not installed (CI installs it)");
-        return;
-    };
-    if which("xdotool").is_err() || which("import").is_err() {
-        if std::env::var_os("CI").is_some() {
-            panic!("xdotool or ImageMagick is missing in CI: .ci/run should have installed them");
-        }
-        eprintln!("skipped: xdotool or ImageMagick is not installed (CI installs them)");
-        return;
-    }
-    let server = Xvfb::start(&xvfb, "1400x900x24").unwrap();
+    let Some(server) = x_server() else { return };
     let display = format!(":{}", server.display);
     let dir = tempfile::tempdir().unwrap();
     let cloud = dir.path().join("tour.ply");
@@ -223,29 +276,11 @@ fn a_person_tours_the_main_workflow_in_the_real_window() {
         .canonicalize()
         .unwrap();
     let exported = dir.path().join("exported.ply");
-    let file = dir.path().join("automation.json");
     // TOUR_SHOTS=DIR keeps the screenshots for a person to look at.
     let shots =
         std::env::var_os("TOUR_SHOTS").map_or_else(|| dir.path().join("shots"), PathBuf::from);
     std::fs::create_dir_all(&shots).unwrap();
-    let child = Command::new(BIN)
-        .args(["--fresh", "--automation-file", file.to_str().unwrap()])
-        .env("DISPLAY", &display)
-        .env_remove("WAYLAND_DISPLAY")
-        // No desktop portal here: File dialogs are the workbench's own.
-        .env_remove("DBUS_SESSION_BUS_ADDRESS")
-        .env("XDG_RUNTIME_DIR", private_runtime_dir(dir.path()))
-        .env("XDG_DATA_HOME", dir.path().join("data"))
-        .env("HOME", dir.path())
-        .current_dir(dir.path())
-        .spawn()
-        .unwrap();
-    let mut w = Window {
-        child,
-        display,
-        file,
-        shots,
-    };
+    let mut w = Window::launch(&display, dir.path(), &[], shots);
 
     // The demo scene opens labelled.
     w.wait("the demo scene, labelled", |s| {

@@ -465,8 +465,8 @@ fn the_panels_keep_their_widths_across_colour_modes_and_hovering() {
     assert!(hovered > 0, "points were hovered");
 }
 
-#[test]
-fn escape_unpins_a_point() {
+/// The demo with a point on the cup pinned by a click; the view's rectangle.
+fn demo_with_a_pinned_point() -> (Harness<'static, Workbench>, egui::Rect) {
     let (mut h, _) = common::harness(Workbench::open_demo, true);
     let view = h.state().view.view_rect.unwrap();
     let pos = view.center() + egui::vec2(0.0, 40.0);
@@ -476,8 +476,13 @@ fn escape_unpins_a_point() {
     h.step();
     h.drop_at(pos);
     h.run_steps(3);
-    let pinned = h.state().view.selected;
-    assert!(pinned.is_some());
+    assert!(h.state().view.selected.is_some());
+    (h, view)
+}
+
+#[test]
+fn escape_unpins_a_point() {
+    let (mut h, _) = demo_with_a_pinned_point();
     h.key_press(egui::Key::Escape);
     h.run_steps(2);
     assert_eq!(h.state().view.selected, None);
@@ -600,4 +605,65 @@ fn a_computation_finishes_for_a_tab_left_while_it_ran() {
         .find(|d| d.name == "other.ply")
         .unwrap();
     assert_eq!(left.computed.as_ref().unwrap().key.radius_m, 0.03);
+}
+
+#[test]
+fn playback_follows_the_chosen_speed() {
+    let mut h = demo_with("demo_5_fingers.csv");
+    h.get(by().role(Role::Slider).label("Time (s)"))
+        .set_value_accesskit(0.0);
+    h.run_steps(2);
+    let step_s = |h: &mut Harness<'static, Workbench>| {
+        let a = time_s(h);
+        h.step();
+        time_s(h) - a
+    };
+    h.get_by_label("Play").click();
+    h.run_steps(2);
+    let normal = step_s(&mut h);
+    h.get(by().role(Role::ComboBox).label("Speed")).click();
+    h.run_steps(2);
+    h.get_by_label("0.5×").click();
+    h.run_steps(2);
+    assert!(playing(&h), "changing the speed does not pause");
+    let half = step_s(&mut h);
+    assert!(normal > 0.0);
+    assert!(
+        (half / normal - 0.5).abs() < 1e-6,
+        "{half} against {normal}"
+    );
+}
+
+#[test]
+fn a_click_on_empty_space_unpins_a_point() {
+    let (mut h, view) = demo_with_a_pinned_point();
+    // The view's top right corner shows only background.
+    let empty = view.right_top() + egui::vec2(-30.0, 60.0);
+    h.hover_at(empty);
+    h.run_steps(6);
+    assert_eq!(h.state().view.hovered, None);
+    h.drag_at(empty);
+    h.step();
+    h.drop_at(empty);
+    h.run_steps(3);
+    assert_eq!(h.state().view.selected, None);
+}
+
+#[test]
+fn the_cloud_opened_last_is_the_active_one_whichever_loads_first() {
+    let dir = tempfile::tempdir().unwrap();
+    let big = dir.path().join("big.ply");
+    let small = dir.path().join("small.ply");
+    tactile_core::io::save(&tactile_core::demo::wavy_sheet(700, 0.001), &big).unwrap();
+    tactile_core::io::save(&tactile_core::demo::demo_cloud(), &small).unwrap();
+    let (h, _) = common::harness(
+        |bench| {
+            bench.open_path(&big);
+            bench.open_path(&small);
+        },
+        false,
+    );
+    let bench = h.state();
+    assert_eq!(bench.documents.len(), 2);
+    assert_eq!(bench.active_document().unwrap().name, "small.ply");
 }

@@ -176,14 +176,14 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                         }
                         ui.horizontal(|ui| {
                             if ui
-                                .add_enabled(!d.undo.is_empty(), egui::Button::new("Undo"))
+                                .add_enabled(d.can_undo(), egui::Button::new("Undo"))
                                 .on_hover_text("Ctrl+Z")
                                 .clicked()
                             {
                                 d.undo();
                             }
                             if ui
-                                .add_enabled(!d.redo.is_empty(), egui::Button::new("Redo"))
+                                .add_enabled(d.can_redo(), egui::Button::new("Redo"))
                                 .on_hover_text("Ctrl+Shift+Z")
                                 .clicked()
                             {
