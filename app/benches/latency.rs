@@ -1,4 +1,4 @@
-//! Latency of the live preview on a real RealSense frame (issue 6): from a radius change, or a
+//! Latency of the live preview on a real RealSense frame: from a radius change, or a
 //! threshold change, to the frame that shows its result, through the workbench's own jobs and
 //! frame loop (a kittest harness; frames are not rasterised, so this is the CPU side only).
 //!

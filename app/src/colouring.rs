@@ -109,11 +109,9 @@ const PARALLEL_POINTS: usize = 1 << 16;
 /// features or labels are not available yet.
 ///
 /// Large clouds are coloured in as many contiguous chunks as there are cores, one thread
-/// each. This ran in the frame that applies a threshold change until session 26 (now
-/// [`recolour_changed_labels`] does): on a 1M-point sheet, on the Skylake of session 25, that
-/// frame took 30-43 ms with one thread and libm's rounding (the colours alone ~19 ms), 22 ms
-/// with both changes (the colours alone 9-15 ms on two cores that a neighbour shares, 15 on
-/// one); 8-11 ms before either on the Zen 5 of session 22, 9.3 ms on the Zen 3 of session 26.
+/// each: a whole recolour (new features, another mode) of a million points would otherwise
+/// hold a frame for tens of milliseconds. A threshold change takes
+/// [`recolour_changed_labels`] instead.
 pub fn colours(mode: ColourMode, inputs: &ColourInputs<'_>) -> Vec<[u8; 4]> {
     colours_in(mode, inputs, threads_for(inputs.cloud.len()))
 }
@@ -134,9 +132,8 @@ fn colours_in(mode: ColourMode, inputs: &ColourInputs<'_>, threads: usize) -> Ve
 /// Brings `colours` — made by [`colours`] for `mode` from these inputs but with the labels
 /// `before` — up to the labels of `inputs`: only the points whose label changed are coloured
 /// again, so that a threshold change costs one pass over the labels instead of a colour for
-/// every point (a small step of a threshold slider changes a few labels in a hundred).
-/// On the Zen 3 of session 26 the frame that applies a threshold change (a step of 0.01 of the
-/// normal threshold) on a 1M-point sheet fell from 9.3 to 2.4 ms, the classification included.
+/// every point (a small step of a threshold slider changes a few labels in a hundred; the
+/// frame that applies it is measured by `cargo bench -p tactile-workbench --bench latency`).
 /// Returns how many points were coloured again, or `None` (and leaves `colours` as they were)
 /// when the colours cannot be updated that way: a mode that shows no labels, no labels or
 /// features in `inputs`, or lengths that do not match.

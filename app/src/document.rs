@@ -189,9 +189,8 @@ pub fn compute(
     }
     // The colour range (two selections) and the abs_ny histogram on the second core, beside
     // the variance histogram (a logarithm a point): all three are on the path from a radius
-    // change to the frame that shows it. On cup0226_raw (Skylake, session 25) the range takes
-    // ~1.7 ms, abs_ny ~1.1 ms and the variance histogram ~3.9 ms, so that split is the even
-    // one (the range alone beside both histograms waited on ~5 ms).
+    // change to the frame that shows it, and this split takes about as long on each core
+    // (`cargo bench -p tactile-workbench --bench latency`).
     let (abs_ny_histogram, variance_histogram, variance_range) = std::thread::scope(|s| {
         let other = s.spawn(|| {
             (

@@ -27,9 +27,8 @@ impl Histogram {
                 Some(x) if x.is_finite() => {
                     // Below the range the cast gives 0, above it `min` the last bin, as a
                     // clamp would; within it, truncation is the floor. (`f64::floor` is a
-                    // call into libm on baseline x86-64, which has no rounding instruction:
-                    // the binning pass took 1.7 ms on cup0226_raw's 155,784 points with it,
-                    // 1.1 ms without, on the Skylake of session 25.)
+                    // call into libm on baseline x86-64, which has no rounding instruction,
+                    // and would be the pass's main cost.)
                     let k = (((x - min_x) / bin_width) as usize).min(BINS - 1);
                     counts[k] += 1;
                 }

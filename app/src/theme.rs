@@ -53,9 +53,8 @@ pub fn mix(a: [u8; 3], b: [u8; 3], t: f32) -> [u8; 3] {
 }
 
 /// `x.round() as u8` (to the nearest, halves away from zero; saturating, NaN to 0) without
-/// `f32::round`, which on baseline x86-64 (no rounding instruction) is a call into libm: three
-/// a point made colouring a 1M-point cloud, in the frame that applies a threshold change, take
-/// ~19 ms on the Skylake of session 25.
+/// `f32::round`, which on baseline x86-64 (no rounding instruction) is a call into libm, three
+/// a point: the main cost of colouring a large cloud.
 pub fn round_u8(x: f32) -> u8 {
     // Truncation (saturating: below zero and NaN give 0), then up where the rest is a half or
     // more; the rest of a float that is not below 1 and its truncation is exact.

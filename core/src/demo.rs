@@ -270,7 +270,7 @@ pub fn demo_cloud() -> PointCloud {
 
 /// A wavy sheet of `side × side` points `spacing_m` apart in X and Z, with a grey stripe
 /// pattern: a synthetic cloud of any size for benchmarks and scale tests (1000 × 1000 at 1 mm
-/// is the million-point cloud of issue 6).
+/// is the million-point cloud of the benchmarks).
 pub fn wavy_sheet(side: usize, spacing_m: f32) -> PointCloud {
     let mut positions = Vec::with_capacity(side * side);
     let mut rgb = Vec::with_capacity(side * side);

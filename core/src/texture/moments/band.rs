@@ -84,13 +84,9 @@ impl<T: Copy> VectorSums<T> {
 /// The count and the three offsets are added as `term × one + sum` by the same fused
 /// instruction, `one` being 1.0 that the compiler cannot see (the caller passes it through
 /// [`std::hint::black_box`]; seen, it would turn the product back into an add): the product is
-/// exact, so the result is the add's, bit for bit, but it runs where products do. AMD's Zen
-/// cores add and multiply on separate pipes, two each; a point and pass of the band's loop had
-/// thirteen adds and subtractions (the offsets, the distance, eight masked sums) to seven
-/// products and fused adds, and waited on the adders (now nine to eleven). Interleaved A/B,
-/// two threads, cup0226_raw, tree and features, best of 15 processes × 8 runs, on an AMD EPYC
-/// Zen 5: r = 0.02 26.5 → 24.7 ms, r = 0.05 43.6 → 40.4 ms (medians 4 % better); labelled
-/// PLYs byte-identical. Moving a fifth add (a square) as well was no better.
+/// exact, so the result is the add's, bit for bit, but it runs where products do. Cores that
+/// add and multiply on separate pipes (AMD's Zen, two each) would otherwise wait on the adders:
+/// the band's loop has more adds than products (`cargo bench -p tactile-core --bench speed`).
 #[inline(always)]
 pub(super) fn add_masked<S: pulp::Simd>(
     simd: S,
@@ -185,9 +181,9 @@ pub(super) const KEEP: [[u64; 4]; 16] = {
 /// to four passes follow in one pass over the band, from those bits (eight sums, the passes'
 /// chains side by side). The pass's query and r² are read through [`std::hint::black_box`],
 /// so that the compiler takes them from memory at each use (loads fold into the subtractions
-/// and the compare) instead of holding them in registers the sums need. On an AMD EPYC (Zen
-/// 3), two threads, cup0226_raw, tree and features: r = 0.02 52.2 → 45.0 ms, r = 0.05
-/// 102.5 → 89.1 ms against the one loop of twelve sums.
+/// and the compare) instead of holding them in registers the sums need: with sixteen AVX2
+/// registers, one loop of all twelve sums spills and is slower
+/// (`cargo bench -p tactile-core --bench speed`).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 pub(super) fn band_sums_v3(op: BandSums<'_, pulp::x86::V3>) {
@@ -330,16 +326,10 @@ const PASS_MARGIN: f64 = 1.0 / (1u64 << 40) as f64;
 /// equal to their rounding. A pass whose queries are too spread for that (r − ρ₈ < r / 4)
 /// takes the whole band, and a block of one pass is [`band_sums`] itself.
 ///
-/// The points kept go to the lanes by their index in the band (one compress and store of
-/// eight indices where the four coordinates were four of each). On cup0226_raw at r = 0.02
-/// a pass keeps 181 of its band's 332 points and adds 53 as sure (of 777 at r = 0.05: 414
-/// and 160). Interleaved A/B against the whole band in every pass, two threads, tree and
-/// features, on an AMD EPYC Zen 5: r = 0.02 19.7 → 18.7 ms, r = 0.05 34.2 → 31.3 ms, cup_1
-/// 1.71 → 1.65 ms, r = 0.01 within noise (−1 %); labelled PLYs with the same counts, labels
-/// and float32 normals and variances. (Session 20's version, which compressed the kept
-/// points' coordinates and took the squares through a closure — probably not built for
-/// AVX-512 — was slower than the whole band; with the coordinates compressed and no closure,
-/// r = 0.02 gained 3 %, with indices 6 %.)
+/// The points kept go to the lanes by their index in the band: one compress and store of
+/// eight indices, where compressing the four coordinates would take four of each. A pass
+/// typically keeps about half of its band and adds a sixth of it as sure, which is what
+/// makes the narrowing pay (`cargo bench -p tactile-core --bench speed`).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 pub(super) fn band_sums_v4(op: BandSums<'_, pulp::x86::V4>) {
@@ -557,11 +547,9 @@ impl BandKernel {
     }
 
     /// The faster kernel for this CPU (detected at run time): the lanes on AVX-512, and on
-    /// AVX2 with FMA since their sums are cleared by `and` instead of blended (see
-    /// [`band_sums_v3`]; blended they were no faster than the per-query kernel there). Two
-    /// threads, cup0226_raw, r = 0.02, tree and features, on an AVX-512 machine with that set
-    /// aside (session 17, before [`band_sums_v3`] split its sums): per-query 65.7 ms, AVX2
-    /// lanes 43.5 ms (AVX-512 lanes 29.6 ms).
+    /// AVX2 with FMA, where their sums are cleared by `and` instead of blended (see
+    /// [`band_sums_v3`]); the per-query kernel elsewhere. The lanes are faster on both
+    /// instruction sets (`cargo bench -p tactile-core --bench speed`).
     pub fn detect() -> BandKernel {
         #[cfg(target_arch = "x86_64")]
         {

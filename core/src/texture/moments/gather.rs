@@ -40,13 +40,8 @@ pub(super) fn copy_points<T>(
 /// The centre of the bounding box of `points` (at least one): the centre about which a block
 /// or pass measures its radius ρ. For the bounds of radius r ± ρ, the smaller ρ the better: the
 /// band's count grows with ρ. About the box's centre ρ is smaller than about the centroid,
-/// which a cluster's denser side pulls away from its far points: on cup0226_raw the passes of
-/// eight queries have ρ 5.61 mm on average against 6.07 (their smallest enclosing spheres
-/// ~5.4), and at r = 0.02 the blocks' bands hold 6.50 M points against 6.68 M, the passes'
-/// lanes test 3.38 M against 3.48 M (−2.8 %; r = 0.05 −3.0 %, r = 0.01 −1.3 %). Labelled
-/// PLYs byte-identical on six seed clouds at r = 0.01, 0.02, 0.05; the time saved (~1 %) is
-/// below what these machines can show (AVX2, counted by cachegrind: 1.8 % fewer
-/// instructions).
+/// which a cluster's denser side pulls away from its far points, so the bands hold a few per
+/// cent fewer points.
 #[inline(always)]
 pub(super) fn box_centre(points: impl Iterator<Item = [f64; 3]>) -> [f64; 3] {
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
@@ -265,13 +260,9 @@ const COMPRESS4: [[u32; 8]; 16] = {
 /// [`band_sums_v3`]), and the band's points are moved to the front of each half by one
 /// permutation a vector (AVX2 has no compress) and stored four at a time.
 ///
-/// It replaced the scalar loop's bit masks, sums of the sure points one by one and copies of
-/// the band's points one by one (~22 instructions a band point, the tree's arrays reloaded
-/// around each store: ~6 % of one thread's samples at r = 0.02). Interleaved A/B on an AMD
-/// EPYC Zen 3, two threads, cup0226_raw, tree and features, medians of the best of 15 runs
-/// (eight rounds at r = 0.02, six at 0.05, four at 0.01): r = 0.02 64.3 → 57.4 ms, r = 0.05
-/// 116.6 → 107.4 ms, r = 0.01 56.1 → 51.5 ms (this compiled for AVX2 as in
-/// [`MomentTree::group_sums`], the base not); labelled PLYs byte-identical.
+/// One point at a time, the scalar loop spends about twenty instructions a band point on bit
+/// masks, single sums and copies, and reloads the tree's arrays around each store; this gives
+/// the same results bit for bit, faster (`cargo bench -p tactile-core --bench speed`).
 #[cfg(target_arch = "x86_64")]
 impl pulp::WithSimd for Gather<'_, pulp::x86::V3> {
     type Output = (Sums, usize);

@@ -77,8 +77,7 @@ impl MomentTree {
     /// and sums) is compiled for AVX2, BMI and FMA through [`pulp::Simd::vectorize`], not
     /// only the lanes: the same operations, so the same results bit for bit (Rust fuses no
     /// product by itself), in fewer instructions (VEX encodings, eight float32 lanes where
-    /// the compiler vectorises, `tzcnt` and `shrx` natively). Single thread, cup0226_raw,
-    /// r = 0.02, on an AMD EPYC Zen 3: 97.6 against 100.5 ms (best of six rounds of 15).
+    /// the compiler vectorises, `tzcnt` and `shrx` natively).
     pub fn group_sums(
         &self,
         group: Group,

@@ -70,7 +70,7 @@ fn group_sums_equal_point_by_point_sums_and_memory_stays_in_budget() {
     grey.extend([0.3; 300]);
     for leaf in [8, 32, 256] {
         let tree = MomentTree::build(&points, &grey, leaf);
-        // With the features' outputs, well inside the 64 bytes per point of issue 6.
+        // With the features' outputs, well inside the budget of 64 bytes per point.
         assert!(
             tree.heap_bytes() / points.len() <= 40,
             "{} B/point",
