@@ -399,6 +399,10 @@ fn window(args: Args) -> anyhow::Result<()> {
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    if let Err(e) = tactile_core::texture::kernel::selected() {
+        eprintln!("tactile-workbench: {e}");
+        return ExitCode::from(2);
+    }
     let result = match (args.record.clone(), args.screenshot.clone()) {
         (Some(_), Some(_)) => Err(anyhow::anyhow!(
             "give either --screenshot or --record, not both"

@@ -953,3 +953,70 @@ fn extract_reads_a_preset_and_writes_pcd_too() {
     let err = fails(&["extract", s(&demo), "--out", s(&dir.path().join("x.xyz"))]);
     assert!(err.contains(".ply or .pcd"), "{err}");
 }
+
+/// A file of `../shared/data`; under CI its absence fails the test, elsewhere it skips.
+fn shared_or_fail_in_ci(rel: &str) -> Option<PathBuf> {
+    let p = shared(rel);
+    if p.is_none() && std::env::var_os("CI").is_some() {
+        panic!("../shared/data/{rel} is missing under CI");
+    }
+    p
+}
+
+#[test]
+fn every_kernel_the_cpu_runs_gives_the_same_neighbours_and_labels() {
+    let Some(raw) = shared_or_fail_in_ci("seed-clouds/cup0226_raw.pcd") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let run = |kernel: Option<&str>, out: &Path| {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_tactile"));
+        cmd.args(["extract", s(&raw), "--radius", "0.02", "--out", s(out)]);
+        match kernel {
+            Some(k) => cmd.env("TACTILE_KERNEL", k),
+            None => cmd.env_remove("TACTILE_KERNEL"),
+        };
+        let o = cmd.output().unwrap();
+        assert!(
+            o.status.success(),
+            "{kernel:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        tactile_core::io::load(out).unwrap()
+    };
+    let default = run(None, &dir.path().join("default.ply"));
+    let kernels = tactile_core::texture::kernel::available();
+    assert!(kernels.contains(&tactile_core::texture::kernel::Kernel::Scalar));
+    for kernel in kernels {
+        let name = kernel.name();
+        let got = run(Some(name), &dir.path().join(format!("{name}.ply")));
+        for field in ["neighbors", "texture", "degenerate"] {
+            assert_eq!(
+                got.scalar(field).unwrap().values,
+                default.scalar(field).unwrap().values,
+                "{name}: {field}"
+            );
+        }
+    }
+    let err = fails_with_env(&["extract", s(&raw)], "TACTILE_KERNEL", "nonsense");
+    assert!(
+        err.contains("TACTILE_KERNEL=nonsense") && err.contains("scalar, avx2 or avx512"),
+        "{err}"
+    );
+    // A kernel beyond this CPU is refused too, naming what it runs.
+    use tactile_core::texture::kernel::{Kernel, available};
+    if !available().contains(&Kernel::Avx512) {
+        let err = fails_with_env(&["extract", s(&raw)], "TACTILE_KERNEL", "avx512");
+        assert!(err.contains("cannot run it"), "{err}");
+    }
+}
+
+fn fails_with_env(args: &[&str], key: &str, value: &str) -> String {
+    let o = Command::new(env!("CARGO_BIN_EXE_tactile"))
+        .args(args)
+        .env(key, value)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{args:?} with {key}={value}");
+    String::from_utf8(o.stderr).unwrap()
+}

@@ -9,6 +9,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
+use tactile_core::hand::contacts::ContactParams;
 use tactile_core::io;
 
 mod dataset_cli;
@@ -194,21 +195,21 @@ enum Command {
         /// The hand model; by default the bundled RH8D for the recording's hand
         #[arg(long)]
         urdf: Option<PathBuf>,
-        /// Contact tolerance, metres
-        #[arg(long, default_value_t = 0.001)]
-        tolerance: f64,
-        /// Radius of the contact patch, metres
-        #[arg(long, default_value_t = 0.005)]
-        patch_radius: f64,
-        /// Texture extraction radius, metres
-        #[arg(long, default_value_t = 0.05)]
-        radius: f64,
-        /// Normal threshold
-        #[arg(long, default_value_t = 0.15)]
-        normal_threshold: f64,
-        /// Variance threshold
-        #[arg(long, default_value_t = 0.002)]
-        variance_threshold: f64,
+        /// Contact tolerance, metres [default: 0.001]
+        #[arg(long)]
+        tolerance: Option<f64>,
+        /// Radius of the contact patch, metres [default: 0.005]
+        #[arg(long)]
+        patch_radius: Option<f64>,
+        /// Texture extraction radius, metres [default: 0.05, the paper's]
+        #[arg(long)]
+        radius: Option<f64>,
+        /// Normal threshold [default: 0.15]
+        #[arg(long)]
+        normal_threshold: Option<f64>,
+        /// Variance threshold [default: 0.002]
+        #[arg(long)]
+        variance_threshold: Option<f64>,
         /// Clamp out-of-range actuator values (with a warning) instead of refusing the recording
         #[arg(long)]
         clamp: bool,
@@ -239,9 +240,9 @@ enum Command {
         /// Starting actuator values in radians (bus 31..38); default all at their lower limit except the wrist at 0
         #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
         start: Option<Vec<f64>>,
-        /// Contact tolerance, metres
-        #[arg(long, default_value_t = 0.001)]
-        tolerance: f64,
+        /// Contact tolerance, metres [default: 0.001]
+        #[arg(long)]
+        tolerance: Option<f64>,
         /// Samples in the written recording
         #[arg(long, default_value_t = 50)]
         samples: usize,
@@ -432,6 +433,8 @@ fn run_demo_summary() -> Result<()> {
 }
 
 fn run(cli: Cli) -> Result<()> {
+    // A kernel forced by TACTILE_KERNEL that is unknown or beyond this CPU is refused up front.
+    tactile_core::texture::kernel::selected()?;
     let Some(command) = cli.command else {
         return run_demo_summary();
     };
@@ -676,12 +679,12 @@ fn run(cli: Cli) -> Result<()> {
             cloud: &cloud,
             recording: &recording,
             urdf: urdf.as_deref(),
-            tolerance,
-            patch_radius,
-            radius,
+            tolerance: tolerance.unwrap_or(ContactParams::default().tolerance_m),
+            patch_radius: patch_radius.unwrap_or(ContactParams::default().patch_radius_m),
+            radius: radius.unwrap_or(FeatureParams::default().radius_m),
             thresholds: Thresholds {
-                normal: normal_threshold,
-                variance: variance_threshold,
+                normal: normal_threshold.unwrap_or(Thresholds::default().normal),
+                variance: variance_threshold.unwrap_or(Thresholds::default().variance),
             },
             clamp,
             tactile_dir: tactile_dir.as_deref(),
@@ -740,7 +743,7 @@ fn run(cli: Cli) -> Result<()> {
             wrist: &wrist,
             fingers: &fingers,
             start: start.as_deref(),
-            tolerance,
+            tolerance: tolerance.unwrap_or(ContactParams::default().tolerance_m),
             samples,
             duration,
             out: &out,

@@ -103,7 +103,7 @@ pub fn sym3_smallest(m: &Sym3) -> Option<([f64; 3], [f64; 3])> {
 pub fn sym3_smallest_many(matrices: &[Sym3], out: &mut Vec<Option<([f64; 3], [f64; 3])>>) {
     out.clear();
     out.reserve(matrices.len());
-    pulp::Arch::new().dispatch(SmallestMany { matrices, out });
+    crate::texture::kernel::arch().dispatch(SmallestMany { matrices, out });
 }
 
 /// Newton steps for the smallest root of the normalised cubic (see [`sym3_smallest_many`]).

@@ -8,6 +8,7 @@ mod classify;
 pub mod eigen;
 pub mod export;
 mod features;
+pub mod kernel;
 mod moments;
 mod neighbourhood;
 mod params;

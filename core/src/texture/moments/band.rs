@@ -546,14 +546,15 @@ impl BandKernel {
         }
     }
 
-    /// The faster kernel for this CPU (detected at run time): the lanes on AVX-512, and on
-    /// AVX2 with FMA, where their sums are cleared by `and` instead of blended (see
-    /// [`band_sums_v3`]); the per-query kernel elsewhere. The lanes are faster on both
+    /// The faster kernel for this CPU (detected at run time, or forced by `TACTILE_KERNEL`:
+    /// see [`crate::texture::kernel`]): the lanes on AVX-512, and on AVX2 with FMA, where their
+    /// sums are cleared by `and` instead of blended (see [`band_sums_v3`]); the per-query
+    /// kernel elsewhere. The lanes are faster on both
     /// instruction sets (`cargo bench -p tactile-core --bench speed`).
     pub fn detect() -> BandKernel {
         #[cfg(target_arch = "x86_64")]
         {
-            let arch = pulp::Arch::new();
+            let arch = crate::texture::kernel::arch();
             if matches!(arch, pulp::Arch::V4(_) | pulp::Arch::V3(_)) {
                 return BandKernel::Lanes(arch);
             }
