@@ -220,17 +220,7 @@ impl Workbench {
     pub fn open_preset(&mut self, path: &Path) {
         match tactile_core::dataset::Preset::load(path) {
             Ok(p) => {
-                let s = &mut self.settings;
-                s.leaf_size = p.leaf_size;
-                s.radius_m = p.radius_m;
-                s.normal_threshold = p.normal_threshold;
-                s.variance_threshold = p.variance_threshold;
-                s.up = p.up.unwrap_or_default();
-                s.crop.enabled = p.crop.is_some();
-                if let Some(c) = p.crop {
-                    s.crop.min_m = c.min_m;
-                    s.crop.max_m = c.max_m;
-                }
+                self.settings.apply_preset(&p);
                 self.notes
                     .push(format!("applied the parameters of {}", path.display()));
             }
@@ -278,17 +268,8 @@ impl Workbench {
         let Some(d) = self.dataset.as_ref() else {
             return;
         };
-        if let Some(p) = d.current_preset().cloned() {
-            self.settings.up = p.up.unwrap_or_default();
-            self.settings.leaf_size = p.leaf_size;
-            self.settings.radius_m = p.radius_m;
-            self.settings.normal_threshold = p.normal_threshold;
-            self.settings.variance_threshold = p.variance_threshold;
-            self.settings.crop.enabled = p.crop.is_some();
-            if let Some(c) = p.crop {
-                self.settings.crop.min_m = c.min_m;
-                self.settings.crop.max_m = c.max_m;
-            }
+        if let Some(p) = d.current_preset() {
+            self.settings.apply_preset(p);
         }
         let Some(cloud) = d.current_cloud() else {
             let id = d.manifest.objects[index].id.clone();
@@ -318,22 +299,7 @@ impl Workbench {
 
     /// The current parameters as a dataset preset.
     pub fn preset_from_settings(&self) -> tactile_core::dataset::Preset {
-        let s = &self.settings;
-        tactile_core::dataset::Preset {
-            leaf_size: s.leaf_size,
-            radius_m: s.radius_m,
-            normal_threshold: s.normal_threshold,
-            variance_threshold: s.variance_threshold,
-            crop: s
-                .crop
-                .enabled
-                .then_some(tactile_core::dataset::manifest::Crop {
-                    min_m: s.crop.min_m,
-                    max_m: s.crop.max_m,
-                }),
-            up: (s.up != tactile_core::texture::UpAxis::default()).then_some(s.up),
-            ..Default::default()
-        }
+        self.settings.preset()
     }
 
     /// Saves the open dataset (manifest and annotations), reporting problems.

@@ -2,6 +2,8 @@
 
 use std::path::{Path, PathBuf};
 
+use tactile_core::dataset::Preset;
+use tactile_core::dataset::manifest::Crop;
 use tactile_core::preprocess::CropBox;
 use tactile_core::texture::{FeatureParams, Thresholds, UpAxis};
 
@@ -94,6 +96,37 @@ impl Default for Settings {
 }
 
 impl Settings {
+    /// Takes a preset's parameters (a dataset view's, or a preset file's); the crop is off
+    /// where the preset has none.
+    pub fn apply_preset(&mut self, p: &Preset) {
+        self.leaf_size = p.leaf_size;
+        self.radius_m = p.radius_m;
+        self.normal_threshold = p.normal_threshold;
+        self.variance_threshold = p.variance_threshold;
+        self.up = p.up.unwrap_or_default();
+        self.crop.enabled = p.crop.is_some();
+        if let Some(c) = p.crop {
+            self.crop.min_m = c.min_m;
+            self.crop.max_m = c.max_m;
+        }
+    }
+
+    /// The parameters as a preset ([`Settings::apply_preset`] gives them back).
+    pub fn preset(&self) -> Preset {
+        Preset {
+            leaf_size: self.leaf_size,
+            radius_m: self.radius_m,
+            normal_threshold: self.normal_threshold,
+            variance_threshold: self.variance_threshold,
+            crop: self.crop.enabled.then_some(Crop {
+                min_m: self.crop.min_m,
+                max_m: self.crop.max_m,
+            }),
+            up: (self.up != UpAxis::default()).then_some(self.up),
+            ..Default::default()
+        }
+    }
+
     /// Parameters of the neighbourhood computation.
     pub fn feature_params(&self) -> FeatureParams {
         FeatureParams {
@@ -123,6 +156,30 @@ impl Settings {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_preset_round_trips_through_the_settings() {
+        let mut s = Settings {
+            radius_m: 0.03,
+            leaf_size: 16,
+            normal_threshold: 0.4,
+            variance_threshold: 0.0005,
+            up: UpAxis::Z,
+            ..Settings::default()
+        };
+        s.crop.enabled = true;
+        s.crop.min_m = [-1.0, 0.0, -1.0];
+        s.crop.max_m = [1.0, 2.0, 1.0];
+        let p = s.preset();
+        let mut back = Settings::default();
+        back.apply_preset(&p);
+        assert_eq!(back.preset(), p);
+        assert_eq!(back.up, UpAxis::Z);
+        assert!(back.crop.enabled);
+        // Without a crop and with Y up, neither is written.
+        let plain = Settings::default().preset();
+        assert!(plain.crop.is_none() && plain.up.is_none());
+    }
 
     #[test]
     fn recent_files_are_unique_newest_first_and_bounded() {
