@@ -1122,7 +1122,10 @@ impl Workbench {
             if ext != "toml" {
                 return Err("parameters are saved as a .toml preset; give a .toml name".into());
             }
-            let text = self.preset_from_settings().to_toml()?;
+            let text = self
+                .preset_from_settings()
+                .to_toml()
+                .map_err(|e| e.to_string())?;
             tactile_core::io::atomic::write(path, text.as_bytes()).map_err(|e| e.to_string())?;
             self.notes
                 .push(format!("saved the parameters to {}", path.display()));

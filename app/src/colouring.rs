@@ -88,8 +88,9 @@ pub struct ColourInputs<'a> {
     pub variance_range: Option<(f32, f32)>,
 }
 
-/// Index marking a point outside the crop box in a `kept` map.
-pub const EXCLUDED: u32 = u32::MAX;
+/// Index marking a point outside the crop box (or excluded) in a `kept` map: the core's
+/// selection map.
+pub const EXCLUDED: u32 = tactile_core::preprocess::NOT_KEPT;
 
 fn original(cloud: &PointCloud, i: usize) -> [u8; 3] {
     match cloud.rgb() {

@@ -205,7 +205,7 @@ impl DatasetState {
     pub fn autosave(&mut self) -> Result<(), String> {
         self.last_autosave = Instant::now();
         let r = Recovery {
-            manifest_toml: self.manifest.to_toml()?,
+            manifest_toml: self.manifest.to_toml().map_err(|e| e.to_string())?,
             annotations: self
                 .annotations
                 .iter()

@@ -5,7 +5,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use tactile_core::PointCloud;
-use tactile_core::preprocess::CropBox;
+use tactile_core::preprocess::{CropBox, Selection};
 use tactile_core::texture::{
     Classification, Control, FeatureIndex, FeatureParams, Features, Thresholds, classify,
 };
@@ -77,9 +77,11 @@ pub struct Computed {
     pub key: ComputeKey,
     /// Per kept point.
     pub features: Features,
-    /// Cloud index → feature index ([`EXCLUDED`] outside the crop box); `None` without a crop.
+    /// Cloud index → feature index ([`EXCLUDED`] outside the crop box or excluded; the
+    /// core's [`Selection::subset_map`]); `None` when every point takes part.
     pub kept: Option<Arc<[u32]>>,
-    /// Feature index → cloud index; `None` without a crop.
+    /// Feature index → cloud index ([`Selection::cloud_indices`]); `None` when every point
+    /// takes part.
     pub kept_indices: Option<Vec<u32>>,
     /// Histogram of abs_ny.
     pub abs_ny_histogram: Histogram,
@@ -120,47 +122,15 @@ pub fn compute(
     let started = Instant::now();
     let index_key = IndexKey::of(&key);
     let cached = cache.get(index_key);
-    let (subset, kept, kept_indices) = match (key.crop, excluded.is_empty()) {
-        (None, true) => (None, None, None),
-        (crop, _) => {
-            if let Some(c) = crop {
-                c.validate().map_err(|e| e.to_string())?;
-            }
-            // Inside the crop box and not excluded by annotation.
-            let mut mask: Vec<bool> = cloud
-                .positions()
-                .iter()
-                .map(|p| crop.is_none_or(|c| c.contains(*p)))
-                .collect();
-            for &i in excluded {
-                if let Some(m) = mask.get_mut(i as usize) {
-                    *m = false;
-                }
-            }
-            let mut kept = Vec::with_capacity(mask.len());
-            let mut indices = Vec::new();
-            for (i, &inside) in mask.iter().enumerate() {
-                if inside {
-                    kept.push(indices.len() as u32);
-                    indices.push(i as u32);
-                } else {
-                    kept.push(EXCLUDED);
-                }
-            }
-            if indices.is_empty() {
-                return Err(format!(
-                    "{}: no point is left inside the crop box and outside the exclusions",
-                    cloud.display_name()
-                ));
-            }
-            // The subset itself is only needed to build a new index.
-            (
-                cached.is_none().then(|| cloud.select(&mask)),
-                Some(Arc::<[u32]>::from(kept)),
-                Some(indices),
-            )
-        }
-    };
+    let selection =
+        Selection::new(cloud, key.crop.as_ref(), excluded).map_err(|e| e.to_string())?;
+    // The subset itself is only needed to build a new index.
+    let subset = selection
+        .as_ref()
+        .filter(|_| cached.is_none())
+        .map(|s| s.subset(cloud));
+    let kept = selection.as_ref().map(|s| s.subset_map().clone());
+    let kept_indices = selection.as_ref().map(|s| s.cloud_indices().to_vec());
     let progress = |done: usize, total: usize| cx.set_progress(done, total);
     let control = Control {
         cancel: Some(cx.cancel_flag()),

@@ -103,7 +103,7 @@ impl HandState {
     pub fn new() -> Result<Self, String> {
         let model =
             tactile_core::hand::bundled::rh8d(HandSide::Right).map_err(|e| e.to_string())?;
-        let map = ActuatorMap::for_model(&model)?;
+        let map = ActuatorMap::for_model(&model).map_err(|e| e.to_string())?;
         let manual = std::array::from_fn(|k| {
             if k < 3 {
                 0.0
@@ -156,7 +156,7 @@ impl HandState {
         model: RobotModel,
         meshes: MeshLibrary,
     ) -> Result<(), String> {
-        let map = ActuatorMap::for_model(&model)?;
+        let map = ActuatorMap::for_model(&model).map_err(|e| e.to_string())?;
         let mut dropped = None;
         if let Some((rpath, recording)) = &self.recording
             && let Err(e) = recording.clone().check_limits(
@@ -207,7 +207,7 @@ impl HandState {
                 &path.display().to_string(),
             )
             .map_err(|e| e.to_string())?;
-        self.map = ActuatorMap::for_model(&model)?;
+        self.map = ActuatorMap::for_model(&model).map_err(|e| e.to_string())?;
         self.model = model;
         self.recording = Some((path, recording));
         self.time_s = 0.0;
@@ -499,10 +499,11 @@ impl HandState {
                     Neighbourhoods::build(cloud.positions(), 32).map_err(|e| e.to_string())?;
                 let object = Object::geometric(&cloud, &search);
                 let params = ContactParams::default();
-                let outcome = contacts::search_contacts(&model, &recording, &object, &params)?;
+                let outcome = contacts::search_contacts(&model, &recording, &object, &params)
+                    .map_err(|e| e.to_string())?;
                 let reach = contacts::readout_reach_m(&params);
                 let wrist = recording.metadata.t_cloud_wrist.pose();
-                let map = ActuatorMap::for_model(&model)?;
+                let map = ActuatorMap::for_model(&model).map_err(|e| e.to_string())?;
                 let pads = contacts::pads(&model);
                 let found = outcome
                     .contacts

@@ -44,6 +44,17 @@ pub enum Error {
         /// What is wrong, with the element, row or column where it applies.
         message: String,
     },
+    /// A robot description, joint value or actuator value the hand model cannot take.
+    #[error("{source_name}: {problem}")]
+    Hand {
+        /// The file concerned (or the model's name).
+        source_name: String,
+        /// What is wrong, naming the joint, link or actuator.
+        problem: crate::hand::HandError,
+    },
+    /// A dataset's manifest, annotations or batch output is wrong or cannot be written.
+    #[error(transparent)]
+    Dataset(#[from] crate::dataset::DatasetError),
     /// The operation was cancelled by its caller.
     #[error("cancelled")]
     Cancelled,

@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 
 use tactile_core::hand::actuators::ACTUATOR_NAMES;
 use tactile_core::hand::{
-    ActuatorMap, ActuatorUnits, FINGERS, JointValues, Pose, RobotModel, SearchPath, forward,
+    ActuatorMap, ActuatorUnits, FINGERS, HandError, JointValues, Pose, RobotModel, SearchPath,
+    forward,
 };
 
 fn repo() -> PathBuf {
@@ -195,12 +196,21 @@ fn forward_kinematics_matches_hand_computed_poses() {
             "{tip:?} vs {expected:?}"
         );
     }
-    assert!(v.set(&arm, "j2", 0.1).unwrap_err().contains("mimics 'j1'"));
-    assert!(
-        v.set(&arm, "j1", 3.5)
-            .unwrap_err()
-            .contains("outside its limits")
+    let e = v.set(&arm, "j2", 0.1).unwrap_err();
+    assert_eq!(
+        e,
+        HandError::MimicJoint {
+            joint: "j2".into(),
+            leader: "j1".into()
+        }
     );
+    assert!(e.to_string().contains("mimics 'j1'"), "{e}");
+    let e = v.set(&arm, "j1", 3.5).unwrap_err();
+    assert!(
+        matches!(&e, HandError::JointOutOfLimits { joint, value, .. } if joint == "j1" && *value == 3.5),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("outside its limits"), "{e}");
 }
 
 #[test]
@@ -223,16 +233,33 @@ fn actuators_map_radians_degrees_and_ticks_onto_the_joints() {
     assert!(
         (map.to_joint(k, 45.0, ActuatorUnits::Deg).unwrap() - 45f64.to_radians()).abs() < 1e-15
     );
+    let e = map.to_joint(k, 4096.0, ActuatorUnits::Ticks).unwrap_err();
     assert!(
-        map.to_joint(k, 4096.0, ActuatorUnits::Ticks)
-            .unwrap_err()
-            .contains("outside 0..4095")
+        matches!(
+            e,
+            HandError::TicksOutOfRange {
+                bus_id: 36,
+                ticks: 4096.0,
+                max: 4095.0,
+                ..
+            }
+        ),
+        "{e:?}"
     );
+    assert!(e.to_string().contains("outside 0..4095"), "{e}");
+    let e = map.to_joint(k, 2.0, ActuatorUnits::Rad).unwrap_err();
     assert!(
-        map.to_joint(k, 2.0, ActuatorUnits::Rad)
-            .unwrap_err()
-            .contains("limits")
+        matches!(
+            e,
+            HandError::ActuatorOutOfLimits {
+                actuator: "index_flexion",
+                angle_rad: 2.0,
+                ..
+            }
+        ),
+        "{e:?}"
     );
+    assert!(e.to_string().contains("limits"), "{e}");
     assert!(map.to_joint(k, f64::NAN, ActuatorUnits::Rad).is_err());
     let q = map.to_joint(k, 1234.0, ActuatorUnits::Ticks).unwrap();
     assert!((map.from_joint(k, q, ActuatorUnits::Ticks) - 1234.0).abs() < 1e-9);

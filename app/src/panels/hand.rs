@@ -430,7 +430,7 @@ pub fn readouts(ui: &mut egui::Ui, bench: &mut Workbench) {
         }
         Ok(None) => {}
         Err(message) => {
-            ui.colored_label(theme::INVALID_ENTRY, message);
+            ui.colored_label(theme::INVALID_ENTRY, message.to_string());
         }
     }
     ui.separator();

@@ -52,8 +52,7 @@ pub fn batch(dir: &Path, jobs: usize, out: Option<&Path>, force: bool, json: boo
             bar.set_message(id.to_owned());
         },
         None,
-    )
-    .map_err(anyhow::Error::msg)?;
+    )?;
     bar.finish_and_clear();
     let failures: Vec<(&str, &str)> = report.failures().collect();
     if json {

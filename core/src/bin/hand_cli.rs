@@ -79,7 +79,7 @@ pub fn contacts(a: ContactsArgs<'_>) -> Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         for c in &found {
             let stem = dir.join(c.finger.name());
-            let png = c.readout.image.to_png(8).map_err(anyhow::Error::msg)?;
+            let png = c.readout.image.to_png(8)?;
             tactile_core::io::atomic::write(&stem.with_extension("png"), &png)?;
             let json = serde_json::to_vec_pretty(
                 &serde_json::json!({ "finger": c.finger, "time_s": c.time_s, "readout": c.readout }),
@@ -87,7 +87,7 @@ pub fn contacts(a: ContactsArgs<'_>) -> Result<()> {
             tactile_core::io::atomic::write(&stem.with_extension("json"), &json)?;
         }
     }
-    let localization = contacts::localization(&model, &recording).map_err(anyhow::Error::msg)?;
+    let localization = contacts::localization(&model, &recording)?;
     let out: Vec<serde_json::Value> = found
         .iter()
         .map(|c| {
@@ -249,7 +249,7 @@ pub fn grasp(a: GraspArgs<'_>) -> Result<()> {
         bail!("a grasp closes 2 to 5 fingers, got {}", fingers.len());
     }
     let (model, _) = load_model(a.urdf, hand)?;
-    let map = ActuatorMap::for_model(&model).map_err(anyhow::Error::msg)?;
+    let map = ActuatorMap::for_model(&model)?;
     let start: [f64; 8] = match a.start {
         Some(s) if s.len() == 8 => std::array::from_fn(|k| s[k]),
         Some(s) => bail!("--start needs 8 values, got {}", s.len()),
@@ -262,8 +262,7 @@ pub fn grasp(a: GraspArgs<'_>) -> Result<()> {
         }),
     };
     for (k, v) in start.iter().enumerate() {
-        map.to_joint(k, *v, tactile_core::hand::ActuatorUnits::Rad)
-            .map_err(anyhow::Error::msg)?;
+        map.to_joint(k, *v, tactile_core::hand::ActuatorUnits::Rad)?;
     }
     let cloud = tactile_core::io::load(a.cloud)?;
     let search = Neighbourhoods::build(cloud.positions(), 32)?;
@@ -286,8 +285,7 @@ pub fn grasp(a: GraspArgs<'_>) -> Result<()> {
     };
     let recording = contacts::auto_grasp(
         &model, &object, metadata, start, &fingers, &cp, a.samples, a.duration,
-    )
-    .map_err(anyhow::Error::msg)?;
+    )?;
     recording.save(a.out)?;
     println!(
         "wrote {} samples to {}",

@@ -326,9 +326,9 @@ fn fk(
     if let Some(warning) = model.mesh_warning() {
         eprintln!("tactile: {}: {warning}", urdf.display());
     }
-    let bad = |message: String| tactile_core::Error::Model {
+    let bad = |problem| tactile_core::Error::Hand {
         source_name: urdf.display().to_string(),
-        message,
+        problem,
     };
     let mut values = match actuators {
         Some(a) => {

@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::error::{AnnotationProblem, DatasetError};
 use crate::error::Error;
 use crate::texture::Classification;
 
@@ -96,12 +97,12 @@ impl ViewOverrides {
     }
 
     /// Checks the overrides against a cloud of `points`.
-    pub fn check(&self, points: usize) -> Result<(), String> {
+    pub fn check(&self, points: usize) -> Result<(), AnnotationProblem> {
         if self.points != points {
-            return Err(format!(
-                "made on a cloud of {} points, this one has {points}",
-                self.points
-            ));
+            return Err(AnnotationProblem::PointCount {
+                made_on: self.points,
+                points,
+            });
         }
         let max = self
             .texture
@@ -112,20 +113,14 @@ impl ViewOverrides {
         if let Some(&m) = max
             && m as usize >= points
         {
-            return Err(format!("point {m} does not exist ({points} points)"));
+            return Err(AnnotationProblem::NoSuchPoint { point: m, points });
         }
         Ok(())
     }
 
-    /// The keep mask (false for excluded points).
-    pub fn keep_mask(&self) -> Vec<bool> {
-        let mut keep = vec![true; self.points];
-        for &i in &self.excluded {
-            if let Some(k) = keep.get_mut(i as usize) {
-                *k = false;
-            }
-        }
-        keep
+    /// The excluded points, ascending (for [`crate::preprocess::Selection::new`]).
+    pub fn excluded_indices(&self) -> Vec<u32> {
+        self.excluded.iter().copied().collect()
     }
 
     /// Applies the label overrides to labels computed on the kept points; `kept` maps a kept
@@ -183,23 +178,26 @@ impl Annotations {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
             Err(e) => return Err(Error::io(&path, e)),
         };
-        let problem = |m: String| Error::Model {
-            source_name: path.display().to_string(),
-            message: m,
+        let problem = |problem: AnnotationProblem| {
+            Error::Dataset(DatasetError::Annotations {
+                path: path.clone(),
+                view: None,
+                problem,
+            })
         };
         let a: Annotations = serde_json::from_slice(&bytes)
-            .map_err(|e| problem(format!("not valid annotations: {e}")))?;
+            .map_err(|e| problem(AnnotationProblem::Invalid(e.to_string())))?;
         if a.schema_version > ANNOTATION_VERSION {
-            return Err(problem(format!(
-                "schema_version {} is newer than this workbench reads ({ANNOTATION_VERSION})",
-                a.schema_version
-            )));
+            return Err(problem(AnnotationProblem::TooNew {
+                version: a.schema_version,
+                supported: ANNOTATION_VERSION,
+            }));
         }
         if a.object != object {
-            return Err(problem(format!(
-                "the file is for object '{}', not '{object}'",
-                a.object
-            )));
+            return Err(problem(AnnotationProblem::WrongObject {
+                found: a.object.clone(),
+                expected: object.to_owned(),
+            }));
         }
         Ok(Some(a))
     }
@@ -210,9 +208,11 @@ impl Annotations {
         if let Some(parent) = path.parent() {
             std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
         }
-        let bytes = serde_json::to_vec_pretty(self).map_err(|e| Error::Model {
-            source_name: path.display().to_string(),
-            message: e.to_string(),
+        let bytes = serde_json::to_vec_pretty(self).map_err(|e| {
+            Error::Dataset(DatasetError::Encode {
+                path: path.clone(),
+                message: e.to_string(),
+            })
         })?;
         crate::io::atomic::write(&path, &bytes)
     }
@@ -233,7 +233,7 @@ mod tests {
         v.set(3, None);
         assert_eq!(v.get(2), Some(Override::Texture));
         assert_eq!(v.get(3), None);
-        assert_eq!(v.keep_mask(), vec![true, true, true, true, false]);
+        assert_eq!(v.excluded_indices(), vec![4]);
         let mut labels = Classification {
             texture: vec![false, false, true, true],
             texture_count: 2,
@@ -245,7 +245,7 @@ mod tests {
         assert_eq!(labels.texture, vec![false, true, true, true]);
         assert_eq!(labels.texture_count, 3);
         assert!(v.check(5).is_ok());
-        assert!(v.check(6).unwrap_err().contains("5 points"));
+        assert!(v.check(6).unwrap_err().to_string().contains("5 points"));
     }
 
     #[test]

@@ -19,9 +19,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::annotations::Annotations;
+use super::annotations::{Annotations, ViewOverrides};
+use super::error::DatasetError;
 use super::manifest::{Manifest, Object, Preset, view_name};
+use crate::error::Error;
 use crate::hand::contacts::{Localization, LocalizationGroup, group_localization};
+use crate::preprocess::Selection;
 use crate::texture::{self, Control, export};
 
 /// Bumped when outputs change for the same inputs, so that old outputs are redone.
@@ -162,19 +165,29 @@ impl Hasher {
     }
 }
 
-fn read(path: &Path) -> Result<Vec<u8>, String> {
-    std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))
+fn read(path: &Path) -> Result<Vec<u8>, DatasetError> {
+    std::fs::read(path).map_err(|source| DatasetError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+fn write(path: &Path, bytes: &[u8]) -> Result<(), DatasetError> {
+    Ok(crate::io::atomic::write(path, bytes)?)
 }
 
 /// The content hash of an object's inputs: its cloud files, recordings, annotations and
 /// parameters, and the output format version.
-pub fn input_hash(dir: &Path, object: &Object) -> Result<String, String> {
+pub fn input_hash(dir: &Path, object: &Object) -> Result<String, DatasetError> {
     let mut h = Hasher::new();
     h.bytes(&OUTPUT_VERSION.to_le_bytes());
     h.bytes(env!("CARGO_PKG_VERSION").as_bytes());
     for (k, c) in object.clouds.iter().enumerate() {
         h.bytes(view_name(object, k).as_bytes());
-        let preset = toml::to_string(object.preset_for(k)).map_err(|e| e.to_string())?;
+        let preset = toml::to_string(object.preset_for(k)).map_err(|e| DatasetError::Encode {
+            path: dir.join(&c.path),
+            message: e.to_string(),
+        })?;
         h.bytes(preset.as_bytes());
         h.bytes(&read(&dir.join(&c.path))?);
     }
@@ -190,9 +203,12 @@ pub fn input_hash(dir: &Path, object: &Object) -> Result<String, String> {
     Ok(h.finish())
 }
 
-fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), String> {
-    let bytes = serde_json::to_vec_pretty(value).map_err(|e| e.to_string())?;
-    crate::io::atomic::write(path, &bytes).map_err(|e| e.to_string())
+fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), DatasetError> {
+    let bytes = serde_json::to_vec_pretty(value).map_err(|e| DatasetError::Encode {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    write(path, &bytes)
 }
 
 /// Processes one object (no up-to-date check).
@@ -202,64 +218,59 @@ pub fn process_object(
     out_dir: &Path,
     input_hash: String,
     cancel: Option<&AtomicBool>,
-) -> Result<ObjectSummary, String> {
+) -> Result<ObjectSummary, DatasetError> {
     if object.clouds.is_empty() {
-        return Err("the object has no cloud".to_owned());
+        return Err(DatasetError::NoCloud {
+            object: object.id.clone(),
+        });
     }
-    let annotations = Annotations::load(dir, &object.id).map_err(|e| e.to_string())?;
+    let annotations = Annotations::load(dir, &object.id)?;
     let object_out = out_dir.join(&object.id);
-    std::fs::create_dir_all(&object_out).map_err(|e| format!("{}: {e}", object_out.display()))?;
+    std::fs::create_dir_all(&object_out).map_err(|source| DatasetError::Io {
+        path: object_out.clone(),
+        source,
+    })?;
     let mut views = Vec::new();
     for (k, c) in object.clouds.iter().enumerate() {
         let view = view_name(object, k);
         let path = dir.join(&c.path);
         let preset = object.preset_for(k);
-        let cloud = crate::io::load(&path).map_err(|e| e.to_string())?;
+        let cloud = crate::io::load(&path)?;
         if cloud.is_empty() {
-            return Err(format!("{}: the cloud has no points", path.display()));
+            return Err(DatasetError::EmptyCloud { path });
         }
-        // Exclusions, then the crop: the points that take part.
         let overrides = annotations.as_ref().and_then(|a| a.views.get(&view));
-        let mut keep = vec![true; cloud.len()];
         if let Some(o) = overrides {
-            o.check(cloud.len()).map_err(|m| {
-                format!(
-                    "{}: view '{view}': {m}",
-                    Annotations::path(dir, &object.id).display()
-                )
-            })?;
-            keep = o.keep_mask();
+            o.check(cloud.len())
+                .map_err(|problem| DatasetError::Annotations {
+                    path: Annotations::path(dir, &object.id),
+                    view: Some(view.clone()),
+                    problem,
+                })?;
         }
-        let excluded_points = keep.iter().filter(|k| !**k).count();
-        if let Some(crop) = preset.crop_box() {
-            for (k, p) in keep.iter_mut().zip(cloud.positions()) {
-                *k &= crop.contains(*p);
-            }
-        }
-        let kept: Vec<u32> = (0..cloud.len() as u32)
-            .filter(|&i| keep[i as usize])
-            .collect();
-        if kept.is_empty() {
-            return Err(format!(
-                "{}: no point is left after exclusions and the crop",
-                path.display()
-            ));
-        }
-        let subset = (kept.len() != cloud.len()).then(|| cloud.select(&keep));
+        let excluded = overrides.map_or_else(Vec::new, ViewOverrides::excluded_indices);
+        let selection = Selection::new(&cloud, preset.crop_box().as_ref(), &excluded)?;
+        let excluded_points = selection.as_ref().map_or(0, Selection::excluded_points);
+        let subset = selection.as_ref().map(|s| s.subset(&cloud));
         let target = subset.as_ref().unwrap_or(&cloud);
+        let all: Vec<u32>;
+        let kept = match &selection {
+            Some(s) => s.cloud_indices(),
+            None => {
+                all = (0..cloud.len() as u32).collect();
+                &all
+            }
+        };
         let control = Control {
             cancel,
             progress: None,
         };
-        let features = texture::compute_features(target, &preset.feature_params(), control)
-            .map_err(|e| format!("{}: {e}", path.display()))?;
-        let mut labels = texture::classify(&features, &preset.thresholds())
-            .map_err(|e| format!("{}: {e}", path.display()))?;
-        let overridden_labels = overrides.map_or(0, |o| o.apply(&mut labels, &kept));
+        let features = texture::compute_features(target, &preset.feature_params(), control)?;
+        let mut labels = texture::classify(&features, &preset.thresholds())?;
+        let overridden_labels = overrides.map_or(0, |o| o.apply(&mut labels, kept));
         let ply = export::labelled_ply(target, &features, &labels)
-            .map_err(|p| format!("{}: {p}", path.display()))?;
-        let ply_path = object_out.join(format!("{view}.ply"));
-        crate::io::atomic::write(&ply_path, &ply).map_err(|e| e.to_string())?;
+            .map_err(|problem| Error::format(&path, problem))?;
+        write(&object_out.join(format!("{view}.ply")), &ply)?;
         views.push(ViewResult {
             view,
             cloud: c.path.clone(),
@@ -276,19 +287,20 @@ pub fn process_object(
     let mut localization = Vec::new();
     for r in &object.recordings {
         let path = dir.join(r);
-        let mut recording =
-            crate::hand::recording::Recording::load(&path).map_err(|e| e.to_string())?;
-        let model =
-            crate::hand::bundled::rh8d(recording.metadata.hand).map_err(|e| e.to_string())?;
-        recording
-            .check_limits(
-                &model,
-                crate::hand::recording::OutOfRange::Error,
-                &path.display().to_string(),
-            )
-            .map_err(|e| e.to_string())?;
-        if let Some(l) = crate::hand::contacts::localization(&model, &recording)
-            .map_err(|m| format!("{}: {m}", path.display()))?
+        let mut recording = crate::hand::recording::Recording::load(&path)?;
+        let model = crate::hand::bundled::rh8d(recording.metadata.hand)?;
+        recording.check_limits(
+            &model,
+            crate::hand::recording::OutOfRange::Error,
+            &path.display().to_string(),
+        )?;
+        if let Some(l) =
+            crate::hand::contacts::localization(&model, &recording).map_err(|problem| {
+                Error::Hand {
+                    source_name: path.display().to_string(),
+                    problem,
+                }
+            })?
         {
             localization.push(RecordingResult {
                 recording: r.clone(),
@@ -316,6 +328,11 @@ pub fn process_object(
     Ok(summary)
 }
 
+/// The batch's state lock, poisoned by a panicking worker.
+fn poisoned() -> DatasetError {
+    DatasetError::Threads("a worker panicked while holding the batch state".to_owned())
+}
+
 fn load_summary(out_dir: &Path, id: &str) -> Option<ObjectSummary> {
     let bytes = std::fs::read(out_dir.join(id).join("summary.json")).ok()?;
     serde_json::from_slice(&bytes).ok()
@@ -328,9 +345,11 @@ pub fn run(
     options: &BatchOptions,
     progress: &(dyn Fn(&str, usize, usize) + Sync),
     cancel: Option<&AtomicBool>,
-) -> Result<BatchReport, String> {
-    std::fs::create_dir_all(&options.out_dir)
-        .map_err(|e| format!("{}: {e}", options.out_dir.display()))?;
+) -> Result<BatchReport, DatasetError> {
+    std::fs::create_dir_all(&options.out_dir).map_err(|source| DatasetError::Io {
+        path: options.out_dir.clone(),
+        source,
+    })?;
     let state_path = options.out_dir.join("batch-state.json");
     let state: State = std::fs::read(&state_path)
         .ok()
@@ -342,7 +361,7 @@ pub fn run(
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(options.jobs)
         .build()
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| DatasetError::Threads(e.to_string()))?;
     let outcomes: Vec<(String, Outcome)> = pool.install(|| {
         manifest
             .objects
@@ -351,11 +370,11 @@ pub fn run(
                 if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
                     return (object.id.clone(), Outcome::Failed("cancelled".to_owned()));
                 }
-                let outcome = (|| {
+                let outcome = (|| -> Result<Outcome, DatasetError> {
                     let hash = input_hash(dir, object)?;
                     let previous = state
                         .lock()
-                        .map_err(|_| "state lock poisoned".to_owned())?
+                        .map_err(|_| poisoned())?
                         .objects
                         .get(&object.id)
                         .cloned();
@@ -376,12 +395,12 @@ pub fn run(
                     let summary =
                         process_object(dir, object, &options.out_dir, hash.clone(), cancel)?;
                     // Record success at once, so that an interrupted batch resumes here.
-                    let mut s = state.lock().map_err(|_| "state lock poisoned".to_owned())?;
+                    let mut s = state.lock().map_err(|_| poisoned())?;
                     s.objects.insert(object.id.clone(), hash);
                     write_json(&state_path, &*s)?;
                     Ok(Outcome::Processed(summary))
                 })()
-                .unwrap_or_else(Outcome::Failed);
+                .unwrap_or_else(|e| Outcome::Failed(e.to_string()));
                 let n = done.fetch_add(1, Ordering::Relaxed) + 1;
                 progress(&object.id, n, total);
                 (object.id.clone(), outcome)
@@ -455,7 +474,7 @@ fn field(s: &str) -> String {
     }
 }
 
-fn write_objects_csv(path: &Path, summaries: &[&ObjectSummary]) -> Result<(), String> {
+fn write_objects_csv(path: &Path, summaries: &[&ObjectSummary]) -> Result<(), DatasetError> {
     let mut out = String::from(
         "id,name,material,shape,finger_count,view,cloud,leaf_size,radius_m,normal_threshold,variance_threshold,points,texture_points,texture_fraction,degenerate_points,excluded_points,overridden_labels\n",
     );
@@ -483,14 +502,14 @@ fn write_objects_csv(path: &Path, summaries: &[&ObjectSummary]) -> Result<(), St
             );
         }
     }
-    crate::io::atomic::write(path, out.as_bytes()).map_err(|e| e.to_string())
+    write(path, out.as_bytes())
 }
 
 fn write_groups_csv<K: std::fmt::Display>(
     path: &Path,
     key: &str,
     groups: &[LocalizationGroup<K>],
-) -> Result<(), String> {
+) -> Result<(), DatasetError> {
     let mut out = format!(
         "{key},recordings,fingertips,mean_m,rmse_m,max_m,thumb_m,index_m,middle_m,ring_m,little_m\n"
     );
@@ -509,5 +528,5 @@ fn write_groups_csv<K: std::fmt::Display>(
         }
         out.push('\n');
     }
-    crate::io::atomic::write(path, out.as_bytes()).map_err(|e| e.to_string())
+    write(path, out.as_bytes())
 }

@@ -9,6 +9,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use super::error::{DatasetError, ManifestProblem};
 use super::manifest::{CloudRef, MANIFEST_NAME, Manifest, Object, now_rfc3339};
 use crate::error::Error;
 
@@ -134,9 +135,11 @@ pub fn manifest_for_folder(dir: &Path, name: &str) -> Result<Manifest, Error> {
         }
         manifest.objects.push(object);
     }
-    manifest.check().map_err(|m| Error::Model {
-        source_name: dir.display().to_string(),
-        message: m,
+    manifest.check().map_err(|problem| {
+        Error::Dataset(DatasetError::Manifest {
+            path: dir.to_path_buf(),
+            problem,
+        })
     })?;
     Ok(manifest)
 }
@@ -145,17 +148,17 @@ pub fn manifest_for_folder(dir: &Path, name: &str) -> Result<Manifest, Error> {
 pub fn init(dir: &Path, name: &str) -> Result<Manifest, Error> {
     let path = dir.join(MANIFEST_NAME);
     if path.exists() {
-        return Err(Error::Model {
-            source_name: path.display().to_string(),
-            message: "a manifest already exists; edit it instead".to_owned(),
-        });
+        return Err(Error::Dataset(DatasetError::Manifest {
+            path,
+            problem: ManifestProblem::AlreadyExists,
+        }));
     }
     let manifest = manifest_for_folder(dir, name)?;
     if manifest.objects.is_empty() {
-        return Err(Error::Model {
-            source_name: dir.display().to_string(),
-            message: "no .pcd or .ply file found".to_owned(),
-        });
+        return Err(Error::Dataset(DatasetError::Manifest {
+            path: dir.to_path_buf(),
+            problem: ManifestProblem::NoClouds,
+        }));
     }
     manifest.save(dir)?;
     Ok(manifest)

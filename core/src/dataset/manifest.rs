@@ -33,7 +33,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::Error;
+use super::error::{DatasetError, ManifestProblem};
+use crate::error::{Error, ParamError};
 use crate::preprocess::CropBox;
 use crate::texture::{FeatureParams, Thresholds, UpAxis};
 
@@ -156,13 +157,13 @@ impl Preset {
         if let Some(key) = preset.extra.keys().next() {
             return Err(problem(format!("unknown key '{key}' in a preset")));
         }
-        preset.validate().map_err(problem)?;
+        preset.validate().map_err(|e| problem(e.to_string()))?;
         Ok(preset)
     }
 
     /// The preset as the TOML text [`Preset::load`] reads.
-    pub fn to_toml(&self) -> Result<String, String> {
-        let body = toml::to_string(self).map_err(|e| e.to_string())?;
+    pub fn to_toml(&self) -> Result<String, toml::ser::Error> {
+        let body = toml::to_string(self)?;
         Ok(format!(
             "# Pseudo-Tactile Workbench parameters: tactile extract --preset FILE, or open it in the app\n{body}"
         ))
@@ -185,13 +186,11 @@ impl Preset {
     }
 
     /// Checks every value; the message names the offending key.
-    pub fn validate(&self) -> Result<(), String> {
-        self.feature_params()
-            .validate()
-            .map_err(|e| e.to_string())?;
-        self.thresholds().validate().map_err(|e| e.to_string())?;
+    pub fn validate(&self) -> Result<(), ParamError> {
+        self.feature_params().validate()?;
+        self.thresholds().validate()?;
         if let Some(c) = self.crop_box() {
-            c.validate().map_err(|e| format!("crop: {e}"))?;
+            c.validate()?;
         }
         Ok(())
     }
@@ -324,11 +323,11 @@ pub struct Manifest {
     pub extra: toml::Table,
 }
 
-fn problem(source: &Path, message: impl Into<String>) -> Error {
-    Error::Model {
-        source_name: source.display().to_string(),
-        message: message.into(),
-    }
+fn problem(source: &Path, problem: ManifestProblem) -> Error {
+    Error::Dataset(DatasetError::Manifest {
+        path: source.to_path_buf(),
+        problem,
+    })
 }
 
 impl Manifest {
@@ -353,40 +352,49 @@ impl Manifest {
     pub fn parse(text: &str, source: &Path) -> Result<Manifest, Error> {
         // The version first, so that a newer file is refused for what it is, not for a key
         // this version happens not to understand.
-        let table: toml::Table = toml::from_str(text)
-            .map_err(|e| problem(source, format!("not a valid TOML manifest: {e}")))?;
+        let table: toml::Table = toml::from_str(text).map_err(|e| {
+            problem(
+                source,
+                ManifestProblem::Invalid(format!("not a valid TOML manifest: {e}")),
+            )
+        })?;
         match table.get("schema_version") {
-            None => return Err(problem(source, "schema_version is missing")),
+            None => return Err(problem(source, ManifestProblem::SchemaMissing)),
             Some(toml::Value::Integer(v)) if *v > i64::from(SCHEMA_VERSION) => {
                 return Err(problem(
                     source,
-                    format!(
-                        "schema_version {v} is newer than this workbench reads ({SCHEMA_VERSION}); update the workbench"
-                    ),
+                    ManifestProblem::SchemaTooNew {
+                        version: *v,
+                        supported: SCHEMA_VERSION,
+                    },
                 ));
             }
             Some(toml::Value::Integer(v)) if *v < 1 => {
-                return Err(problem(source, format!("schema_version {v} is not valid")));
+                return Err(problem(
+                    source,
+                    ManifestProblem::SchemaInvalid {
+                        found: v.to_string(),
+                    },
+                ));
             }
             Some(toml::Value::Integer(_)) => {}
             Some(other) => {
                 return Err(problem(
                     source,
-                    format!(
-                        "schema_version must be an integer, found {}",
-                        other.type_str()
-                    ),
+                    ManifestProblem::SchemaInvalid {
+                        found: format!("a {}", other.type_str()),
+                    },
                 ));
             }
         }
-        let manifest: Manifest =
-            toml::from_str(text).map_err(|e| problem(source, format!("{e}")))?;
+        let manifest: Manifest = toml::from_str(text)
+            .map_err(|e| problem(source, ManifestProblem::Invalid(e.to_string())))?;
         manifest.check().map_err(|m| problem(source, m))?;
         Ok(manifest)
     }
 
     /// Checks identifiers, presets and paths.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), ManifestProblem> {
         let mut ids = std::collections::HashSet::new();
         for o in &self.objects {
             if o.id.is_empty()
@@ -396,24 +404,25 @@ impl Manifest {
                     .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
                 || o.id.starts_with('.')
             {
-                return Err(format!(
-                    "object id '{}' must be letters, digits, '-', '_' or '.', not starting with '.'",
-                    o.id
-                ));
+                return Err(ManifestProblem::BadObjectId { id: o.id.clone() });
             }
             if !ids.insert(&o.id) {
-                return Err(format!("object id '{}' appears twice", o.id));
+                return Err(ManifestProblem::DuplicateObjectId { id: o.id.clone() });
             }
             o.preset
                 .validate()
-                .map_err(|e| format!("object '{}': preset: {e}", o.id))?;
+                .map_err(|problem| ManifestProblem::Preset {
+                    object: o.id.clone(),
+                    view: None,
+                    problem,
+                })?;
             if let Some(n) = o.finger_count
                 && !(1..=5).contains(&n)
             {
-                return Err(format!(
-                    "object '{}': finger_count {n} is outside 1..5",
-                    o.id
-                ));
+                return Err(ManifestProblem::FingerCount {
+                    object: o.id.clone(),
+                    count: n,
+                });
             }
             let mut views = std::collections::HashSet::new();
             for (k, c) in o.clouds.iter().enumerate() {
@@ -422,23 +431,23 @@ impl Manifest {
                         .components()
                         .any(|p| matches!(p, std::path::Component::ParentDir))
                 {
-                    return Err(format!(
-                        "object '{}': cloud {} path '{}' must be relative and inside the dataset folder",
-                        o.id,
-                        k + 1,
-                        c.path.display()
-                    ));
+                    return Err(ManifestProblem::CloudOutside {
+                        object: o.id.clone(),
+                        number: k + 1,
+                        path: c.path.clone(),
+                    });
                 }
                 if !views.insert(view_name(o, k)) {
-                    return Err(format!(
-                        "object '{}': two clouds share the view name '{}'",
-                        o.id,
-                        view_name(o, k)
-                    ));
+                    return Err(ManifestProblem::DuplicateView {
+                        object: o.id.clone(),
+                        view: view_name(o, k),
+                    });
                 }
                 if let Some(p) = &c.preset {
-                    p.validate().map_err(|e| {
-                        format!("object '{}': view '{}': preset: {e}", o.id, view_name(o, k))
+                    p.validate().map_err(|problem| ManifestProblem::Preset {
+                        object: o.id.clone(),
+                        view: Some(view_name(o, k)),
+                        problem,
                     })?;
                 }
             }
@@ -447,15 +456,20 @@ impl Manifest {
     }
 
     /// The manifest as TOML text.
-    pub fn to_toml(&self) -> Result<String, String> {
-        toml::to_string_pretty(self).map_err(|e| format!("cannot write the manifest: {e}"))
+    pub fn to_toml(&self) -> Result<String, toml::ser::Error> {
+        toml::to_string_pretty(self)
     }
 
     /// Writes `dir/dataset.toml` atomically.
     pub fn save(&self, dir: &Path) -> Result<(), Error> {
         let path = dir.join(MANIFEST_NAME);
         self.check().map_err(|m| problem(&path, m))?;
-        let text = self.to_toml().map_err(|m| problem(&path, m))?;
+        let text = self.to_toml().map_err(|e| {
+            Error::Dataset(DatasetError::Encode {
+                path: path.clone(),
+                message: e.to_string(),
+            })
+        })?;
         crate::io::atomic::write(&path, text.as_bytes())
     }
 

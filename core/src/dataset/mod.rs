@@ -6,8 +6,10 @@
 
 pub mod annotations;
 pub mod batch;
+pub mod error;
 pub mod init;
 pub mod manifest;
 
 pub use annotations::{Annotations, Override, ViewOverrides};
+pub use error::{AnnotationProblem, DatasetError, ManifestProblem};
 pub use manifest::{Manifest, Object, Preset, Status};

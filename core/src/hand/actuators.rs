@@ -15,6 +15,7 @@
 //! Ticks (0–4095 by default, configurable per actuator) map linearly onto the joint's limits:
 //! the low tick is the lower limit, the high tick the upper one.
 
+use super::error::{BindProblem, HandError};
 use super::kinematics::JointValues;
 use super::model::RobotModel;
 
@@ -31,13 +32,15 @@ pub enum ActuatorUnits {
 }
 
 impl std::str::FromStr for ActuatorUnits {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = HandError;
+    fn from_str(s: &str) -> Result<Self, HandError> {
         match s {
             "rad" => Ok(ActuatorUnits::Rad),
             "deg" => Ok(ActuatorUnits::Deg),
             "ticks" => Ok(ActuatorUnits::Ticks),
-            other => Err(format!("unknown units '{other}': use rad, deg or ticks")),
+            other => Err(HandError::UnknownUnits {
+                units: other.to_owned(),
+            }),
         }
     }
 }
@@ -193,20 +196,19 @@ const SCHEMES: [Scheme; 2] = [
     },
 ];
 
-fn unique_joint(model: &RobotModel, suffix: &str) -> Result<usize, String> {
+fn unique_joint(model: &RobotModel, suffix: &'static str) -> Result<usize, BindProblem> {
     let matches: Vec<usize> = (0..model.joints.len())
         .filter(|&j| model.joints[j].name.ends_with(suffix))
         .collect();
     let joint = match matches.as_slice() {
         [j] => *j,
-        [] => return Err(format!("no joint named '…{suffix}'")),
-        _ => return Err(format!("several joints end in '{suffix}'")),
+        [] => return Err(BindProblem::NoJoint { suffix }),
+        _ => return Err(BindProblem::SeveralJoints { suffix }),
     };
     if !model.joints[joint].is_independent() {
-        return Err(format!(
-            "joint '{}' should be independent (it is fixed or a mimic)",
-            model.joints[joint].name
-        ));
+        return Err(BindProblem::NotIndependent {
+            joint: model.joints[joint].name.clone(),
+        });
     }
     Ok(joint)
 }
@@ -239,21 +241,18 @@ pub struct ActuatorMap {
 impl ActuatorMap {
     /// Binds the eight actuators to `model`'s joints (by name suffix, either hand), in the
     /// maker's naming or the NICOL description's.
-    pub fn for_model(model: &RobotModel) -> Result<ActuatorMap, String> {
-        let mut reasons = Vec::new();
+    pub fn for_model(model: &RobotModel) -> Result<ActuatorMap, HandError> {
+        let mut attempts = Vec::new();
         for scheme in &SCHEMES {
             match ActuatorMap::bind(model, scheme) {
                 Ok(map) => return Ok(map),
-                Err(e) => reasons.push(format!("{}: {e}", scheme.name)),
+                Err(e) => attempts.push((scheme.name, e)),
             }
         }
-        Err(format!(
-            "not an RH8D model: its joints fit no known naming ({})",
-            reasons.join("; ")
-        ))
+        Err(HandError::NotRh8d { attempts })
     }
 
-    fn bind(model: &RobotModel, scheme: &Scheme) -> Result<ActuatorMap, String> {
+    fn bind(model: &RobotModel, scheme: &Scheme) -> Result<ActuatorMap, BindProblem> {
         let mut actuators = Vec::with_capacity(8);
         for k in 0..8 {
             let joint = scheme.primary[k]
@@ -290,13 +289,14 @@ impl ActuatorMap {
 
     /// Converts a value of actuator `k` to its joint value in radians; errors when the value is
     /// not finite or out of range.
-    pub fn to_joint(&self, k: usize, value: f64, units: ActuatorUnits) -> Result<f64, String> {
+    pub fn to_joint(&self, k: usize, value: f64, units: ActuatorUnits) -> Result<f64, HandError> {
         let a = &self.actuators[k];
         if !value.is_finite() {
-            return Err(format!(
-                "{} (bus {}): value {value} is not finite",
-                a.name, a.bus_id
-            ));
+            return Err(HandError::ActuatorNotFinite {
+                actuator: a.name,
+                bus_id: a.bus_id,
+                value,
+            });
         }
         let (lo, hi) = a.limits;
         let q = match units {
@@ -306,19 +306,25 @@ impl ActuatorMap {
                 let (t0, t1) = a.ticks;
                 let (tmin, tmax) = (t0.min(t1), t0.max(t1));
                 if !(tmin..=tmax).contains(&value) {
-                    return Err(format!(
-                        "{} (bus {}): {value} ticks is outside {tmin}..{tmax}",
-                        a.name, a.bus_id
-                    ));
+                    return Err(HandError::TicksOutOfRange {
+                        actuator: a.name,
+                        bus_id: a.bus_id,
+                        ticks: value,
+                        min: tmin,
+                        max: tmax,
+                    });
                 }
                 lo + (value - t0) / (t1 - t0) * (hi - lo)
             }
         };
         if !(lo - 1e-9..=hi + 1e-9).contains(&q) {
-            return Err(format!(
-                "{} (bus {}): {q:.6} rad is outside the joint's limits [{lo:.6}, {hi:.6}]",
-                a.name, a.bus_id
-            ));
+            return Err(HandError::ActuatorOutOfLimits {
+                actuator: a.name,
+                bus_id: a.bus_id,
+                angle_rad: q,
+                lower_rad: lo,
+                upper_rad: hi,
+            });
         }
         Ok(q.clamp(lo, hi))
     }
@@ -354,13 +360,12 @@ impl ActuatorMap {
         model: &RobotModel,
         values: &[f64],
         units: ActuatorUnits,
-    ) -> Result<JointValues, String> {
+    ) -> Result<JointValues, HandError> {
         if values.len() != self.actuators.len() {
-            return Err(format!(
-                "{} actuator values given, the RH8D has {}",
-                values.len(),
-                self.actuators.len()
-            ));
+            return Err(HandError::ActuatorCount {
+                given: values.len(),
+                expected: self.actuators.len(),
+            });
         }
         let mut out = JointValues::zero();
         for (k, &v) in values.iter().enumerate() {

@@ -6,6 +6,7 @@
 //! tolerance; the contact point is that nearest point.
 
 use super::actuators::{ActuatorMap, ActuatorUnits, FINGERS, Finger};
+use super::error::HandError;
 use super::kinematics::forward;
 use super::model::{RobotModel, Shape};
 use super::recording::{Metadata, Recording, Sample};
@@ -185,7 +186,7 @@ fn pad_centres(
     pads: &[Pad],
     actuators: &[f64; 8],
     units: ActuatorUnits,
-) -> Result<Vec<[f64; 3]>, String> {
+) -> Result<Vec<[f64; 3]>, HandError> {
     let values = map.joint_values(model, actuators, units)?;
     let poses = forward(model, &values);
     Ok(pads
@@ -202,7 +203,7 @@ pub fn search_contacts(
     recording: &Recording,
     object: &Object<'_>,
     params: &ContactParams,
-) -> Result<ContactSearch, String> {
+) -> Result<ContactSearch, HandError> {
     let map = ActuatorMap::for_model(model)?;
     let pads = pads(model);
     let units = recording.metadata.units;
@@ -245,7 +246,7 @@ pub fn search_contacts(
                 }
                 let c_cloud = t_cloud_wrist.transform_point(centres_now[k]);
                 let Some((index, d)) = object.nearest(c_cloud) else {
-                    return Err("the cloud is empty".to_owned());
+                    return Err(HandError::EmptyCloud);
                 };
                 let gap = d - pad.radius_m;
                 if closest[k].as_ref().is_none_or(|m| gap < m.closest_gap_m) {
@@ -289,7 +290,7 @@ pub fn find_contacts(
     recording: &Recording,
     object: &Object<'_>,
     params: &ContactParams,
-) -> Result<Vec<Contact>, String> {
+) -> Result<Vec<Contact>, HandError> {
     search_contacts(model, recording, object, params).map(|s| s.contacts)
 }
 
@@ -521,7 +522,7 @@ pub fn auto_grasp(
     params: &ContactParams,
     samples: usize,
     duration_s: f64,
-) -> Result<Recording, String> {
+) -> Result<Recording, HandError> {
     let map = ActuatorMap::for_model(model)?;
     let all_pads = pads(model);
     let t_cloud_wrist = metadata.t_cloud_wrist.pose();
@@ -542,7 +543,7 @@ pub fn auto_grasp(
             .filter(|p| fingers.contains(&p.finger) && actuator_of(p.finger) == k)
             .collect();
         // The smallest gap of the fingers this actuator drives, at actuator value q.
-        let gap = |q: f64| -> Result<f64, String> {
+        let gap = |q: f64| -> Result<f64, HandError> {
             let mut acts = start;
             acts[k] = q;
             let values = map.joint_values(model, &acts, ActuatorUnits::Rad)?;
@@ -647,15 +648,19 @@ impl TactileImage {
     }
 
     /// Encodes [`TactileImage::to_rgb`] as PNG.
-    pub fn to_png(&self, scale: usize) -> Result<Vec<u8>, String> {
+    pub fn to_png(&self, scale: usize) -> Result<Vec<u8>, HandError> {
         let (rgb, side) = self.to_rgb(scale);
         let mut bytes = Vec::new();
         {
             let mut encoder = png::Encoder::new(&mut bytes, side as u32, side as u32);
             encoder.set_color(png::ColorType::Rgb);
             encoder.set_depth(png::BitDepth::Eight);
-            let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
-            writer.write_image_data(&rgb).map_err(|e| e.to_string())?;
+            let mut writer = encoder
+                .write_header()
+                .map_err(|e| HandError::Encode(e.to_string()))?;
+            writer
+                .write_image_data(&rgb)
+                .map_err(|e| HandError::Encode(e.to_string()))?;
         }
         Ok(bytes)
     }
@@ -677,7 +682,7 @@ pub struct Localization {
 pub fn localization(
     model: &RobotModel,
     recording: &Recording,
-) -> Result<Option<Localization>, String> {
+) -> Result<Option<Localization>, HandError> {
     let Some(sample) = recording
         .samples
         .iter()

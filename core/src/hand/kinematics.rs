@@ -3,6 +3,7 @@
 
 use std::collections::HashMap;
 
+use super::error::HandError;
 use super::model::{JointKind, RobotModel};
 use super::pose::Pose;
 use crate::error::Error;
@@ -21,32 +22,39 @@ impl JointValues {
 
     /// Sets an independent joint by name, checking it exists, moves, is not a mimic, is finite and
     /// lies within its limits.
-    pub fn set(&mut self, model: &RobotModel, name: &str, value: f64) -> Result<(), String> {
+    pub fn set(&mut self, model: &RobotModel, name: &str, value: f64) -> Result<(), HandError> {
         let k = model
             .joint_index(name)
-            .ok_or_else(|| format!("the model has no joint '{name}'"))?;
+            .ok_or_else(|| HandError::UnknownJoint {
+                joint: name.to_owned(),
+            })?;
         let joint = &model.joints[k];
         if joint.kind == JointKind::Fixed {
-            return Err(format!("joint '{name}' is fixed"));
+            return Err(HandError::FixedJoint {
+                joint: name.to_owned(),
+            });
         }
-        if joint.mimic.is_some() {
-            return Err(format!(
-                "joint '{name}' mimics '{}'; set that one instead",
-                joint
-                    .mimic
-                    .map(|m| model.joints[m.source].name.as_str())
-                    .unwrap_or("?")
-            ));
+        if let Some(m) = joint.mimic {
+            return Err(HandError::MimicJoint {
+                joint: name.to_owned(),
+                leader: model.joints[m.source].name.clone(),
+            });
         }
         if !value.is_finite() {
-            return Err(format!("joint '{name}': value {value} is not finite"));
+            return Err(HandError::JointNotFinite {
+                joint: name.to_owned(),
+                value,
+            });
         }
         if let Some((lo, hi)) = joint.limits
             && !(lo - 1e-12..=hi + 1e-12).contains(&value)
         {
-            return Err(format!(
-                "joint '{name}': {value} is outside its limits [{lo}, {hi}]"
-            ));
+            return Err(HandError::JointOutOfLimits {
+                joint: name.to_owned(),
+                value,
+                lower: lo,
+                upper: hi,
+            });
         }
         self.values.insert(k, value);
         Ok(())
@@ -83,9 +91,9 @@ pub fn forward_named(model: &RobotModel, pairs: &[(String, f64)]) -> Result<Vec<
     for (name, value) in pairs {
         values
             .set(model, name, *value)
-            .map_err(|message| Error::Model {
+            .map_err(|problem| Error::Hand {
                 source_name: model.name.clone(),
-                message,
+                problem,
             })?;
     }
     Ok(forward(model, &values))

@@ -3,6 +3,7 @@
 pub mod actuators;
 pub mod bundled;
 pub mod contacts;
+pub mod error;
 pub mod kinematics;
 pub mod mesh_file;
 pub mod model;
@@ -10,6 +11,7 @@ pub mod pose;
 pub mod recording;
 
 pub use actuators::{ActuatorMap, ActuatorUnits, FINGERS, Finger};
+pub use error::{BindProblem, HandError, UrdfProblem};
 pub use kinematics::{JointValues, forward};
 pub use mesh_file::{MeshLibrary, TriangleMesh};
 pub use model::{JointKind, RobotModel, SearchPath};

@@ -7,6 +7,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
+use super::error::{HandError, UrdfProblem};
 use super::pose::Pose;
 use crate::error::Error;
 
@@ -143,15 +144,17 @@ pub struct SearchPath {
 }
 
 /// Finiteness check with a message naming the element.
-fn finite(values: &[f64], what: &str) -> Result<(), String> {
+fn finite(values: &[f64], what: &str) -> Result<(), UrdfProblem> {
     if values.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
-        Err(format!("{what} has a non-finite number"))
+        Err(UrdfProblem::NonFinite {
+            element: what.to_owned(),
+        })
     }
 }
 
-fn pose_of(p: &urdf_rs::Pose, what: &str) -> Result<Pose, String> {
+fn pose_of(p: &urdf_rs::Pose, what: &str) -> Result<Pose, UrdfProblem> {
     finite(&p.xyz.0, what)?;
     finite(&p.rpy.0, what)?;
     Ok(Pose::from_xyz_rpy(p.xyz.0, p.rpy.0))
@@ -197,12 +200,12 @@ impl RobotModel {
         urdf_dir: Option<&Path>,
         search: &SearchPath,
     ) -> Result<RobotModel, Error> {
-        let err = |message: String| Error::Model {
+        let err = |problem: UrdfProblem| Error::Hand {
             source_name: source_name.to_owned(),
-            message,
+            problem: HandError::Urdf(problem),
         };
-        let robot =
-            urdf_rs::read_from_string(text).map_err(|e| err(format!("not a valid URDF: {e}")))?;
+        let robot = urdf_rs::read_from_string(text)
+            .map_err(|e| err(UrdfProblem::Invalid(e.to_string())))?;
         RobotModel::from_urdf(&robot, urdf_dir, search).map_err(err)
     }
 
@@ -210,28 +213,34 @@ impl RobotModel {
         robot: &urdf_rs::Robot,
         urdf_dir: Option<&Path>,
         search: &SearchPath,
-    ) -> Result<RobotModel, String> {
+    ) -> Result<RobotModel, UrdfProblem> {
         if robot.links.is_empty() {
-            return Err("the robot has no links".to_owned());
+            return Err(UrdfProblem::NoLinks);
         }
         let mut link_index = HashMap::new();
         let mut missing_meshes = Vec::new();
         let mut links = Vec::with_capacity(robot.links.len());
         for (i, l) in robot.links.iter().enumerate() {
             if link_index.insert(l.name.clone(), i).is_some() {
-                return Err(format!("two links are named '{}'", l.name));
+                return Err(UrdfProblem::DuplicateLink {
+                    link: l.name.clone(),
+                });
             }
             let mut convert = |origin: &urdf_rs::Pose,
                                geometry: &urdf_rs::Geometry,
                                what: &str|
-             -> Result<Geometry, String> {
+             -> Result<Geometry, UrdfProblem> {
                 let what = format!("{what} of link '{}'", l.name);
                 let origin = pose_of(origin, &what)?;
-                let positive = |v: f64, name: &str| {
+                let positive = |v: f64, quantity: &'static str| {
                     if v.is_finite() && v >= 0.0 {
                         Ok(v)
                     } else {
-                        Err(format!("{what}: {name} is {v}"))
+                        Err(UrdfProblem::BadSize {
+                            element: what.clone(),
+                            quantity,
+                            value: v,
+                        })
                     }
                 };
                 let shape = match geometry {
@@ -290,37 +299,54 @@ impl RobotModel {
         let mut raw = Vec::with_capacity(robot.joints.len());
         for (k, j) in robot.joints.iter().enumerate() {
             if joint_names.insert(j.name.clone(), k).is_some() {
-                return Err(format!("two joints are named '{}'", j.name));
+                return Err(UrdfProblem::DuplicateJoint {
+                    joint: j.name.clone(),
+                });
             }
             let what = format!("joint '{}'", j.name);
+            let missing = |role: &'static str, link: &str| UrdfProblem::MissingLink {
+                joint: j.name.clone(),
+                role,
+                link: link.to_owned(),
+            };
             let parent = *link_index
                 .get(&j.parent.link)
-                .ok_or_else(|| format!("{what}: parent link '{}' does not exist", j.parent.link))?;
+                .ok_or_else(|| missing("parent", &j.parent.link))?;
             let child = *link_index
                 .get(&j.child.link)
-                .ok_or_else(|| format!("{what}: child link '{}' does not exist", j.child.link))?;
+                .ok_or_else(|| missing("child", &j.child.link))?;
             if parent == child {
-                return Err(format!("{what}: link '{}' is its own parent", j.child.link));
+                return Err(UrdfProblem::OwnParent {
+                    joint: j.name.clone(),
+                    link: j.child.link.clone(),
+                });
             }
             if parent_of[child].replace(k).is_some() {
-                return Err(format!(
-                    "{what}: link '{}' already has a parent joint",
-                    j.child.link
-                ));
+                return Err(UrdfProblem::TwoParents {
+                    joint: j.name.clone(),
+                    link: j.child.link.clone(),
+                });
             }
             let kind = match &j.joint_type {
                 urdf_rs::JointType::Revolute => JointKind::Revolute,
                 urdf_rs::JointType::Continuous => JointKind::Continuous,
                 urdf_rs::JointType::Prismatic => JointKind::Prismatic,
                 urdf_rs::JointType::Fixed => JointKind::Fixed,
-                other => return Err(format!("{what}: joint type {other:?} is not supported")),
+                other => {
+                    return Err(UrdfProblem::UnsupportedJointType {
+                        joint: j.name.clone(),
+                        kind: format!("{other:?}"),
+                    });
+                }
             };
             let origin = pose_of(&j.origin, &what)?;
             let a = j.axis.xyz.0;
             finite(&a, &what)?;
             let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
             if kind != JointKind::Fixed && norm < 1e-12 {
-                return Err(format!("{what}: axis is zero"));
+                return Err(UrdfProblem::ZeroAxis {
+                    joint: j.name.clone(),
+                });
             }
             let axis = if norm > 0.0 {
                 a.map(|c| c / norm)
@@ -331,7 +357,11 @@ impl RobotModel {
                 JointKind::Revolute | JointKind::Prismatic => {
                     let (lo, hi) = (j.limit.lower, j.limit.upper);
                     if lo.is_nan() || hi.is_nan() || lo > hi {
-                        return Err(format!("{what}: limits [{lo}, {hi}] are not an interval"));
+                        return Err(UrdfProblem::BadLimits {
+                            joint: j.name.clone(),
+                            lower: lo,
+                            upper: hi,
+                        });
                     }
                     Some((lo, hi))
                 }
@@ -357,14 +387,11 @@ impl RobotModel {
             .collect();
         let root = match roots.as_slice() {
             [r] => *r,
-            [] => return Err("every link has a parent: the joints form a cycle".to_owned()),
+            [] => return Err(UrdfProblem::NoRoot),
             many => {
-                let names: Vec<&str> = many.iter().map(|&i| links[i].name.as_str()).collect();
-                return Err(format!(
-                    "the model has {} roots ({}): links must form one tree",
-                    many.len(),
-                    names.join(", ")
-                ));
+                return Err(UrdfProblem::SeveralRoots {
+                    links: many.iter().map(|&i| links[i].name.clone()).collect(),
+                });
             }
         };
 
@@ -372,12 +399,13 @@ impl RobotModel {
         let mut mimic_raw: Vec<Option<(usize, f64, f64)>> = vec![None; raw.len()];
         for (k, (joint, mimic)) in raw.iter().enumerate() {
             if let Some(m) = mimic {
-                let source = *joint_names.get(&m.joint).ok_or_else(|| {
-                    format!(
-                        "joint '{}' mimics '{}', which does not exist",
-                        joint.name, m.joint
-                    )
-                })?;
+                let source =
+                    *joint_names
+                        .get(&m.joint)
+                        .ok_or_else(|| UrdfProblem::MimicOfUnknown {
+                            joint: joint.name.clone(),
+                            leader: m.joint.clone(),
+                        })?;
                 let multiplier = m.multiplier.unwrap_or(1.0);
                 let offset = m.offset.unwrap_or(0.0);
                 finite(
@@ -385,7 +413,9 @@ impl RobotModel {
                     &format!("mimic of joint '{}'", joint.name),
                 )?;
                 if source == k {
-                    return Err(format!("joint '{}' mimics itself", joint.name));
+                    return Err(UrdfProblem::MimicOfItself {
+                        joint: joint.name.clone(),
+                    });
                 }
                 mimic_raw[k] = Some((source, multiplier, offset));
             }
@@ -403,17 +433,16 @@ impl RobotModel {
                 source = next;
                 steps += 1;
                 if steps > raw.len() {
-                    return Err(format!(
-                        "joint '{}': its mimic chain never reaches an independent joint",
-                        raw[k].0.name
-                    ));
+                    return Err(UrdfProblem::MimicLoop {
+                        joint: raw[k].0.name.clone(),
+                    });
                 }
             }
             if raw[source].0.kind == JointKind::Fixed {
-                return Err(format!(
-                    "joint '{}' mimics the fixed joint '{}'",
-                    raw[k].0.name, raw[source].0.name
-                ));
+                return Err(UrdfProblem::MimicOfFixed {
+                    joint: raw[k].0.name.clone(),
+                    leader: raw[source].0.name.clone(),
+                });
             }
             resolved[k] = Some(Mimic {
                 source,
@@ -436,9 +465,7 @@ impl RobotModel {
             }
         }
         if order.len() != raw.len() {
-            return Err(
-                "some joints are not connected to the root: the joints form a cycle".to_owned(),
-            );
+            return Err(UrdfProblem::Disconnected);
         }
         let mut new_index = vec![0; raw.len()];
         for (new, &old) in order.iter().enumerate() {

@@ -21,6 +21,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::actuators::{ACTUATOR_NAMES, ActuatorMap, ActuatorUnits, FINGERS, FIRST_BUS_ID, Finger};
+use super::error::HandError;
 use super::model::RobotModel;
 use crate::error::Error;
 
@@ -449,23 +450,28 @@ impl Recording {
         policy: OutOfRange,
         source: &str,
     ) -> Result<Vec<String>, Error> {
-        let map = ActuatorMap::for_model(model).map_err(|m| model_err(source, m))?;
+        let hand_err = |problem| Error::Hand {
+            source_name: source.to_owned(),
+            problem,
+        };
+        let map = ActuatorMap::for_model(model).map_err(hand_err)?;
         let units = self.metadata.units;
         let mut warnings = Vec::new();
         for (i, s) in self.samples.iter_mut().enumerate() {
             for k in 0..8 {
-                if let Err(message) = map.to_joint(k, s.actuators[k], units) {
+                if let Err(problem) = map.to_joint(k, s.actuators[k], units) {
                     let new = map.clamp(k, s.actuators[k], units);
                     match policy {
                         OutOfRange::Error => {
-                            return Err(model_err(
-                                source,
-                                format!("sample {} (t = {} s): {message}", i + 1, s.time_s),
-                            ));
+                            return Err(hand_err(HandError::AtSample {
+                                sample: i + 1,
+                                time_s: s.time_s,
+                                problem: Box::new(problem),
+                            }));
                         }
                         OutOfRange::Clamp => {
                             warnings.push(format!(
-                                "sample {} (t = {} s): {message}; clamped to {new}",
+                                "sample {} (t = {} s): {problem}; clamped to {new}",
                                 i + 1,
                                 s.time_s
                             ));

@@ -4,11 +4,13 @@ mod clusters;
 mod crop;
 mod outliers;
 mod plane;
+mod selection;
 
 pub use clusters::{euclidean_clusters, keep_largest_cluster};
 pub use crop::{CropBox, crop, remove_nonfinite, translate_to_origin};
 pub use outliers::{OutlierParams, remove_statistical_outliers};
 pub use plane::{PlaneParams, RemovedPlane, remove_planes};
+pub use selection::{NOT_KEPT, Selection};
 
 /// What a preprocessing step did.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
