@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 c=fuzz/corpus
 rm -rf "$c"; mkdir -p "$c"/{pcd,ply,urdf,recording,manifest,mesh}
-cargo build -q --release -p tactile-core
+cargo build -q --release -p tactile-core --features cli
 t=target/release/tactile
 tmp=$(mktemp -d)
 "$t" demo --out "$tmp/demo.ply" > /dev/null

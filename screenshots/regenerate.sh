@@ -38,7 +38,7 @@ if [ -f "$seed/cup_1.pcd" ]; then
   ds=$(mktemp -d)
   mkdir -p "$ds/clouds"
   for f in cup_1 cup_2 beverage_1 beverage_2 cap_1 cap_2 vc_1 vc_2; do ln -s "$(realpath "$seed/$f.pcd")" "$ds/clouds/$f.pcd"; done
-  cargo run --profile "${profile/debug/dev}" -q -p tactile-core --bin tactile -- dataset init "$ds" --name "seed clouds" > /dev/null
+  cargo run --profile "${profile/debug/dev}" -q -p tactile-core --features cli --bin tactile -- dataset init "$ds" --name "seed clouds" > /dev/null
   sed -i 's/^material = ""/material = "plastic"/' "$ds/dataset.toml"
   "$bin" --screenshot "$out/dataset-browser.png" "$ds"
   rm -rf "$ds"

@@ -3,7 +3,7 @@
 # (`tactile grasp`): the right RH8D above the lid, palm down, fingers closing onto the ridge band.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-cargo build -q -p tactile-core
+cargo build -q -p tactile-core --features cli
 tactile=target/debug/tactile
 demo=$(mktemp -d)/demo.ply
 "$tactile" demo --out "$demo"

@@ -1,8 +1,8 @@
 //! Speed of texture extraction against a baseline run on the same machine in the same run:
-//! the point-by-point accumulation over kiddo radius queries (what `compute_features` did
-//! before the moment tree, and what the peers do). Prints a table of medians and ratios, the
-//! classification cost per million points and the peak extra memory, and writes the
-//! time-against-radius plot to `docs/benchmarks-radius.svg`.
+//! the point-by-point reference (`tactile_core::texture::reference`), every neighbour of
+//! every point visited by a kiddo radius query, which is how the peers compute the features.
+//! Prints a table of medians and ratios, the classification cost per million points and the
+//! peak extra memory, and writes the time-against-radius plot to `docs/benchmarks-radius.svg`.
 //!
 //!     cargo bench -p tactile-core --bench speed
 #![allow(clippy::expect_used, clippy::unwrap_used)] // a benchmark that cannot run should stop loudly
@@ -10,61 +10,11 @@
 use std::path::Path;
 use std::time::Instant;
 
-use rayon::prelude::*;
 use tactile_core::cloud::PointCloud;
-use tactile_core::texture::eigen::sym3_eigen;
+use tactile_core::texture::reference::reference_features;
 use tactile_core::texture::{
-    Control, FeatureIndex, FeatureParams, Neighbourhoods, Thresholds, UpAxis, classify,
-    compute_features, degenerate_by_eigenvalues,
+    Control, FeatureIndex, FeatureParams, Thresholds, UpAxis, classify, compute_features,
 };
-
-/// The baseline: every neighbour visited, sums accumulated point by point.
-fn baseline(cloud: &PointCloud, radius_m: f64) -> (Vec<u32>, Vec<f32>) {
-    let pts = cloud.positions();
-    let index = Neighbourhoods::build(pts, 32).unwrap();
-    let grey: Vec<f64> = (0..cloud.len()).map(|i| cloud.grey_f64(i)).collect();
-    (0..pts.len())
-        .into_par_iter()
-        .map(|i| {
-            let gi = grey[i];
-            let (mut n, mut d1, mut d2, mut g1, mut g2) =
-                (0u32, [0.0f64; 3], [0.0f64; 6], 0.0, 0.0);
-            index.for_each_within(pts[i], radius_m, |j, d| {
-                n += 1;
-                for a in 0..3 {
-                    d1[a] += d[a];
-                }
-                d2[0] += d[0] * d[0];
-                d2[1] += d[0] * d[1];
-                d2[2] += d[0] * d[2];
-                d2[3] += d[1] * d[1];
-                d2[4] += d[1] * d[2];
-                d2[5] += d[2] * d[2];
-                let dg = grey[j] - gi;
-                g1 += dg;
-                g2 += dg * dg;
-            });
-            let inv = 1.0 / f64::from(n);
-            let m = d1.map(|v| v * inv);
-            let c = [
-                d2[0] * inv - m[0] * m[0],
-                d2[1] * inv - m[0] * m[1],
-                d2[2] * inv - m[0] * m[2],
-                d2[3] * inv - m[1] * m[1],
-                d2[4] * inv - m[1] * m[2],
-                d2[5] * inv - m[2] * m[2],
-            ];
-            let e = sym3_eigen(&c);
-            let ny = if degenerate_by_eigenvalues(e.values) {
-                0.0
-            } else {
-                e.vectors[0][1].abs()
-            };
-            let _variance = (g2 * inv - (g1 * inv).powi(2)).max(0.0);
-            (n, ny as f32)
-        })
-        .unzip()
-}
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -220,8 +170,10 @@ fn main() {
         let features = features.unwrap();
         let runs = if r > 0.05 { 1 } else { 3 };
         let mut base = None;
-        let baseline_s = time(runs, || base = Some(baseline(cloud, r)));
-        let (counts, _) = base.unwrap();
+        let baseline_s = time(runs, || {
+            base = Some(reference_features(cloud, &params).unwrap())
+        });
+        let counts: Vec<u32> = base.unwrap().iter().map(|p| p.neighbours).collect();
         assert_eq!(
             counts, features.neighbours,
             "{name} r={r}: the counts agree"

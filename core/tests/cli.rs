@@ -964,7 +964,7 @@ fn shared_or_fail_in_ci(rel: &str) -> Option<PathBuf> {
 }
 
 #[test]
-fn every_kernel_the_cpu_runs_gives_the_same_neighbours_and_labels() {
+fn every_kernel_the_cpu_runs_agrees_with_the_reference_and_the_default() {
     let Some(raw) = shared_or_fail_in_ci("seed-clouds/cup0226_raw.pcd") else {
         return;
     };
@@ -985,6 +985,15 @@ fn every_kernel_the_cpu_runs_gives_the_same_neighbours_and_labels() {
         tactile_core::io::load(out).unwrap()
     };
     let default = run(None, &dir.path().join("default.ply"));
+    // The point-by-point reference, in this process, on the cloud as the CLI reads it.
+    let cloud = tactile_core::io::load(&raw).unwrap();
+    let params = tactile_core::texture::FeatureParams {
+        radius_m: 0.02,
+        ..Default::default()
+    };
+    let thresholds = tactile_core::texture::Thresholds::default();
+    let reference = tactile_core::texture::reference::reference_features(&cloud, &params).unwrap();
+    assert_eq!(reference.len(), default.len());
     let kernels = tactile_core::texture::kernel::available();
     assert!(kernels.contains(&tactile_core::texture::kernel::Kernel::Scalar));
     for kernel in kernels {
@@ -997,6 +1006,39 @@ fn every_kernel_the_cpu_runs_gives_the_same_neighbours_and_labels() {
                 "{name}: {field}"
             );
         }
+        let neighbours = &got.scalar("neighbors").unwrap().values;
+        let texture = &got.scalar("texture").unwrap().values;
+        let degenerate = &got.scalar("degenerate").unwrap().values;
+        let (mut near_threshold, mut degenerate_differs) = (0, 0);
+        for (i, r) in reference.iter().enumerate() {
+            assert_eq!(neighbours[i] as u32, r.neighbours, "{name}: point {i}");
+            if (degenerate[i] != 0.0) != r.degenerate() {
+                // Only where the eigenvalue gap sits on the degeneracy rule's edge.
+                degenerate_differs += 1;
+                continue;
+            }
+            let label = !r.degenerate()
+                && r.abs_n_up >= thresholds.normal
+                && r.variance >= thresholds.variance;
+            if (texture[i] != 0.0) != label {
+                // Only within float32 rounding of a threshold.
+                let close = (r.abs_n_up - thresholds.normal).abs() < 1e-6
+                    || (r.variance - thresholds.variance).abs() < 1e-6;
+                assert!(
+                    close,
+                    "{name}: point {i}: label differs from the reference's ({r:?})"
+                );
+                near_threshold += 1;
+            }
+        }
+        eprintln!(
+            "{name}: {} points; against the reference {degenerate_differs} degeneracy flags and {near_threshold} labels differ",
+            reference.len()
+        );
+        assert!(
+            degenerate_differs <= reference.len() / 10_000 && near_threshold <= 10,
+            "{name}: {degenerate_differs} degeneracy flags and {near_threshold} labels differ"
+        );
     }
     let err = fails_with_env(&["extract", s(&raw)], "TACTILE_KERNEL", "nonsense");
     assert!(

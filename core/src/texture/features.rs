@@ -407,71 +407,28 @@ mod tests {
         .unwrap()
     }
 
-    /// O(N²) reference: the definitions, written as plainly as possible (two-pass, f64).
-    fn brute(c: &PointCloud, r: f64) -> Vec<(u32, Option<[f64; 3]>, f64)> {
-        let p = c.positions();
-        (0..c.len())
-            .map(|i| {
-                let nb: Vec<usize> = (0..c.len())
-                    .filter(|&j| {
-                        let d: f64 = (0..3)
-                            .map(|a| (f64::from(p[j][a]) - f64::from(p[i][a])).powi(2))
-                            .sum();
-                        d <= r * r
-                    })
-                    .collect();
-                let n = nb.len() as f64;
-                let mut mu = [0.0; 3];
-                let mut mg = 0.0;
-                for &j in &nb {
-                    for a in 0..3 {
-                        mu[a] += f64::from(p[j][a]) / n;
-                    }
-                    mg += c.grey_f64(j) / n;
-                }
-                let mut cov = [0.0; 6];
-                let mut var = 0.0;
-                for &j in &nb {
-                    let d = [
-                        f64::from(p[j][0]) - mu[0],
-                        f64::from(p[j][1]) - mu[1],
-                        f64::from(p[j][2]) - mu[2],
-                    ];
-                    cov[0] += d[0] * d[0] / n;
-                    cov[1] += d[0] * d[1] / n;
-                    cov[2] += d[0] * d[2] / n;
-                    cov[3] += d[1] * d[1] / n;
-                    cov[4] += d[1] * d[2] / n;
-                    cov[5] += d[2] * d[2] / n;
-                    var += (c.grey_f64(j) - mg).powi(2) / n;
-                }
-                let e = sym3_eigen(&cov);
-                let normal =
-                    (nb.len() >= 3 && !degenerate_by_eigenvalues(e.values)).then_some(e.vectors[0]);
-                (nb.len() as u32, normal, var)
-            })
-            .collect()
-    }
-
-    fn check_against_brute(c: &PointCloud, r: f64, leaf: usize) {
+    /// Every point against the point-by-point reference ([`crate::texture::reference`]).
+    fn check_against_reference(c: &PointCloud, r: f64, leaf: usize) {
         let params = FeatureParams {
             radius_m: r,
             leaf_size: leaf,
             up: UpAxis::Y,
         };
         let f = compute_features(c, &params, Control::default()).unwrap();
-        for (i, (n, normal, var)) in brute(c, r).into_iter().enumerate() {
-            assert_eq!(f.neighbours[i], n, "point {i}");
+        let reference = crate::texture::reference::reference_features(c, &params).unwrap();
+        for (i, p) in reference.into_iter().enumerate() {
+            assert_eq!(f.neighbours[i], p.neighbours, "point {i}");
+            let var = p.variance;
             assert!(
                 (f64::from(f.variance[i]) - var).abs() <= 1e-6 * var.max(1e-9),
                 "point {i}: {} vs {var}",
                 f.variance[i]
             );
             // Near-threshold degeneracy may differ by rounding; elsewhere both agree.
-            if let (Some(nr), false) = (normal, f.degenerate[i]) {
+            if let (Some(nr), false) = (p.normal, f.degenerate[i]) {
                 let dot: f64 = (0..3).map(|a| f64::from(f.normals[i][a]) * nr[a]).sum();
                 assert!(dot.abs() >= 1.0 - 1e-5, "point {i}: dot {dot}");
-                assert!((f64::from(f.abs_ny[i]) - nr[1].abs()).abs() < 1e-5);
+                assert!((f64::from(f.abs_ny[i]) - p.abs_n_up).abs() < 1e-5);
             }
         }
     }
@@ -479,14 +436,14 @@ mod tests {
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(24))]
         #[test]
-        fn matches_brute_force_on_random_clouds(
+        fn matches_the_reference_on_random_clouds(
             pts in proptest::collection::vec((0.0f32..1.0, 0.0f32..1.0, 0.0f32..0.3, any::<u8>()), 1..300),
             r in 0.05f64..0.5,
             leaf_pick in 0usize..6,
         ) {
             let points = pts.iter().map(|&(x, y, z, _)| [x, y, z]).collect();
             let grey = pts.iter().map(|&(_, _, _, g)| g).collect();
-            check_against_brute(&cloud(points, grey), r, ALLOWED_LEAF_SIZES[leaf_pick]);
+            check_against_reference(&cloud(points, grey), r, ALLOWED_LEAF_SIZES[leaf_pick]);
         }
     }
 

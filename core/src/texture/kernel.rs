@@ -44,16 +44,27 @@ pub enum KernelError {
 /// The kernels this CPU can run, narrowest first.
 pub fn available() -> Vec<Kernel> {
     let mut kernels = vec![Kernel::Scalar];
-    #[cfg(target_arch = "x86_64")]
-    {
-        if pulp::x86::V3::try_new().is_some() {
-            kernels.push(Kernel::Avx2);
-        }
-        if pulp::x86::V4::try_new().is_some() {
-            kernels.push(Kernel::Avx512);
-        }
+    kernels.extend(x86_kernels());
+    kernels
+}
+
+/// The x86-64 kernels this CPU runs, narrowest first.
+#[cfg(target_arch = "x86_64")]
+fn x86_kernels() -> Vec<Kernel> {
+    let mut kernels = Vec::new();
+    if pulp::x86::V3::try_new().is_some() {
+        kernels.push(Kernel::Avx2);
+    }
+    if pulp::x86::V4::try_new().is_some() {
+        kernels.push(Kernel::Avx512);
     }
     kernels
+}
+
+/// No x86 kernels off x86-64.
+#[cfg(not(target_arch = "x86_64"))]
+fn x86_kernels() -> Vec<Kernel> {
+    Vec::new()
 }
 
 /// The kernel the extraction uses: the one `TACTILE_KERNEL` names, checked against the CPU,

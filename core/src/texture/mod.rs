@@ -12,6 +12,7 @@ pub mod kernel;
 mod moments;
 mod neighbourhood;
 mod params;
+pub mod reference;
 
 pub use classify::{Classification, classify};
 pub use features::{Control, FeatureIndex, Features, compute_features, degenerate_by_eigenvalues};

@@ -20,9 +20,9 @@
 //! leaves are sorted eight points at a time ([`Gather`]: masked sums of the sure points,
 //! the band packed by compress), and the band is passed once per eight of the queries, a
 //! float64 lane each (the exact test and the masked sums of eight queries in one register
-//! each, [`band_sums`]), each pass first narrowed to its own queries ([`band_sums_v4`]); with
+//! each, [`band_sums`]), each pass first narrowed to its own queries ([`band_sums_v4`](avx512::band_sums_v4)); with
 //! AVX2 and FMA the same blocks sort their leaves eight points at a time too ([`Gather`]),
-//! pass the band once per four queries ([`band_sums_v3`]), and the whole of a group's work
+//! pass the band once per four queries ([`band_sums_v3`](avx2::band_sums_v3)), and the whole of a group's work
 //! is compiled for AVX2 ([`MomentTree::group_sums`]); with neither, blocks have up to eight and
 //! the band is taken query by query, in one branch-free pass into a bit mask settled four
 //! points at a time in float32 wherever that is certain, and in float64 for the rare point
@@ -42,8 +42,15 @@
 //!
 //! Here: the sums, the tree's nodes and the per-thread buffers; in `build` the tree's build, in
 //! `query` the groups' descents and their blocks, in `gather` a block's sort of its crossed
-//! leaves, in `band` the band's sums (the lanes), in `prefilter` the float32 bounds.
+//! leaves, in `band` the band's sums (the lanes, and the kernel choice), in `prefilter` the
+//! float32 bounds. Each instruction set's kernels have a module of their own: `avx2` and
+//! `avx512` (x86-64 only); the scalar path is the generic code in `band`, `gather` and `query`,
+//! complete on every architecture. [`crate::texture::kernel`] picks one for the process.
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+#[cfg(target_arch = "x86_64")]
+mod avx512;
 mod band;
 mod build;
 mod gather;

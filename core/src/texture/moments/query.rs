@@ -22,7 +22,8 @@ impl Shared {
 }
 
 /// [`MomentTree::group_sums`] as an operation that [`pulp::Simd::vectorize`] compiles for an
-/// instruction set.
+/// instruction set (AVX2: see [`MomentTree::group_sums`]).
+#[cfg(target_arch = "x86_64")]
 struct GroupSums<'a, F> {
     tree: &'a MomentTree,
     group: Group,
@@ -31,6 +32,7 @@ struct GroupSums<'a, F> {
     visit: F,
 }
 
+#[cfg(target_arch = "x86_64")]
 impl<F: FnMut(usize, &Sums)> pulp::WithSimd for GroupSums<'_, F> {
     type Output = ();
 

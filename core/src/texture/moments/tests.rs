@@ -3,6 +3,7 @@
 
 use super::build::*;
 use super::*;
+use crate::texture::reference;
 
 /// Every point's sums through the groups, in cloud order, and how many blocks went by
 /// their band (of those, how many were as wide as the ball) and by their leaves.
@@ -68,6 +69,7 @@ fn group_sums_equal_point_by_point_sums_and_memory_stays_in_budget() {
     }
     points.extend([[0.05, 0.0, 0.05]; 300]);
     grey.extend([0.3; 300]);
+    let index = crate::texture::Neighbourhoods::build(&points, 32).unwrap();
     for leaf in [8, 32, 256] {
         let tree = MomentTree::build(&points, &grey, leaf);
         // With the features' outputs, well inside the budget of 64 bytes per point.
@@ -95,25 +97,20 @@ fn group_sums_equal_point_by_point_sums_and_memory_stays_in_budget() {
                         "r {r}, group {group}: no block as wide as the ball"
                     );
                 }
-                for (k, (&q, s)) in points.iter().zip(&sums).enumerate() {
-                    let mut b = Sums::default();
-                    for (p, g) in points.iter().zip(&grey) {
-                        let d = [0, 1, 2].map(|a| f64::from(p[a]) - f64::from(q[a]));
-                        if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= r * r {
-                            b.add_point(d, g - grey[k]);
-                        }
-                    }
-                    assert_eq!(s.n, b.n, "count at {k}, r {r}, leaf {leaf}");
-                    let scale = r * r * f64::from(b.n);
+                for (k, s) in sums.iter().enumerate() {
+                    let b = reference::neighbour_sums(&index, &points, &grey, k, r);
+                    assert_eq!(s.n, b.count, "count at {k}, r {r}, leaf {leaf}");
+                    let scale = r * r * f64::from(b.count);
                     let close = |x: f64, y: f64, s: f64| (x - y).abs() <= 1e-12 * s;
+                    let n = f64::from(b.count);
                     for a in 0..3 {
-                        assert!(close(s.d[a], b.d[a], r * f64::from(b.n)), "{s:?} {b:?}");
+                        assert!(close(s.d[a], b.d[a], r * n), "{s:?} {b:?}");
                     }
                     for a in 0..6 {
                         assert!(close(s.dd[a], b.dd[a], scale), "{s:?} {b:?}");
                     }
-                    assert!(close(s.g, b.g, f64::from(b.n)), "{s:?} {b:?}");
-                    assert!(close(s.gg, b.gg, f64::from(b.n)), "{s:?} {b:?}");
+                    assert!(close(s.g, b.g, n), "{s:?} {b:?}");
+                    assert!(close(s.gg, b.gg, n), "{s:?} {b:?}");
                 }
             }
         }
