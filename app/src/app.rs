@@ -2,15 +2,14 @@
 //! and headless screenshots drive exactly the code the window runs.
 
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
-use tactile_core::PointCloud;
 use tactile_core::hand::{MeshLibrary, RobotModel, SearchPath};
 
 use crate::colouring::{self, ColourInputs};
+use crate::command::{Command, Commands, Finished};
 use crate::document::{self, ComputeKey, Document};
-use crate::jobs::{Job, JobOutcome};
+use crate::jobs::{Job, JobKind, JobOutcome, JobQueue};
 use crate::panels;
 use crate::settings::Settings;
 use crate::viewport::ColoursHandle;
@@ -79,20 +78,6 @@ impl TextureCount {
     }
 }
 
-/// A cloud being loaded.
-pub struct PendingLoad {
-    /// The file, or `None` for the demo scene.
-    pub path: Option<PathBuf>,
-    /// The job.
-    pub job: Job<(PointCloud, f64)>,
-    /// The document (by id) the cloud replaces when it arrives, e.g. the dataset's tab when
-    /// the browser moves to another object; `None` opens a new tab.
-    pub replaces: Option<u64>,
-    /// Order of the request: the newest requested cloud becomes the active one, whichever
-    /// finishes loading first.
-    pub requested: u64,
-}
-
 /// The whole workbench.
 pub struct Workbench {
     /// Persistent settings.
@@ -101,47 +86,39 @@ pub struct Workbench {
     pub documents: Vec<Document>,
     /// Index of the active one.
     pub active: Option<usize>,
-    /// Loads in flight.
-    pub loads: Vec<PendingLoad>,
+    /// Background jobs (loads, saves, exports, imports, screenshots): one queue, polled in
+    /// one place, each outcome applied as a [`Command`].
+    pub jobs: JobQueue<Command>,
+    /// Commands sent and not yet applied (by the panels this frame, or by the caller).
+    pub commands: Commands,
+    /// The panels' own state (text fields, open forms).
+    pub panels: panels::PanelStates,
     /// Errors not yet dismissed, oldest first.
     pub errors: Vec<UiError>,
     /// Informational notes (saved screenshots, warnings), newest last.
     pub notes: Vec<String>,
     /// The wgpu adapter in use, for the status bar.
     pub adapter: String,
-    /// Text of the "open by path" field.
-    pub path_entry: String,
-    /// Path for "Save screenshot".
-    pub screenshot_path: String,
     /// State of the 3D view.
     pub view: panels::view::ViewState,
     /// File dialogs: the desktop's where it answers, else the in-app browser.
     pub dialogs: crate::file_dialog::FileDialogs,
-    /// Saves of results running.
-    pub saves: Vec<Job<String>>,
-    /// Screenshot saves reporting back.
-    pub screenshot_results: Vec<Receiver<Result<PathBuf, String>>>,
     /// The hand: model, recording playback, contacts (`None` if the bundled model failed).
     pub hand: Option<crate::hand_view::HandState>,
     /// A recording to open at the start of the next frame.
     pub pending_recording: Option<PathBuf>,
-    /// Robot models (URDF and meshes) being read.
-    pub model_loads: Vec<(PathBuf, Job<(RobotModel, MeshLibrary)>)>,
-    /// Replay exports running.
-    pub exports: Vec<crate::export::ExportJob>,
     /// The dataset open, if any.
     pub dataset: Option<crate::dataset_view::DatasetState>,
     /// Annotation tool settings and the drag in progress.
     pub annotate: panels::annotate::AnnotateState,
-    /// The RGB-D import window, while open.
-    pub import: Option<panels::import::ImportForm>,
     /// Show the panels; off, only the 3D view is drawn (replays for demos).
     pub chrome: bool,
     /// Frame the hand once a cloud is shown (`--fit-hand` before the cloud has loaded).
     pub fit_hand_pending: bool,
     /// The whole window's area last frame, for exports with the panels.
     pub window_rect: Option<egui::Rect>,
-    /// The newest cloud load asked for ([`PendingLoad::requested`]).
+    /// The newest cloud load asked for: the newest requested cloud becomes the active one,
+    /// whichever finishes loading first.
     latest_request: u64,
     ctx: Option<egui::Context>,
     next_generation: u64,
@@ -154,23 +131,18 @@ impl Workbench {
             settings,
             documents: Vec::new(),
             active: None,
-            loads: Vec::new(),
+            jobs: JobQueue::default(),
+            commands: Commands::default(),
+            panels: panels::PanelStates::default(),
             errors: Vec::new(),
             notes: Vec::new(),
             adapter,
-            path_entry: String::new(),
-            screenshot_path: "workbench-screenshot.png".to_owned(),
             view: panels::view::ViewState::default(),
             dialogs: Default::default(),
-            saves: Vec::new(),
-            screenshot_results: Vec::new(),
             hand: crate::hand_view::HandState::new().ok(),
             pending_recording: None,
-            model_loads: Vec::new(),
-            exports: Vec::new(),
             dataset: None,
             annotate: panels::annotate::AnnotateState::new(),
-            import: None,
             chrome: true,
             fit_hand_pending: false,
             window_rect: None,
@@ -344,7 +316,11 @@ impl Workbench {
             },
             self.waker(),
         );
-        self.model_loads.push((path.to_path_buf(), job));
+        let path = path.to_path_buf();
+        self.jobs
+            .push(JobKind::LoadModel, job, false, move |outcome| {
+                Command::finished(Finished::ModelLoaded { path, outcome })
+            });
     }
 
     /// Starts exporting the playing recording over the active cloud, seen from the current
@@ -388,67 +364,51 @@ impl Workbench {
             frames_dir,
             with_panels: hand.export_with_panels,
         };
+        let gif = request.gif.clone();
         let job = crate::export::start(request, self.waker());
-        self.exports.push(job);
+        self.jobs
+            .push(JobKind::ExportReplay, job, true, move |outcome| {
+                Command::finished(Finished::Exported { gif, outcome })
+            });
         Ok(())
     }
 
-    fn take_exports(&mut self) {
-        let mut finished = Vec::new();
-        self.exports.retain(|e| match e.job.poll() {
-            Some(outcome) => {
-                finished.push((e.gif.clone(), outcome));
-                false
-            }
-            None => true,
-        });
-        for (gif, outcome) in finished {
-            match outcome {
-                JobOutcome::Done(n) => self
-                    .notes
-                    .push(format!("exported {n} frames to {}", gif.display())),
-                JobOutcome::Failed(m) | JobOutcome::Panicked(m) => {
-                    self.report(gif.display().to_string(), format!("export failed: {m}"))
-                }
+    fn exported(&mut self, gif: &Path, outcome: JobOutcome<usize>) {
+        match outcome {
+            JobOutcome::Done(n) => self
+                .notes
+                .push(format!("exported {n} frames to {}", gif.display())),
+            JobOutcome::Failed(m) | JobOutcome::Panicked(m) => {
+                self.report(gif.display().to_string(), format!("export failed: {m}"))
             }
         }
     }
 
-    fn take_model_loads(&mut self) {
-        let mut finished = Vec::new();
-        self.model_loads.retain(|(path, job)| match job.poll() {
-            Some(outcome) => {
-                finished.push((path.clone(), outcome));
-                false
-            }
-            None => true,
-        });
-        for (path, outcome) in finished {
-            let source = path.display().to_string();
-            match outcome {
-                JobOutcome::Done((model, meshes)) => {
-                    let warnings: Vec<String> = [model.mesh_warning(), meshes.warning()]
-                        .into_iter()
-                        .flatten()
-                        .collect();
-                    let result = match self.hand.as_mut() {
-                        Some(hand) => hand.set_model(path.clone(), model, meshes),
-                        None => Err("the hand view is not available".to_owned()),
-                    };
-                    match result {
-                        Ok(()) => {
-                            self.settings.remember(&path);
-                            for w in warnings {
-                                self.notes.push(format!("{source}: {w}"));
-                            }
+    fn model_loaded(&mut self, path: PathBuf, outcome: JobOutcome<(RobotModel, MeshLibrary)>) {
+        let source = path.display().to_string();
+        match outcome {
+            JobOutcome::Done((model, meshes)) => {
+                let warnings: Vec<String> = [model.mesh_warning(), meshes.warning()]
+                    .into_iter()
+                    .flatten()
+                    .collect();
+                let result = match self.hand.as_mut() {
+                    Some(hand) => hand.set_model(path.clone(), model, meshes),
+                    None => Err("the hand view is not available".to_owned()),
+                };
+                match result {
+                    Ok(()) => {
+                        self.settings.remember(&path);
+                        for w in warnings {
+                            self.notes.push(format!("{source}: {w}"));
                         }
-                        Err(message) => self.report(source, message),
                     }
+                    Err(message) => self.report(source, message),
                 }
-                JobOutcome::Failed(message) => self.report(source, message),
-                JobOutcome::Panicked(message) => {
-                    self.report(source, format!("reading the model failed: {message}"))
-                }
+            }
+            JobOutcome::Failed(message) => self.report(source, message),
+            JobOutcome::Panicked(message) => {
+                self.report(source, format!("reading the model failed: {message}"))
             }
         }
     }
@@ -456,11 +416,6 @@ impl Workbench {
     fn generation(&mut self) -> u64 {
         self.next_generation += 1;
         self.next_generation
-    }
-
-    /// A callback that repaints the UI, for jobs started by panels.
-    pub fn waker_for_jobs(&self) -> impl FnOnce() + Send + 'static {
-        self.waker()
     }
 
     fn waker(&self) -> impl FnOnce() + Send + 'static {
@@ -485,14 +440,7 @@ impl Workbench {
             },
             self.waker(),
         );
-        let requested = self.generation();
-        self.latest_request = requested;
-        self.loads.push(PendingLoad {
-            path: None,
-            job,
-            replaces: None,
-            requested,
-        });
+        self.queue_load(None, job, None);
     }
 
     /// Starts loading a cloud file (PCD or PLY) into a new tab.
@@ -512,14 +460,28 @@ impl Workbench {
             },
             self.waker(),
         );
+        self.queue_load(Some(path), job, replaces);
+    }
+
+    /// Queues a cloud load; `replaces` names the tab (document id) it replaces when it
+    /// arrives, e.g. the dataset's tab when the browser moves to another object.
+    fn queue_load(
+        &mut self,
+        path: Option<PathBuf>,
+        job: Job<(tactile_core::PointCloud, f64)>,
+        replaces: Option<u64>,
+    ) {
         let requested = self.generation();
         self.latest_request = requested;
-        self.loads.push(PendingLoad {
-            path: Some(path),
-            job,
-            replaces,
-            requested,
-        });
+        self.jobs
+            .push(JobKind::LoadCloud, job, false, move |outcome| {
+                Command::finished(Finished::CloudLoaded {
+                    path,
+                    replaces,
+                    requested,
+                    outcome,
+                })
+            });
     }
 
     /// Texture points of the active document as the user sees them: the labels with the
@@ -645,8 +607,7 @@ impl Workbench {
 
     /// What runs in the background now, by its label.
     pub fn running(&self) -> Vec<&str> {
-        let mut labels: Vec<&str> = Vec::new();
-        labels.extend(self.loads.iter().map(|l| l.job.label.as_str()));
+        let mut labels: Vec<&str> = self.jobs.iter().map(|j| j.label).collect();
         labels.extend(
             self.documents
                 .iter()
@@ -657,15 +618,6 @@ impl Workbench {
                 .as_ref()
                 .and_then(|h| h.contacts_job.as_ref())
                 .map(|(j, _)| j.label.as_str()),
-        );
-        labels.extend(self.model_loads.iter().map(|(_, j)| j.label.as_str()));
-        labels.extend(self.exports.iter().map(|e| e.job.label.as_str()));
-        labels.extend(self.saves.iter().map(|j| j.label.as_str()));
-        labels.extend(
-            self.import
-                .as_ref()
-                .and_then(|f| f.job.as_ref())
-                .map(|j| j.label.as_str()),
         );
         labels
     }
@@ -695,68 +647,8 @@ impl Workbench {
     /// Collects finished loads, starts or collects computations, and reclassifies: everything
     /// that moves data forward without drawing.
     pub fn process_jobs(&mut self) {
-        self.take_model_loads();
-        self.take_exports();
-        self.take_saves();
-        panels::import::take_finished(self);
-        let mut finished = Vec::new();
-        self.loads.retain(|load| match load.job.poll() {
-            Some(outcome) => {
-                finished.push((load.path.clone(), load.replaces, load.requested, outcome));
-                false
-            }
-            None => true,
-        });
-        for (path, replaces, requested, outcome) in finished {
-            let newer_requested = self.latest_request > requested;
-            let source = path
-                .as_ref()
-                .map_or("demo scene".to_owned(), |p| p.display().to_string());
-            match outcome {
-                JobOutcome::Done((cloud, load_s)) => {
-                    if let Some(warning) = cloud.units_warning() {
-                        self.notes.push(format!("{source}: {warning}"));
-                    }
-                    if cloud.is_empty() {
-                        self.report(source, "the cloud has no points".to_owned());
-                        continue;
-                    }
-                    let name = path
-                        .as_ref()
-                        .and_then(|p| p.file_name())
-                        .map_or("demo scene".to_owned(), |n| {
-                            n.to_string_lossy().into_owned()
-                        });
-                    if let Some(p) = &path {
-                        self.settings.remember(p);
-                    }
-                    let id = self.generation();
-                    let generation = self.generation();
-                    let doc = Document::new(id, name, path, cloud, load_s, generation);
-                    let at = match replaces
-                        .and_then(|r| self.documents.iter().position(|d| d.id == r))
-                    {
-                        Some(i) => {
-                            self.documents[i] = doc;
-                            i
-                        }
-                        None => {
-                            self.documents.push(doc);
-                            self.documents.len() - 1
-                        }
-                    };
-                    // A cloud asked for later comes (or came) too: that one is the active one.
-                    if !newer_requested || self.active.is_none() {
-                        self.active = Some(at);
-                        self.view.clear_pick();
-                    }
-                }
-                JobOutcome::Failed(message) => self.report(source, message),
-                JobOutcome::Panicked(message) => self.report(
-                    source,
-                    format!("the loader crashed ({message}); the app carries on"),
-                ),
-            }
+        for command in self.jobs.poll() {
+            self.apply(command);
         }
         self.update_active_computation();
         let waker = self.waker();
@@ -766,6 +658,175 @@ impl Workbench {
         ) {
             hand.update_contacts(&doc.cloud, doc.id, waker);
         }
+    }
+
+    /// Carries out one command: what the panels asked for this frame, or a job's outcome.
+    pub fn apply(&mut self, command: Command) {
+        match command {
+            Command::Open(path) => self.open_any(&path),
+            Command::OpenDemo => self.open_demo(),
+            Command::Dialog(purpose) => self.start_dialog(purpose),
+            Command::Save(kind, path) => self.save_results(kind, &path),
+            Command::SaveDataset => self.save_dataset(),
+            Command::Screenshot(path) => self.request_screenshot(path),
+            Command::Activate(i) => {
+                if i < self.documents.len() && self.active != Some(i) {
+                    self.active = Some(i);
+                    self.view.clear_pick();
+                }
+            }
+            Command::Close(i) => {
+                if i < self.documents.len() {
+                    self.documents.remove(i);
+                    self.active = if self.documents.is_empty() {
+                        None
+                    } else {
+                        Some(i.saturating_sub(1))
+                    };
+                    self.view.clear_pick();
+                }
+            }
+            Command::Settings(settings) => self.settings = *settings,
+            Command::ShowImport => {
+                if self.panels.import.is_none() {
+                    self.panels.import = Some(Default::default());
+                }
+            }
+            Command::Import(request) => self.start_import(request),
+            Command::CancelJob(id) => self.jobs.cancel(id),
+            Command::DismissError(k) => {
+                if k < self.errors.len() {
+                    self.errors.remove(k);
+                }
+            }
+            Command::DismissErrors => self.errors.clear(),
+            Command::DismissNote => self.notes.clear(),
+            Command::Report { source, message } => self.report(source, message),
+            Command::Finished(finished) => self.finished(*finished),
+        }
+    }
+
+    /// Applies the commands sent so far, in order (the panels', after the frame has drawn).
+    pub fn apply_commands(&mut self) {
+        // A command may send more (a dialog's choice opens a file): until none is left.
+        loop {
+            let commands = self.commands.take();
+            if commands.is_empty() {
+                return;
+            }
+            for command in commands {
+                self.apply(command);
+            }
+        }
+    }
+
+    fn finished(&mut self, finished: Finished) {
+        match finished {
+            Finished::CloudLoaded {
+                path,
+                replaces,
+                requested,
+                outcome,
+            } => self.cloud_loaded(path, replaces, requested, outcome),
+            Finished::ModelLoaded { path, outcome } => self.model_loaded(path, outcome),
+            Finished::Exported { gif, outcome } => self.exported(&gif, outcome),
+            Finished::Saved { label, outcome } => match outcome {
+                JobOutcome::Done(note) => self.notes.push(note),
+                JobOutcome::Failed(m) => self.report(label, m),
+                JobOutcome::Panicked(m) => self.report(label, format!("the save crashed: {m}")),
+            },
+            Finished::Imported(outcome) => match outcome {
+                JobOutcome::Done(path) => {
+                    self.panels.import = None;
+                    self.notes.push(format!("imported {}", path.display()));
+                    self.open_path(&path);
+                }
+                JobOutcome::Failed(m) | JobOutcome::Panicked(m) => match &mut self.panels.import {
+                    Some(form) => form.error = Some(m),
+                    None => self.report("RGB-D import".to_owned(), m),
+                },
+            },
+            Finished::Screenshot(outcome) => match outcome {
+                JobOutcome::Done(path) => self
+                    .notes
+                    .push(format!("saved screenshot {}", path.display())),
+                JobOutcome::Failed(m) | JobOutcome::Panicked(m) => {
+                    self.report("screenshot".to_owned(), m)
+                }
+            },
+        }
+    }
+
+    fn cloud_loaded(
+        &mut self,
+        path: Option<PathBuf>,
+        replaces: Option<u64>,
+        requested: u64,
+        outcome: JobOutcome<(tactile_core::PointCloud, f64)>,
+    ) {
+        let newer_requested = self.latest_request > requested;
+        let source = path
+            .as_ref()
+            .map_or("demo scene".to_owned(), |p| p.display().to_string());
+        match outcome {
+            JobOutcome::Done((cloud, load_s)) => {
+                if let Some(warning) = cloud.units_warning() {
+                    self.notes.push(format!("{source}: {warning}"));
+                }
+                if cloud.is_empty() {
+                    self.report(source, "the cloud has no points".to_owned());
+                    return;
+                }
+                let name = path
+                    .as_ref()
+                    .and_then(|p| p.file_name())
+                    .map_or("demo scene".to_owned(), |n| {
+                        n.to_string_lossy().into_owned()
+                    });
+                if let Some(p) = &path {
+                    self.settings.remember(p);
+                }
+                let id = self.generation();
+                let generation = self.generation();
+                let doc = Document::new(id, name, path, cloud, load_s, generation);
+                let at = match replaces.and_then(|r| self.documents.iter().position(|d| d.id == r))
+                {
+                    Some(i) => {
+                        self.documents[i] = doc;
+                        i
+                    }
+                    None => {
+                        self.documents.push(doc);
+                        self.documents.len() - 1
+                    }
+                };
+                // A cloud asked for later comes (or came) too: that one is the active one.
+                if !newer_requested || self.active.is_none() {
+                    self.active = Some(at);
+                    self.view.clear_pick();
+                }
+            }
+            JobOutcome::Failed(message) => self.report(source, message),
+            JobOutcome::Panicked(message) => self.report(
+                source,
+                format!("the loader crashed ({message}); the app carries on"),
+            ),
+        }
+    }
+
+    fn start_import(&mut self, request: crate::panels::import::ImportRequest) {
+        let out = request.out.clone();
+        let job = Job::spawn(
+            format!("importing {}", out.display()),
+            move |_| request.run(),
+            self.waker(),
+        );
+        if let Some(form) = &mut self.panels.import {
+            form.error = None;
+        }
+        self.jobs.push(JobKind::Import, job, false, |outcome| {
+            Command::finished(Finished::Imported(outcome))
+        });
     }
 
     fn desired_key(&self) -> ComputeKey {
@@ -986,7 +1047,6 @@ impl Workbench {
         self.window_rect = Some(ui.max_rect());
         self.take_dropped_files(ui);
         self.take_dialog_result(ui.ctx());
-        self.take_screenshot_results();
         if let Some(d) = self.dataset.as_mut()
             && let Err(e) = d.autosave_if_due()
         {
@@ -1009,22 +1069,55 @@ impl Workbench {
             self.fit_to_hand();
         }
 
+        // The panels read the workbench and send commands; the parameters they edit are a
+        // copy, sent as one command when it differs. Everything is applied after the frame.
+        let mut states = std::mem::take(&mut self.panels);
+        let mut commands = std::mem::take(&mut self.commands);
+        let before = self.settings.clone();
+        let mut settings = before.clone();
         if self.chrome {
-            panels::menu::show(ui, self);
-            panels::status::show(ui, self);
+            let mut cx = panels::Context {
+                bench: self,
+                settings: &mut settings,
+                commands: &mut commands,
+            };
+            panels::menu::show(ui, &mut cx, &mut states.menu);
+            panels::status::show(ui, &mut cx);
+        }
+        // The hand and dataset panels still edit the workbench itself.
+        self.panels = states;
+        self.commands = commands;
+        if self.chrome {
             panels::hand::show(ui, self);
             panels::dataset::show(ui, self);
-            panels::import::show(ui, self);
-            panels::params::show(ui, self);
-            panels::inspector::show(ui, self);
         }
+        let mut states = std::mem::take(&mut self.panels);
+        let mut commands = std::mem::take(&mut self.commands);
+        if self.chrome {
+            let mut cx = panels::Context {
+                bench: self,
+                settings: &mut settings,
+                commands: &mut commands,
+            };
+            panels::import::show(ui, &mut cx, &mut states.import);
+            panels::params::show(ui, &mut cx);
+            panels::inspector::show(ui, &mut cx, &mut states.readouts);
+        }
+        self.panels = states;
+        self.commands = commands;
         egui::CentralPanel::default()
             .frame(egui::Frame::NONE)
             .show(ui, |ui| {
                 let rect = ui.available_rect_before_wrap();
                 panels::view::show(ui, self);
-                panels::errors::show(ui, self, rect);
+                let mut commands = std::mem::take(&mut self.commands);
+                panels::errors::show(ui, self, &mut commands, rect);
+                self.commands = commands;
             });
+        if settings != before {
+            self.commands.send(Command::Settings(Box::new(settings)));
+        }
+        self.apply_commands();
 
         // Changes made by the panels this frame take effect in this frame.
         self.process_jobs();
@@ -1160,66 +1253,46 @@ impl Workbench {
             labels,
         };
         let waker = self.waker();
-        self.saves.push(crate::save::start(
-            kind,
-            path.to_path_buf(),
-            labelled,
-            waker,
-        ));
+        let job = crate::save::start(kind, path.to_path_buf(), labelled, waker);
+        let label = job.label.clone();
+        self.jobs.push(JobKind::Save, job, false, move |outcome| {
+            Command::finished(Finished::Saved { label, outcome })
+        });
         Ok(())
     }
 
-    fn take_saves(&mut self) {
-        let mut finished = Vec::new();
-        self.saves.retain(|job| match job.poll() {
-            Some(outcome) => {
-                finished.push((job.label.clone(), outcome));
-                false
-            }
-            None => true,
-        });
-        for (label, outcome) in finished {
-            match outcome {
-                JobOutcome::Done(note) => self.notes.push(note),
-                JobOutcome::Failed(m) => self.report(label, m),
-                JobOutcome::Panicked(m) => self.report(label, format!("the save crashed: {m}")),
-            }
-        }
-    }
-
-    /// Asks the integration for a screenshot of the next frame and saves it as PNG.
-    pub fn request_screenshot(&mut self, ctx: &egui::Context, path: PathBuf) {
+    /// Asks the integration for a screenshot of the next frame and saves it as PNG (before
+    /// the first frame, once there is one).
+    pub fn request_screenshot(&mut self, path: PathBuf) {
+        let Some(ctx) = self.ctx.clone() else {
+            self.report(
+                "screenshot".to_owned(),
+                "no window to take a screenshot of yet".to_owned(),
+            );
+            return;
+        };
         let (sender, receiver) = std::sync::mpsc::channel();
         let waker = self.waker();
         ctx.request_screenshot(move |image| {
             // Encoding takes a moment: off the UI thread.
             std::thread::spawn(move || {
-                let result = crate::screenshot::save_png(&image, &path).map(|()| path);
-                let _ = sender.send(result);
+                let _ = sender.send(crate::screenshot::save_png(&image, &path).map(|()| path));
                 waker();
             });
         });
         ctx.request_repaint();
-        self.screenshot_results.push(receiver);
-    }
-
-    fn take_screenshot_results(&mut self) {
-        let mut results = Vec::new();
-        self.screenshot_results.retain(|r| match r.try_recv() {
-            Ok(result) => {
-                results.push(result);
-                false
-            }
-            Err(std::sync::mpsc::TryRecvError::Empty) => true,
-            Err(std::sync::mpsc::TryRecvError::Disconnected) => false,
+        // The job waits for the encoder; the queue collects it like any other.
+        let job = Job::spawn(
+            "saving a screenshot",
+            move |_| {
+                receiver
+                    .recv()
+                    .map_err(|_| "the screenshot was not taken".to_owned())?
+            },
+            self.waker(),
+        );
+        self.jobs.push(JobKind::Screenshot, job, false, |outcome| {
+            Command::finished(Finished::Screenshot(outcome))
         });
-        for result in results {
-            match result {
-                Ok(path) => self
-                    .notes
-                    .push(format!("saved screenshot {}", path.display())),
-                Err(message) => self.report("screenshot".to_owned(), message),
-            }
-        }
     }
 }

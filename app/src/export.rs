@@ -37,19 +37,11 @@ pub struct ExportRequest {
     pub with_panels: bool,
 }
 
-/// An export in flight.
-pub struct ExportJob {
-    /// Where the GIF goes.
-    pub gif: PathBuf,
-    /// The job; its value is the number of frames written.
-    pub job: Job<usize>,
-}
-
-/// Starts an export; `waker` is called when it ends.
-pub fn start(request: ExportRequest, waker: impl FnOnce() + Send + 'static) -> ExportJob {
-    let gif = request.gif.clone();
-    let job = Job::spawn(
-        format!("exporting {}", gif.display()),
+/// Starts an export; `waker` is called when it ends. The job's value is the number of frames
+/// written.
+pub fn start(request: ExportRequest, waker: impl FnOnce() + Send + 'static) -> Job<usize> {
+    Job::spawn(
+        format!("exporting {}", request.gif.display()),
         move |cx| {
             run(&request, &|done, total| {
                 cx.set_progress(done, total);
@@ -58,8 +50,7 @@ pub fn start(request: ExportRequest, waker: impl FnOnce() + Send + 'static) -> E
             .map_err(|e| format!("{e:#}"))
         },
         waker,
-    );
-    ExportJob { gif, job }
+    )
 }
 
 /// Renders and writes the replay; `progress(done, total)` returning false cancels.

@@ -94,8 +94,6 @@ pub struct HandState {
     pub save_path: String,
     /// Changes whenever the contacts do.
     pub contacts_generation: u64,
-    /// The readouts shown, with their tactile-image textures, and what they were made from.
-    pub readout_cache: Option<(u64, Vec<ShownReadout>)>,
 }
 
 impl HandState {
@@ -143,7 +141,6 @@ impl HandState {
             key_interval_s: 0.5,
             save_path: "keyed-grasp.csv".to_owned(),
             contacts_generation: 0,
-            readout_cache: None,
         })
     }
 

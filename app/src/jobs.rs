@@ -1,4 +1,5 @@
-//! Background work: spawn on a thread, report progress, cancel, catch panics, deliver results.
+//! Background work: spawn on a thread, report progress, cancel, catch panics, deliver results;
+//! and the queue that polls every job of the workbench in one place ([`JobQueue`]).
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
@@ -136,6 +137,164 @@ impl<T: Send + 'static> Job<T> {
     }
 }
 
+/// What a queued job is, so that a panel can ask whether one of its kind runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JobKind {
+    /// Reading a cloud file or making the demo scene.
+    LoadCloud,
+    /// Reading a robot model and its meshes.
+    LoadModel,
+    /// Rendering a replay to a GIF.
+    ExportReplay,
+    /// Writing results or parameters.
+    Save,
+    /// Importing RGB-D frames.
+    Import,
+    /// Encoding a screenshot.
+    Screenshot,
+}
+
+/// A queued job as the queue sees it: its label, progress and outcome, turned into the
+/// command that applies it.
+trait Queued<C> {
+    fn label(&self) -> &str;
+    fn progress(&self) -> f32;
+    fn cancel(&self);
+    fn poll(&mut self) -> Option<C>;
+}
+
+struct Entry<T, C> {
+    job: Job<T>,
+    finish: Option<Box<dyn FnOnce(JobOutcome<T>) -> C>>,
+}
+
+impl<T: Send + 'static, C> Queued<C> for Entry<T, C> {
+    fn label(&self) -> &str {
+        &self.job.label
+    }
+
+    fn progress(&self) -> f32 {
+        self.job.progress()
+    }
+
+    fn cancel(&self) {
+        self.job.cancel();
+    }
+
+    fn poll(&mut self) -> Option<C> {
+        let outcome = self.job.poll()?;
+        self.finish.take().map(|finish| finish(outcome))
+    }
+}
+
+/// The workbench's background jobs, each with what to do with its outcome: one poller for all
+/// of them. `C` is what an outcome becomes (the app's command).
+pub struct JobQueue<C> {
+    next_id: u64,
+    running: Vec<Running<C>>,
+}
+
+struct Running<C> {
+    id: u64,
+    kind: JobKind,
+    cancellable: bool,
+    job: Box<dyn Queued<C>>,
+}
+
+impl<C> Default for JobQueue<C> {
+    fn default() -> Self {
+        JobQueue {
+            next_id: 1,
+            running: Vec::new(),
+        }
+    }
+}
+
+/// A queued job as the status bar shows it.
+pub struct JobView<'a> {
+    /// Identifies it for [`JobQueue::cancel`].
+    pub id: u64,
+    /// What it is.
+    pub kind: JobKind,
+    /// What it is doing.
+    pub label: &'a str,
+    /// Progress 0..1.
+    pub progress: f32,
+    /// Whether it can be cancelled.
+    pub cancellable: bool,
+}
+
+impl<C: 'static> JobQueue<C> {
+    /// Queues `job`; when it ends, `finish` turns its outcome into a command. Returns its id.
+    pub fn push<T: Send + 'static>(
+        &mut self,
+        kind: JobKind,
+        job: Job<T>,
+        cancellable: bool,
+        finish: impl FnOnce(JobOutcome<T>) -> C + 'static,
+    ) -> u64 {
+        let id = self.next_id;
+        self.next_id += 1;
+        let entry = Entry {
+            job,
+            finish: Some(Box::new(finish)),
+        };
+        self.running.push(Running {
+            id,
+            kind,
+            cancellable,
+            job: Box::new(entry),
+        });
+        id
+    }
+
+    /// The commands of the jobs that ended, in the order they were queued; they leave the queue.
+    pub fn poll(&mut self) -> Vec<C> {
+        let mut done = Vec::new();
+        self.running.retain_mut(|r| match r.job.poll() {
+            Some(command) => {
+                done.push(command);
+                false
+            }
+            None => true,
+        });
+        done
+    }
+
+    /// Asks job `id` to stop (its outcome still arrives, as a failure or a partial result).
+    pub fn cancel(&self, id: u64) {
+        if let Some(r) = self.running.iter().find(|r| r.id == id) {
+            r.job.cancel();
+        }
+    }
+
+    /// The jobs running, oldest first.
+    pub fn iter(&self) -> impl Iterator<Item = JobView<'_>> {
+        self.running.iter().map(|r| JobView {
+            id: r.id,
+            kind: r.kind,
+            label: r.job.label(),
+            progress: r.job.progress(),
+            cancellable: r.cancellable,
+        })
+    }
+
+    /// Whether a job of `kind` runs.
+    pub fn runs(&self, kind: JobKind) -> bool {
+        self.running.iter().any(|r| r.kind == kind)
+    }
+
+    /// How many jobs of `kind` run.
+    pub fn count(&self, kind: JobKind) -> usize {
+        self.running.iter().filter(|r| r.kind == kind).count()
+    }
+
+    /// Whether nothing runs.
+    pub fn is_empty(&self) -> bool {
+        self.running.is_empty()
+    }
+}
+
 fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
     if let Some(s) = payload.downcast_ref::<&str>() {
         (*s).to_owned()
@@ -161,6 +320,46 @@ mod tests {
             JobOutcome::Panicked(m) => assert!(m.contains("index out of bounds"), "{m}"),
             other => panic!("expected a caught panic, got {other:?}"),
         }
+    }
+
+    #[test]
+    fn the_queue_turns_each_outcome_into_its_command_once() {
+        let mut queue: JobQueue<String> = JobQueue::default();
+        queue.push(
+            JobKind::Save,
+            Job::spawn("a", |_| Ok(1), || {}),
+            false,
+            |o| format!("a {o:?}"),
+        );
+        let slow = queue.push(
+            JobKind::ExportReplay,
+            Job::spawn(
+                "b",
+                |cx| {
+                    while !cx.cancelled() {
+                        std::thread::yield_now();
+                    }
+                    Err::<u8, _>("cancelled".to_owned())
+                },
+                || {},
+            ),
+            true,
+            |o| format!("b {o:?}"),
+        );
+        assert!(queue.runs(JobKind::ExportReplay));
+        let mut done = Vec::new();
+        while done.is_empty() {
+            done = queue.poll();
+        }
+        assert_eq!(done, vec!["a Done(1)".to_owned()]);
+        assert_eq!(queue.iter().map(|j| j.label).collect::<Vec<_>>(), ["b"]);
+        queue.cancel(slow);
+        let mut done = Vec::new();
+        while done.is_empty() {
+            done = queue.poll();
+        }
+        assert_eq!(done, vec![r#"b Failed("cancelled")"#.to_owned()]);
+        assert!(queue.is_empty() && queue.poll().is_empty());
     }
 
     #[test]

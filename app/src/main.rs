@@ -331,7 +331,7 @@ impl eframe::App for WindowApp {
                 && !self.bench.busy();
             if ready && !self.screenshot_requested {
                 self.screenshot_requested = true;
-                self.bench.request_screenshot(ui.ctx(), path.clone());
+                self.bench.request_screenshot(path.clone());
             }
             let failed = !self.bench.errors.is_empty();
             let saved = self

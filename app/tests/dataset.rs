@@ -282,10 +282,10 @@ fn rgbd_import_from_the_app_opens_the_cloud_and_reports_bad_input() {
     .unwrap();
     let (mut h, _) = common::harness(Workbench::open_demo, false);
     // (File ▸ Import RGB-D… opens the form.)
-    h.state_mut().import = Some(Default::default());
+    h.state_mut().panels.import = Some(Default::default());
     h.run_steps(2);
     {
-        let form = h.state_mut().import.as_mut().unwrap();
+        let form = h.state_mut().panels.import.as_mut().unwrap();
         form.depth = d.join("d.png").display().to_string();
         form.colour = d.join("c.png").display().to_string();
         form.intrinsics = d.join("missing.json").display().to_string();
@@ -295,13 +295,25 @@ fn rgbd_import_from_the_app_opens_the_cloud_and_reports_bad_input() {
     h.get_by_label("Import").click();
     settle(&mut h);
     // A missing file: the window stays, with the reason.
-    let error = h.state().import.as_ref().unwrap().error.clone().unwrap();
+    let error = h
+        .state()
+        .panels
+        .import
+        .as_ref()
+        .unwrap()
+        .error
+        .clone()
+        .unwrap();
     assert!(error.contains("missing.json"), "{error}");
-    h.state_mut().import.as_mut().unwrap().intrinsics = d.join("i.json").display().to_string();
+    h.state_mut().panels.import.as_mut().unwrap().intrinsics =
+        d.join("i.json").display().to_string();
     h.run_steps(1);
     h.get_by_label("Import").click();
     settle(&mut h);
-    assert!(h.state().import.is_none(), "the window closes on success");
+    assert!(
+        h.state().panels.import.is_none(),
+        "the window closes on success"
+    );
     let doc = h.state().active_document().unwrap();
     assert!(doc.path.as_ref().unwrap().ends_with("imported.ply"));
     assert_eq!(doc.cloud.len(), 1200);

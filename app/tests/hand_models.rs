@@ -345,7 +345,14 @@ fn a_replay_exports_from_the_app_as_gif_and_png_frames() {
     h.step();
     h.get_by_label("Export GIF").click();
     h.step();
-    assert_eq!(h.state().exports.len(), 1, "{:?}", h.state().errors);
+    assert_eq!(
+        h.state()
+            .jobs
+            .count(tactile_workbench::jobs::JobKind::ExportReplay),
+        1,
+        "{:?}",
+        h.state().errors
+    );
     settle(&mut h);
     assert!(h.state().errors.is_empty(), "{:?}", h.state().errors);
     assert!(

@@ -3,13 +3,14 @@
 //! never moves when one appears or goes.
 
 use crate::app::Workbench;
+use crate::command::{Command, Commands};
 use crate::theme;
 
 /// Banners shown one by one before the rest collapse into a list.
 const SHOWN: usize = 2;
 
 /// Shows the banners over `view_rect`.
-pub fn show(ui: &mut egui::Ui, bench: &mut Workbench, view_rect: egui::Rect) {
+pub fn show(ui: &mut egui::Ui, bench: &Workbench, commands: &mut Commands, view_rect: egui::Rect) {
     if bench.errors.is_empty() {
         return;
     }
@@ -67,9 +68,9 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench, view_rect: egui::Rect) {
             }
         });
     if dismiss_all {
-        bench.errors.clear();
+        commands.send(Command::DismissErrors);
     } else if let Some(k) = dismiss {
-        bench.errors.remove(k);
+        commands.send(Command::DismissError(k));
     }
 }
 

@@ -400,7 +400,13 @@ fn manual(ui: &mut egui::Ui, hand: &mut crate::hand_view::HandState) {
 }
 
 /// The contacts' readouts, for the right panel.
-pub fn readouts(ui: &mut egui::Ui, bench: &mut Workbench) {
+/// The readouts shown, with their tactile-image textures, and what they were made from: the
+/// inspector's own state.
+pub type ReadoutCache = Option<(u64, Vec<crate::hand_view::ShownReadout>)>;
+
+/// Every finger's contact and tactile readout (or its closest gap), and the localization
+/// error when the recording carries measurements.
+pub fn readouts(ui: &mut egui::Ui, bench: &Workbench, cache: &mut ReadoutCache) {
     let Some(hand) = bench.hand.as_ref() else {
         return;
     };
@@ -449,9 +455,6 @@ pub fn readouts(ui: &mut egui::Ui, bench: &mut Workbench) {
     let Some(doc) = bench.active.and_then(|i| bench.documents.get(i)) else {
         return;
     };
-    let Some(hand) = bench.hand.as_mut() else {
-        return;
-    };
     // Readouts and their textures change only with the contacts, the features or the labels.
     let key = {
         use std::hash::{Hash, Hasher};
@@ -464,7 +467,7 @@ pub fn readouts(ui: &mut egui::Ui, bench: &mut Workbench) {
             .hash(&mut h);
         h.finish()
     };
-    if hand.readout_cache.as_ref().is_none_or(|(k, _)| *k != key) {
+    if cache.as_ref().is_none_or(|(k, _)| *k != key) {
         // With a crop box or exclusions the features cover part of the cloud: mapped.
         let measured = match &doc.computed {
             Some(c) => tactile_core::hand::contacts::Measured {
@@ -488,9 +491,9 @@ pub fn readouts(ui: &mut egui::Ui, bench: &mut Workbench) {
                 (finger, time_s, r, texture)
             })
             .collect();
-        hand.readout_cache = Some((key, shown));
+        *cache = Some((key, shown));
     }
-    let Some((_, shown)) = &hand.readout_cache else {
+    let Some((_, shown)) = cache.as_ref() else {
         return;
     };
     // Every finger, in the hand's order: its readout when it touches, else its closest gap.

@@ -2,6 +2,7 @@
 
 use egui_plot::{Bar, BarChart, Plot, VLine};
 
+use super::Context;
 use crate::app::Workbench;
 use crate::histogram::Histogram;
 use crate::theme;
@@ -10,7 +11,8 @@ use crate::theme;
 const PLOT_HEIGHT: f32 = 110.0;
 
 /// Shows both histograms and the counts of the active document.
-pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
+pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>) {
+    let bench = cx.bench;
     let Some(doc) = bench.active.and_then(|i| bench.documents.get(i)) else {
         ui.label("Open a cloud to see its histograms");
         return;
@@ -24,13 +26,13 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
         ui,
         "abs_ny histogram",
         &computed.abs_ny_histogram,
-        bench.settings.normal_threshold,
+        cx.settings.normal_threshold,
     ) {
-        bench.settings.normal_threshold = super::numeric::round_significant(x.clamp(0.0, 1.0), 3);
+        cx.settings.normal_threshold = super::numeric::round_significant(x.clamp(0.0, 1.0), 3);
     }
     ui.label("log10 variance (drag to set the variance threshold)");
-    let log_threshold = if bench.settings.variance_threshold > 0.0 {
-        bench.settings.variance_threshold.log10()
+    let log_threshold = if cx.settings.variance_threshold > 0.0 {
+        cx.settings.variance_threshold.log10()
     } else {
         computed.variance_histogram.min_x
     };
@@ -40,7 +42,7 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
         &computed.variance_histogram,
         log_threshold,
     ) {
-        bench.settings.variance_threshold =
+        cx.settings.variance_threshold =
             super::numeric::round_significant(10f64.powf(x).clamp(0.0, 0.25), 3);
     }
     // The log histogram already counted what it could not place: the zero variances.

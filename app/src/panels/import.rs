@@ -6,8 +6,9 @@ use std::path::PathBuf;
 
 use tactile_core::io::rgbd;
 
-use crate::app::Workbench;
-use crate::jobs::{Job, JobOutcome};
+use super::Context;
+use crate::command::Command;
+use crate::jobs::JobKind;
 use crate::theme;
 
 /// The import form.
@@ -25,10 +26,31 @@ pub struct ImportForm {
     pub voxel: String,
     /// Where the cloud is written.
     pub out: String,
-    /// The import running.
-    pub job: Option<Job<PathBuf>>,
     /// Why the last attempt failed.
     pub error: Option<String>,
+}
+
+/// A checked import, ready to run in the background.
+pub struct ImportRequest {
+    depth: Vec<PathBuf>,
+    colour: Vec<PathBuf>,
+    extrinsics: Vec<PathBuf>,
+    intrinsics: PathBuf,
+    voxel_m: Option<f64>,
+    /// Where the cloud is written.
+    pub out: PathBuf,
+}
+
+impl ImportRequest {
+    /// Reads the frames, deprojects and merges them, writes the cloud; returns its path.
+    pub fn run(self) -> Result<PathBuf, String> {
+        let frames =
+            rgbd::frames(&self.depth, &self.colour, &self.extrinsics).map_err(|e| e.to_string())?;
+        let k = rgbd::Intrinsics::load(&self.intrinsics).map_err(|e| e.to_string())?;
+        let cloud = rgbd::import(&frames, &k, self.voxel_m).map_err(|e| e.to_string())?;
+        tactile_core::io::save(&cloud, &self.out).map_err(|e| e.to_string())?;
+        Ok(self.out)
+    }
 }
 
 fn paths(s: &str) -> Vec<PathBuf> {
@@ -40,8 +62,8 @@ fn paths(s: &str) -> Vec<PathBuf> {
 }
 
 impl ImportForm {
-    /// Checks the form and starts the import.
-    pub fn start(&mut self, waker: impl FnOnce() + Send + 'static) -> Result<(), String> {
+    /// Checks the form: the import it describes, or why it cannot run.
+    pub fn request(&self) -> Result<ImportRequest, String> {
         let depth = paths(&self.depth);
         let colour = paths(&self.colour);
         let extrinsics = paths(&self.extrinsics);
@@ -61,28 +83,23 @@ impl ImportForm {
         if out.as_os_str().is_empty() {
             return Err("give an output file (.ply or .pcd)".to_owned());
         }
-        self.error = None;
-        self.job = Some(Job::spawn(
-            format!("importing {}", out.display()),
-            move |_| {
-                let frames =
-                    rgbd::frames(&depth, &colour, &extrinsics).map_err(|e| e.to_string())?;
-                let k = rgbd::Intrinsics::load(&intrinsics).map_err(|e| e.to_string())?;
-                let cloud = rgbd::import(&frames, &k, voxel).map_err(|e| e.to_string())?;
-                tactile_core::io::save(&cloud, &out).map_err(|e| e.to_string())?;
-                Ok(out)
-            },
-            waker,
-        ));
-        Ok(())
+        Ok(ImportRequest {
+            depth,
+            colour,
+            extrinsics,
+            intrinsics,
+            voxel_m: voxel,
+            out,
+        })
     }
 }
 
 /// Shows the import window while it is open; opens the imported cloud when done.
-pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
-    let mut open = bench.import.is_some();
+pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>, form: &mut Option<ImportForm>) {
+    let mut open = form.is_some();
     let mut start = false;
-    if let Some(form) = bench.import.as_mut() {
+    let running = cx.bench.jobs.runs(JobKind::Import);
+    if let Some(form) = form.as_mut() {
         egui::Window::new("Import RGB-D")
             .open(&mut open)
             .resizable(false)
@@ -132,7 +149,7 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                     ui.colored_label(theme::INVALID_ENTRY, e);
                 }
                 ui.horizontal(|ui| {
-                    if form.job.is_some() {
+                    if running {
                         ui.spinner();
                         ui.label("importing…");
                     } else if ui.button("Import").clicked() {
@@ -141,35 +158,13 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                 });
             });
     }
-    if start {
-        let waker = bench.waker_for_jobs();
-        if let Some(form) = bench.import.as_mut()
-            && let Err(e) = form.start(waker)
-        {
-            form.error = Some(e);
+    if start && let Some(f) = form.as_mut() {
+        match f.request() {
+            Ok(request) => cx.send(Command::Import(request)),
+            Err(e) => f.error = Some(e),
         }
     }
     if !open {
-        bench.import = None;
-    }
-}
-
-/// Collects a finished import (from the job bookkeeping, so that it lands without frames):
-/// the cloud opens and the form closes, or the form shows why it failed.
-pub fn take_finished(bench: &mut Workbench) {
-    let Some(form) = bench.import.as_mut() else {
-        return;
-    };
-    let Some(outcome) = form.job.as_ref().and_then(|j| j.poll()) else {
-        return;
-    };
-    form.job = None;
-    match outcome {
-        JobOutcome::Done(path) => {
-            bench.import = None;
-            bench.notes.push(format!("imported {}", path.display()));
-            bench.open_path(&path);
-        }
-        JobOutcome::Failed(m) | JobOutcome::Panicked(m) => form.error = Some(m),
+        *form = None;
     }
 }

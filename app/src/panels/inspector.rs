@@ -1,11 +1,13 @@
 //! The right panel: the legend of the colour mode and the picked point's features.
 
+use super::Context;
+use super::hand::ReadoutCache;
 use crate::app::Workbench;
 use crate::colouring;
 use crate::theme;
 
 /// Shows the right panel.
-pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
+pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>, readouts: &mut ReadoutCache) {
     // The content wraps to the panel's width, and scrolls sideways where it cannot: nothing in
     // it may widen the panel (the view would jump as colour modes or picked points change).
     egui::Panel::right("inspector")
@@ -15,19 +17,20 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
         .show(ui, |ui| {
             egui::ScrollArea::both()
                 .auto_shrink([false, false])
-                .show(ui, |ui| contents(ui, bench));
+                .show(ui, |ui| contents(ui, cx, readouts));
         });
 }
 
-fn contents(ui: &mut egui::Ui, bench: &mut Workbench) {
+fn contents(ui: &mut egui::Ui, cx: &mut Context<'_>, readouts: &mut ReadoutCache) {
+    let bench = cx.bench;
     {
         let label = ui.heading("Colours");
         egui::ComboBox::from_id_salt("colour mode")
-            .selected_text(bench.settings.colour_mode.label())
+            .selected_text(cx.settings.colour_mode.label())
             .width(ui.available_width() - 8.0)
             .show_ui(ui, |ui| {
                 for mode in colouring::ColourMode::ALL {
-                    ui.selectable_value(&mut bench.settings.colour_mode, mode, mode.label());
+                    ui.selectable_value(&mut cx.settings.colour_mode, mode, mode.label());
                 }
             })
             .response
@@ -36,13 +39,13 @@ fn contents(ui: &mut egui::Ui, bench: &mut Workbench) {
             .active_document()
             .and_then(|d| d.computed.as_ref())
             .and_then(|c| c.variance_range);
-        for entry in colouring::legend(bench.settings.colour_mode, range) {
+        for entry in colouring::legend(cx.settings.colour_mode, range) {
             ui.horizontal(|ui| {
                 swatch(ui, &entry.colours);
                 ui.add(egui::Label::new(&entry.text).wrap());
             });
         }
-        if bench.settings.crop.enabled && bench.settings.show_excluded {
+        if cx.settings.crop.enabled && cx.settings.show_excluded {
             ui.horizontal(|ui| {
                 swatch(ui, &[theme::EXCLUDED]);
                 ui.label("outside the crop box");
@@ -51,7 +54,7 @@ fn contents(ui: &mut egui::Ui, bench: &mut Workbench) {
         ui.separator();
         ui.heading("Point");
         point(ui, bench);
-        super::hand::readouts(ui, bench);
+        super::hand::readouts(ui, bench, readouts);
         ui.separator();
         ui.weak("Left drag orbits, right/middle or shift drag pans, wheel zooms to the cursor, F fits, click picks");
     }

@@ -2,8 +2,27 @@
 
 use std::path::PathBuf;
 
-use crate::app::Workbench;
+use super::Context;
 use crate::colouring::ColourMode;
+use crate::command::Command;
+use crate::file_dialog::Purpose;
+
+/// The top bar's text fields.
+pub struct MenuState {
+    /// Text of the "open by path" field.
+    pub path_entry: String,
+    /// Path for "Save screenshot".
+    pub screenshot_path: String,
+}
+
+impl Default for MenuState {
+    fn default() -> Self {
+        MenuState {
+            path_entry: String::new(),
+            screenshot_path: "workbench-screenshot.png".to_owned(),
+        }
+    }
+}
 
 /// Ctrl+O: File ▸ Open…
 const OPEN: egui::KeyboardShortcut =
@@ -18,59 +37,56 @@ const EXPORT: egui::KeyboardShortcut = egui::KeyboardShortcut::new(
 );
 
 /// Shows the menu bar.
-pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
-    shortcuts(ui, bench);
+pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>, state: &mut MenuState) {
+    shortcuts(ui, cx);
     egui::Panel::top("menu").show(ui, |ui| {
         egui::MenuBar::new().ui(ui, |ui| {
-            ui.menu_button("File", |ui| file_menu(ui, bench));
+            ui.menu_button("File", |ui| file_menu(ui, cx, state));
             ui.menu_button("View", |ui| {
+                let settings = &mut *cx.settings;
                 ui.label("Colour mode");
                 for mode in ColourMode::ALL {
-                    ui.radio_value(&mut bench.settings.colour_mode, mode, mode.label());
+                    ui.radio_value(&mut settings.colour_mode, mode, mode.label());
                 }
                 ui.separator();
-                ui.checkbox(&mut bench.settings.show_grid, "Ground grid and axes");
-                ui.checkbox(
-                    &mut bench.settings.show_normals,
-                    "Normal glyphs (subsample)",
-                );
-                ui.checkbox(
-                    &mut bench.settings.show_excluded,
-                    "Points outside the crop box",
-                );
+                ui.checkbox(&mut settings.show_grid, "Ground grid and axes");
+                ui.checkbox(&mut settings.show_normals, "Normal glyphs (subsample)");
+                ui.checkbox(&mut settings.show_excluded, "Points outside the crop box");
             });
             ui.separator();
             let label = ui.label("Open:");
             let response = ui
                 .add(
-                    egui::TextEdit::singleline(&mut bench.path_entry)
+                    egui::TextEdit::singleline(&mut state.path_entry)
                         .hint_text("a cloud (.pcd, .ply), recording (.csv, .json) or model (.urdf) path, Enter")
                         .desired_width(280.0),
                 )
                 .labelled_by(label.id);
             if response.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter)) {
-                open_entry(bench);
+                open_entry(cx, state);
             }
             if ui.button("Open path").clicked() {
-                open_entry(bench);
+                open_entry(cx, state);
             }
+            let bench = cx.bench;
             if bench.documents.len() > 1 {
                 ui.separator();
                 let mut chosen = bench.active;
                 for (i, doc) in bench.documents.iter().enumerate() {
                     ui.selectable_value(&mut chosen, Some(i), &doc.name);
                 }
-                if chosen != bench.active {
-                    bench.active = chosen;
-                    bench.view.clear_pick();
+                if chosen != bench.active
+                    && let Some(i) = chosen
+                {
+                    cx.send(Command::Activate(i));
                 }
             }
         });
     });
 }
 
-fn shortcuts(ui: &mut egui::Ui, bench: &mut Workbench) {
-    use crate::file_dialog::Purpose;
+fn shortcuts(ui: &mut egui::Ui, cx: &mut Context<'_>) {
+    let bench = cx.bench;
     if bench.dialogs.is_open() {
         return;
     }
@@ -82,29 +98,30 @@ fn shortcuts(ui: &mut egui::Ui, bench: &mut Workbench) {
         )
     });
     if open {
-        bench.start_dialog(Purpose::Open);
+        cx.send(Command::Dialog(Purpose::Open));
     }
     if save && bench.dataset.is_some() {
-        bench.save_dataset();
+        cx.send(Command::SaveDataset);
     }
     if export && bench.active_document().is_some_and(|d| d.labels.is_some()) {
-        bench.start_dialog(Purpose::Save(crate::save::SaveKind::Labelled));
+        cx.send(Command::Dialog(Purpose::Save(
+            crate::save::SaveKind::Labelled,
+        )));
     }
 }
 
-fn open_entry(bench: &mut Workbench) {
-    let text = bench.path_entry.trim().trim_matches('"').trim_matches('\'');
+fn open_entry(cx: &mut Context<'_>, state: &mut MenuState) {
+    let text = state.path_entry.trim().trim_matches('"').trim_matches('\'');
     if text.is_empty() {
         return;
     }
-    let path = PathBuf::from(text);
-    bench.open_any(&path);
-    bench.path_entry.clear();
+    cx.send(Command::Open(PathBuf::from(text)));
+    state.path_entry.clear();
 }
 
-fn file_menu(ui: &mut egui::Ui, bench: &mut Workbench) {
-    use crate::file_dialog::Purpose;
+fn file_menu(ui: &mut egui::Ui, cx: &mut Context<'_>, state: &mut MenuState) {
     use crate::save::SaveKind;
+    let bench = cx.bench;
     let ctx = ui.ctx().clone();
     if ui
         .add(egui::Button::new("Open…").shortcut_text(ctx.format_shortcut(&OPEN)))
@@ -113,7 +130,7 @@ fn file_menu(ui: &mut egui::Ui, bench: &mut Workbench) {
         )
         .clicked()
     {
-        bench.start_dialog(Purpose::Open);
+        cx.send(Command::Dialog(Purpose::Open));
         ui.close();
     }
     if ui
@@ -121,7 +138,7 @@ fn file_menu(ui: &mut egui::Ui, bench: &mut Workbench) {
         .on_hover_text("A folder with dataset.toml; or type its path in Open:")
         .clicked()
     {
-        bench.start_dialog(Purpose::OpenFolder);
+        cx.send(Command::Dialog(Purpose::OpenFolder));
         ui.close();
     }
     let labelled = bench.active_document().is_some_and(|d| d.labels.is_some());
@@ -146,7 +163,7 @@ fn file_menu(ui: &mut egui::Ui, bench: &mut Workbench) {
                 .on_hover_text(hover)
                 .on_disabled_hover_text(why);
             if response.clicked() {
-                bench.start_dialog(Purpose::Save(kind));
+                cx.send(Command::Dialog(Purpose::Save(kind)));
                 ui.close();
             }
         }
@@ -155,7 +172,7 @@ fn file_menu(ui: &mut egui::Ui, bench: &mut Workbench) {
             .on_hover_text("The current parameters as a preset (.toml) for tactile extract --preset or File ▸ Open")
             .clicked()
         {
-            bench.start_dialog(Purpose::Save(SaveKind::Parameters));
+            cx.send(Command::Dialog(Purpose::Save(SaveKind::Parameters)));
             ui.close();
         }
         if bench.active_is_dataset_view() {
@@ -167,55 +184,50 @@ fn file_menu(ui: &mut egui::Ui, bench: &mut Workbench) {
             .add(egui::Button::new("Save dataset").shortcut_text(ctx.format_shortcut(&SAVE)))
             .clicked()
     {
-        bench.save_dataset();
+        cx.send(Command::SaveDataset);
         ui.close();
     }
     if ui.button("Import RGB-D…").clicked() {
-        bench.import = Some(Default::default());
+        cx.send(Command::ShowImport);
         ui.close();
     }
     if ui.button("Open demo scene").clicked() {
-        bench.open_demo();
+        cx.send(Command::OpenDemo);
         ui.close();
     }
     ui.menu_button("Recent files", |ui| {
-        if bench.settings.recent_files.is_empty() {
+        if cx.settings.recent_files.is_empty() {
             ui.label("none yet");
         }
         let mut open = None;
-        for path in &bench.settings.recent_files {
+        for path in &cx.settings.recent_files {
             if ui.button(path.display().to_string()).clicked() {
                 open = Some(path.clone());
             }
         }
         if let Some(path) = open {
-            bench.open_any(&path);
+            cx.send(Command::Open(path));
             ui.close();
         }
-        if !bench.settings.recent_files.is_empty() && ui.button("Clear list").clicked() {
-            bench.settings.recent_files.clear();
+        if !cx.settings.recent_files.is_empty() && ui.button("Clear list").clicked() {
+            cx.settings.recent_files.clear();
         }
     });
     ui.separator();
     ui.horizontal(|ui| {
         ui.label("Screenshot to");
-        ui.add(egui::TextEdit::singleline(&mut bench.screenshot_path).desired_width(200.0));
+        ui.add(egui::TextEdit::singleline(&mut state.screenshot_path).desired_width(200.0));
     });
     if ui.button("Save screenshot").clicked() {
-        let path = PathBuf::from(bench.screenshot_path.trim());
-        bench.request_screenshot(ui.ctx(), path);
+        cx.send(Command::Screenshot(PathBuf::from(
+            state.screenshot_path.trim(),
+        )));
         ui.close();
     }
     if let Some(i) = bench.active
         && ui.button("Close cloud").clicked()
     {
-        bench.documents.remove(i);
-        bench.active = if bench.documents.is_empty() {
-            None
-        } else {
-            Some(i.saturating_sub(1))
-        };
-        bench.view.clear_pick();
+        cx.send(Command::Close(i));
         ui.close();
     }
 }

@@ -2,8 +2,8 @@
 
 use tactile_core::texture::{ALLOWED_LEAF_SIZES, FeatureParams, Thresholds, UpAxis};
 
+use super::Context;
 use super::{histograms, numeric};
-use crate::app::Workbench;
 use crate::settings::{CropSettings, Settings};
 
 /// Limits of the radius slider (the entry accepts anything the core accepts).
@@ -39,7 +39,7 @@ fn check_variance(v: f64) -> Result<(), String> {
 }
 
 /// Shows the left panel.
-pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
+pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>) {
     egui::Panel::left("parameters")
         .default_size(310.0)
         .resizable(true)
@@ -49,15 +49,11 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                 .auto_shrink([false, false])
                 .show(ui, |ui| {
                     ui.heading("Parameters");
-                    parameters(ui, &mut bench.settings);
+                    parameters(ui, cx.settings);
                     ui.separator();
-                    crop(
-                        ui,
-                        &mut bench.settings.crop,
-                        bench.active.and_then(|i| bench.documents.get(i)),
-                    );
+                    crop(ui, &mut cx.settings.crop, cx.bench.active_document());
                     ui.separator();
-                    histograms::show(ui, bench);
+                    histograms::show(ui, cx);
                 });
         });
 }

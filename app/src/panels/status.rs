@@ -1,9 +1,11 @@
 //! The status bar: file, counts, compute times, progress, adapter.
 
-use crate::app::Workbench;
+use super::Context;
+use crate::command::Command;
 
 /// Shows the status bar.
-pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
+pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>) {
+    let bench = cx.bench;
     egui::Panel::bottom("status").show(ui, |ui| {
         ui.horizontal_wrapped(|ui| {
             match bench.active_document() {
@@ -39,31 +41,23 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                     ui.label("no cloud loaded");
                 }
             }
-            for load in &bench.loads {
+            for job in bench.jobs.iter() {
                 ui.separator();
-                ui.spinner();
-                ui.label(&load.job.label);
-            }
-            for (_, job) in &bench.model_loads {
-                ui.separator();
-                ui.spinner();
-                ui.label(&job.label);
-            }
-            let mut cancel = None;
-            for (i, export) in bench.exports.iter().enumerate() {
-                ui.separator();
-                ui.add(
-                    egui::ProgressBar::new(export.job.progress())
-                        .desired_width(140.0)
-                        .show_percentage()
-                        .text(&export.job.label),
-                );
-                if ui.small_button("Cancel").clicked() {
-                    cancel = Some(i);
+                if job.cancellable {
+                    // Jobs that report progress can also be cancelled (replay exports).
+                    ui.add(
+                        egui::ProgressBar::new(job.progress)
+                            .desired_width(140.0)
+                            .show_percentage()
+                            .text(job.label),
+                    );
+                    if ui.small_button("Cancel").clicked() {
+                        cx.send(Command::CancelJob(job.id));
+                    }
+                } else {
+                    ui.spinner();
+                    ui.label(job.label);
                 }
-            }
-            if let Some(i) = cancel {
-                bench.exports[i].job.cancel();
             }
             let mut dismiss_note = false;
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
@@ -82,7 +76,7 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                 }
             });
             if dismiss_note {
-                bench.notes.clear();
+                cx.send(Command::DismissNote);
             }
         });
     });

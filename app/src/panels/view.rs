@@ -58,7 +58,7 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
     let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
     bench.view.view_rect = Some(rect);
     let Some(doc) = bench.active.and_then(|i| bench.documents.get_mut(i)) else {
-        let text = if bench.loads.is_empty() {
+        let text = if !bench.jobs.runs(crate::jobs::JobKind::LoadCloud) {
             "Drop a .pcd or .ply file here, type a path above, or use File ▸ Open"
         } else {
             "Loading…"

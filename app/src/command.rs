@@ -1,0 +1,125 @@
+//! What the user asks for, as values. Panels send commands; [`crate::Workbench::apply`]
+//! carries them out in one place after the panels have drawn, and background jobs deliver
+//! their outcomes the same way (see [`crate::jobs::JobQueue`]). So every change to the
+//! workbench's state beyond a panel's own widgets goes through [`Command`].
+
+use std::path::PathBuf;
+
+use tactile_core::PointCloud;
+use tactile_core::hand::{MeshLibrary, RobotModel};
+
+use crate::file_dialog::Purpose;
+use crate::jobs::JobOutcome;
+use crate::save::SaveKind;
+use crate::settings::Settings;
+
+/// One thing to do to the workbench.
+pub enum Command {
+    /// Open a file of any kind the workbench knows, or a dataset folder.
+    Open(PathBuf),
+    /// Open the embedded demo scene in a new tab.
+    OpenDemo,
+    /// Open a file dialog for this purpose.
+    Dialog(Purpose),
+    /// Save the active result (or the parameters) to this file.
+    Save(SaveKind, PathBuf),
+    /// Save the open dataset's manifest and annotations.
+    SaveDataset,
+    /// Save a screenshot of the next frame to this PNG file.
+    Screenshot(PathBuf),
+    /// Show cloud tab `index`.
+    Activate(usize),
+    /// Close cloud tab `index`.
+    Close(usize),
+    /// Replace the parameters and view options (the panels edit a copy).
+    Settings(Box<Settings>),
+    /// Show the RGB-D import form.
+    ShowImport,
+    /// Import RGB-D frames into a cloud file and open it.
+    Import(crate::panels::import::ImportRequest),
+    /// Cancel the queued job with this id.
+    CancelJob(u64),
+    /// Dismiss the error banner at this index.
+    DismissError(usize),
+    /// Dismiss every error banner.
+    DismissErrors,
+    /// Clear the status bar's note.
+    DismissNote,
+    /// Show an error banner: where it comes from and what is wrong.
+    Report {
+        /// The file or object concerned.
+        source: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A background job's outcome.
+    Finished(Box<Finished>),
+}
+
+impl Command {
+    /// The command that applies a job's outcome.
+    pub fn finished(finished: Finished) -> Command {
+        Command::Finished(Box::new(finished))
+    }
+}
+
+/// The outcome of a queued job, with what is needed to apply it.
+pub enum Finished {
+    /// A cloud was read (or the demo scene made).
+    CloudLoaded {
+        /// Its file; `None` for the demo scene.
+        path: Option<PathBuf>,
+        /// The tab it replaces (dataset browsing), by document id.
+        replaces: Option<u64>,
+        /// When it was asked for (see [`crate::app::Workbench`]'s newest-request rule).
+        requested: u64,
+        /// The cloud and the seconds it took.
+        outcome: JobOutcome<(PointCloud, f64)>,
+    },
+    /// A robot model and its meshes were read.
+    ModelLoaded {
+        /// The URDF.
+        path: PathBuf,
+        /// The model and its meshes.
+        outcome: JobOutcome<(RobotModel, MeshLibrary)>,
+    },
+    /// A replay export ended.
+    Exported {
+        /// The GIF.
+        gif: PathBuf,
+        /// The number of frames written.
+        outcome: JobOutcome<usize>,
+    },
+    /// A save ended.
+    Saved {
+        /// What was saved, for an error's source.
+        label: String,
+        /// The note for the status bar.
+        outcome: JobOutcome<String>,
+    },
+    /// An RGB-D import ended.
+    Imported(JobOutcome<PathBuf>),
+    /// A screenshot was encoded and written.
+    Screenshot(JobOutcome<PathBuf>),
+}
+
+/// The commands sent in one frame, in order.
+#[derive(Default)]
+pub struct Commands(Vec<Command>);
+
+impl Commands {
+    /// Queues `command` for after the frame.
+    pub fn send(&mut self, command: Command) {
+        self.0.push(command);
+    }
+
+    /// Takes the queued commands, oldest first.
+    pub fn take(&mut self) -> Vec<Command> {
+        std::mem::take(&mut self.0)
+    }
+
+    /// Whether none is queued.
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+}
