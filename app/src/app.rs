@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use tactile_core::hand::{MeshLibrary, RobotModel, SearchPath};
 
 use crate::colouring::{self, ColourInputs};
-use crate::command::{Command, Commands, Finished};
+use crate::command::{Command, Commands, DatasetCommand, Finished, HandCommand};
 use crate::document::{self, ComputeKey, Document};
 use crate::jobs::{Job, JobKind, JobOutcome, JobQueue};
 use crate::panels;
@@ -99,18 +99,12 @@ pub struct Workbench {
     pub notes: Vec<String>,
     /// The wgpu adapter in use, for the status bar.
     pub adapter: String,
-    /// State of the 3D view.
-    pub view: panels::view::ViewState,
     /// File dialogs: the desktop's where it answers, else the in-app browser.
     pub dialogs: crate::file_dialog::FileDialogs,
     /// The hand: model, recording playback, contacts (`None` if the bundled model failed).
     pub hand: Option<crate::hand_view::HandState>,
-    /// A recording to open at the start of the next frame.
-    pub pending_recording: Option<PathBuf>,
     /// The dataset open, if any.
     pub dataset: Option<crate::dataset_view::DatasetState>,
-    /// Annotation tool settings and the drag in progress.
-    pub annotate: panels::annotate::AnnotateState,
     /// Show the panels; off, only the 3D view is drawn (replays for demos).
     pub chrome: bool,
     /// Frame the hand once a cloud is shown (`--fit-hand` before the cloud has loaded).
@@ -137,12 +131,9 @@ impl Workbench {
             errors: Vec::new(),
             notes: Vec::new(),
             adapter,
-            view: panels::view::ViewState::default(),
             dialogs: Default::default(),
             hand: crate::hand_view::HandState::new().ok(),
-            pending_recording: None,
             dataset: None,
-            annotate: panels::annotate::AnnotateState::new(),
             chrome: true,
             fit_hand_pending: false,
             window_rect: None,
@@ -255,7 +246,7 @@ impl Workbench {
         {
             Some(i) => {
                 self.active = Some(i);
-                self.view.clear_pick();
+                self.panels.view.clear_pick();
             }
             None => {
                 // Browsing reuses the dataset's tab rather than opening one per object.
@@ -288,11 +279,6 @@ impl Workbench {
                 self.report(source, e);
             }
         }
-    }
-
-    /// Shows an error banner.
-    pub fn report_error(&mut self, source: String, message: String) {
-        self.report(source, message);
     }
 
     /// The dataset view shown in the active document, if the active cloud is it.
@@ -330,6 +316,7 @@ impl Workbench {
         gif: PathBuf,
         frames_dir: Option<PathBuf>,
         frames: usize,
+        with_panels: bool,
     ) -> Result<(), String> {
         if !(2..=1000).contains(&frames) {
             return Err(format!("the frame count must be 2..1000, got {frames}"));
@@ -340,13 +327,14 @@ impl Workbench {
         let doc = self.active_document().ok_or("open a cloud first")?;
         let hand = self.hand.as_ref().ok_or("the hand view is not available")?;
         let (recording, _) = hand
+            .playback
             .recording
             .as_ref()
             .ok_or("open a recording first: the export replays it")?;
-        let rect = if hand.export_with_panels {
+        let rect = if with_panels {
             self.window_rect
         } else {
-            self.view.view_rect
+            self.panels.view.view_rect
         };
         let size = rect.map_or([800, 600], |r| {
             [r.width().max(64.0) as u32, r.height().max(64.0) as u32]
@@ -355,14 +343,14 @@ impl Workbench {
             cloud: doc.path.clone(),
             settings: self.settings.clone(),
             recording: recording.clone(),
-            model: hand.model_path.clone(),
-            translucent: hand.translucent,
+            model: hand.model.path.clone(),
+            translucent: hand.display.translucent,
             camera: doc.camera,
             size,
             frames,
             gif,
             frames_dir,
-            with_panels: hand.export_with_panels,
+            with_panels,
         };
         let gif = request.gif.clone();
         let job = crate::export::start(request, self.waker());
@@ -534,7 +522,7 @@ impl Workbench {
                 doc.cloud.len()
             ));
         }
-        self.view.selected = Some(index);
+        self.panels.view.selected = Some(index);
         Ok(())
     }
 
@@ -557,7 +545,8 @@ impl Workbench {
 
     /// Width over height of the 3D view (that of the default window before the first frame).
     fn view_aspect(&self) -> f32 {
-        self.view
+        self.panels
+            .view
             .view_rect
             .map_or(1.6, |r| r.width() / r.height().max(1.0))
     }
@@ -588,7 +577,7 @@ impl Workbench {
         let side = half.dot(right.abs());
         let wrist = centre - right * (side + reach_m as f32 * 0.9);
         let q = glam::Quat::from_rotation_arc(glam::Vec3::Z, right);
-        hand.manual_wrist = tactile_core::hand::recording::WristPose {
+        hand.posing.wrist = tactile_core::hand::recording::WristPose {
             xyz: wrist.to_array().map(f64::from),
             quat_xyzw: q.to_array().map(f64::from),
         };
@@ -616,7 +605,7 @@ impl Workbench {
         labels.extend(
             self.hand
                 .as_ref()
-                .and_then(|h| h.contacts_job.as_ref())
+                .and_then(|h| h.contacts.job.as_ref())
                 .map(|(j, _)| j.label.as_str()),
         );
         labels
@@ -672,7 +661,7 @@ impl Workbench {
             Command::Activate(i) => {
                 if i < self.documents.len() && self.active != Some(i) {
                     self.active = Some(i);
-                    self.view.clear_pick();
+                    self.panels.view.clear_pick();
                 }
             }
             Command::Close(i) => {
@@ -683,7 +672,7 @@ impl Workbench {
                     } else {
                         Some(i.saturating_sub(1))
                     };
-                    self.view.clear_pick();
+                    self.panels.view.clear_pick();
                 }
             }
             Command::Settings(settings) => self.settings = *settings,
@@ -702,7 +691,119 @@ impl Workbench {
             Command::DismissErrors => self.errors.clear(),
             Command::DismissNote => self.notes.clear(),
             Command::Report { source, message } => self.report(source, message),
+            Command::Camera { document, camera } => {
+                if let Some(doc) = self.documents.iter_mut().find(|d| d.id == document) {
+                    doc.camera = camera;
+                    doc.needs_fit = false;
+                }
+            }
+            Command::Mark {
+                points,
+                value,
+                cloud_points,
+                extend,
+            } => {
+                if self.active_is_dataset_view()
+                    && let Some(d) = self.dataset.as_mut()
+                {
+                    d.mark_stroke(&points, value, cloud_points, extend);
+                }
+            }
+            Command::ShowObject { index, view } => self.show_object(index, view),
+            Command::Dataset(command) => self.apply_dataset(command),
+            Command::Hand(command) => self.apply_hand(command),
             Command::Finished(finished) => self.finished(*finished),
+        }
+    }
+
+    fn apply_dataset(&mut self, command: DatasetCommand) {
+        let preset = self.preset_from_settings();
+        let Some(d) = self.dataset.as_mut() else {
+            return;
+        };
+        match command {
+            DatasetCommand::Undo => {
+                d.undo();
+            }
+            DatasetCommand::Redo => {
+                d.redo();
+            }
+            DatasetCommand::Recover(true) => {
+                if let Err(e) = d.recover() {
+                    self.report("dataset recovery".to_owned(), e);
+                }
+            }
+            DatasetCommand::Recover(false) => d.discard_recovery(),
+            DatasetCommand::Filter(filter) => d.filter = filter,
+            DatasetCommand::Tick(i, ticked) => {
+                if ticked {
+                    d.checked.insert(i);
+                } else {
+                    d.checked.remove(&i);
+                }
+            }
+            DatasetCommand::EditObject(i, object) => {
+                if let Some(o) = d.manifest.objects.get_mut(i) {
+                    *o = *object;
+                    d.edited();
+                }
+            }
+            DatasetCommand::PresetFromSettings => d.set_current_preset(preset),
+            DatasetCommand::ApplyPresetToChecked => {
+                if let Some(p) = d.current_preset().cloned() {
+                    let n = d.apply_preset_to_checked(&p);
+                    self.notes
+                        .push(format!("applied the preset to {n} object(s)"));
+                }
+            }
+        }
+    }
+
+    fn apply_hand(&mut self, command: HandCommand) {
+        match command {
+            HandCommand::OpenRecording(path) => self.open_recording(&path),
+            HandCommand::Frame => self.fit_to_hand(),
+            HandCommand::PlaceInFront => self.place_hand_in_front(),
+            HandCommand::Export {
+                gif,
+                frames_dir,
+                frames,
+                with_panels,
+            } => {
+                if let Err(message) =
+                    self.start_export(gif.clone(), frames_dir, frames, with_panels)
+                {
+                    self.report(gif.display().to_string(), message);
+                }
+            }
+            HandCommand::SaveKeyed(path) => self.save_keyed_recording(&path),
+            other => {
+                if let Some(hand) = self.hand.as_mut() {
+                    hand.apply(other);
+                }
+            }
+        }
+    }
+
+    /// Saves the keyed poses (atomically) and opens the result for playback.
+    fn save_keyed_recording(&mut self, path: &Path) {
+        let cloud = self
+            .active_document()
+            .map(|d| d.name.clone())
+            .unwrap_or_default();
+        let result = match self.hand.as_ref() {
+            Some(hand) => hand
+                .keyed_recording(&cloud)
+                .and_then(|r| r.save(path).map_err(|e| e.to_string())),
+            None => Err("the hand model is not available".to_owned()),
+        };
+        match result {
+            Ok(()) => {
+                self.notes
+                    .push(format!("saved recording {}", path.display()));
+                self.open_recording(path);
+            }
+            Err(message) => self.report(path.display().to_string(), message),
         }
     }
 
@@ -803,7 +904,7 @@ impl Workbench {
                 // A cloud asked for later comes (or came) too: that one is the active one.
                 if !newer_requested || self.active.is_none() {
                     self.active = Some(at);
-                    self.view.clear_pick();
+                    self.panels.view.clear_pick();
                 }
             }
             JobOutcome::Failed(message) => self.report(source, message),
@@ -1053,13 +1154,10 @@ impl Workbench {
             let source = d.dir.display().to_string();
             self.report(source, format!("autosave failed: {e}"));
         }
-        if let Some(path) = self.pending_recording.take() {
-            self.open_recording(&path);
-        }
         let dt_s = f64::from(ui.input(|i| i.stable_dt)).min(0.1);
         if let Some(hand) = self.hand.as_mut() {
             hand.advance(dt_s);
-            if hand.playing {
+            if hand.playback.playing {
                 ui.ctx().request_repaint();
             }
         }
@@ -1075,47 +1173,37 @@ impl Workbench {
         let mut commands = std::mem::take(&mut self.commands);
         let before = self.settings.clone();
         let mut settings = before.clone();
-        if self.chrome {
+        {
             let mut cx = panels::Context {
                 bench: self,
                 settings: &mut settings,
                 commands: &mut commands,
             };
-            panels::menu::show(ui, &mut cx, &mut states.menu);
-            panels::status::show(ui, &mut cx);
-        }
-        // The hand and dataset panels still edit the workbench itself.
-        self.panels = states;
-        self.commands = commands;
-        if self.chrome {
-            panels::hand::show(ui, self);
-            panels::dataset::show(ui, self);
-        }
-        let mut states = std::mem::take(&mut self.panels);
-        let mut commands = std::mem::take(&mut self.commands);
-        if self.chrome {
-            let mut cx = panels::Context {
-                bench: self,
-                settings: &mut settings,
-                commands: &mut commands,
-            };
-            panels::import::show(ui, &mut cx, &mut states.import);
-            panels::params::show(ui, &mut cx);
-            panels::inspector::show(ui, &mut cx, &mut states.readouts);
+            if self.chrome {
+                panels::menu::show(ui, &mut cx, &mut states.menu);
+                panels::status::show(ui, &mut cx);
+                panels::hand::show(ui, &mut cx, &mut states.hand);
+                panels::dataset::show(ui, &mut cx, &mut states.annotate);
+                panels::import::show(ui, &mut cx, &mut states.import);
+                panels::params::show(ui, &mut cx);
+                panels::inspector::show(ui, &mut cx, &mut states.readouts, &states.view);
+            }
+            egui::CentralPanel::default()
+                .frame(egui::Frame::NONE)
+                .show(ui, |ui| {
+                    let rect = ui.available_rect_before_wrap();
+                    panels::view::show(ui, &mut cx, &mut states.view, &mut states.annotate);
+                    panels::errors::show(ui, cx.bench, cx.commands, rect);
+                });
         }
         self.panels = states;
         self.commands = commands;
-        egui::CentralPanel::default()
-            .frame(egui::Frame::NONE)
-            .show(ui, |ui| {
-                let rect = ui.available_rect_before_wrap();
-                panels::view::show(ui, self);
-                let mut commands = std::mem::take(&mut self.commands);
-                panels::errors::show(ui, self, &mut commands, rect);
-                self.commands = commands;
-            });
         if settings != before {
             self.commands.send(Command::Settings(Box::new(settings)));
+        }
+        // What the commands change shows from the next frame on: ask for it.
+        if !self.commands.is_empty() {
+            ui.ctx().request_repaint();
         }
         self.apply_commands();
 

@@ -63,6 +63,7 @@ impl StateSummary {
             texture_points: bench.texture_count().map(|c| c.texture),
             overridden: bench.texture_count().map_or(0, |c| c.overridden),
             view_rect: bench
+                .panels
                 .view
                 .view_rect
                 .map(|r| [r.min.x, r.min.y, r.max.x, r.max.y]),
@@ -70,10 +71,10 @@ impl StateSummary {
             normal_threshold: bench.settings.normal_threshold,
             variance_threshold: bench.settings.variance_threshold,
             recording: hand
-                .and_then(|h| h.recording.as_ref())
+                .and_then(|h| h.playback.recording.as_ref())
                 .map(|(p, _)| p.display().to_string()),
-            playing: hand.is_some_and(|h| h.playing),
-            time_s: hand.map_or(0.0, |h| h.time_s),
+            playing: hand.is_some_and(|h| h.playback.playing),
+            time_s: hand.map_or(0.0, |h| h.playback.time_s),
             dataset: bench.dataset.as_ref().map(|d| d.dir.display().to_string()),
             errors: bench.errors.iter().map(|e| e.text()).collect(),
             note: bench.notes.last().cloned(),

@@ -52,8 +52,103 @@ pub enum Command {
         /// What is wrong.
         message: String,
     },
+    /// Move the camera of the document with this id (the view edits a copy).
+    Camera {
+        /// The document's id.
+        document: u64,
+        /// Its new camera.
+        camera: crate::viewport::OrbitCamera,
+    },
+    /// Mark points of the dataset view shown (annotation: texture, not texture, excluded, or
+    /// cleared with `None`).
+    Mark {
+        /// The cloud indices hit.
+        points: Vec<u32>,
+        /// What they become.
+        value: Option<tactile_core::dataset::Override>,
+        /// Points of the cloud marked (checked against the annotations').
+        cloud_points: usize,
+        /// Join the last stroke (a brush drag is one undo step however many frames it lasts).
+        extend: bool,
+    },
+    /// Show view `view` of dataset object `index` (its preset becomes the parameters).
+    ShowObject {
+        /// The object's index in the manifest.
+        index: usize,
+        /// The view's index in the object.
+        view: usize,
+    },
+    /// Something for the open dataset.
+    Dataset(DatasetCommand),
+    /// Something for the hand.
+    Hand(HandCommand),
     /// A background job's outcome.
     Finished(Box<Finished>),
+}
+
+/// What the dataset browser asks of the open dataset.
+pub enum DatasetCommand {
+    /// Undo the last stroke on the view shown.
+    Undo,
+    /// Redo the last stroke undone on the view shown.
+    Redo,
+    /// Take the autosaved work back (`true`) or drop it.
+    Recover(bool),
+    /// What the browser lists.
+    Filter(crate::dataset_view::Filter),
+    /// Tick or untick object `index` for "apply preset".
+    Tick(usize, bool),
+    /// Object `index`'s edited metadata.
+    EditObject(usize, Box<tactile_core::dataset::Object>),
+    /// Store the current parameters as the current view's preset.
+    PresetFromSettings,
+    /// Apply the current view's preset to every ticked object.
+    ApplyPresetToChecked,
+}
+
+/// What the hand panel (and the view's gizmo) ask of the hand.
+pub enum HandCommand {
+    /// Show, see-through, gizmo.
+    Display(crate::hand_view::HandDisplay),
+    /// Play (from the start when at the end) or pause.
+    Play(bool),
+    /// Move playback to this time, seconds.
+    Seek(f64),
+    /// Playback speed factor.
+    Speed(f64),
+    /// Start again at the end.
+    Looping(bool),
+    /// Leave the recording and pose the hand by hand, from the recording's pose now.
+    ToManual,
+    /// The manual pose's actuator values, radians.
+    Actuators([f64; 8]),
+    /// The manual pose's wrist, in the cloud frame.
+    Wrist(tactile_core::hand::recording::WristPose),
+    /// Append the manual pose to the keyed poses.
+    KeyPose,
+    /// Seconds between keyed poses.
+    KeyInterval(f64),
+    /// Forget the keyed poses.
+    ClearKeys,
+    /// Save the keyed poses as a recording and play it.
+    SaveKeyed(PathBuf),
+    /// Open a grasp recording.
+    OpenRecording(PathBuf),
+    /// Frame the hand in the view.
+    Frame,
+    /// Put the hand beside the cloud, fingers towards it, and frame both.
+    PlaceInFront,
+    /// Render the recording to an animated GIF in the background.
+    Export {
+        /// The GIF.
+        gif: PathBuf,
+        /// A folder for PNG frames too.
+        frames_dir: Option<PathBuf>,
+        /// Frames over the recording.
+        frames: usize,
+        /// Draw the panels around the view.
+        with_panels: bool,
+    },
 }
 
 impl Command {

@@ -73,7 +73,7 @@ pub fn run(
     bench.wait_for_jobs(Duration::from_secs(600));
     bench.open_recording(&request.recording);
     if let Some(hand) = bench.hand.as_mut() {
-        hand.translucent = request.translucent;
+        hand.display.translucent = request.translucent;
     }
     let camera = request.camera;
     let frames = crate::screenshot::render_replay(

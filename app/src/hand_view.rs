@@ -15,6 +15,7 @@ use tactile_core::hand::{
 };
 use tactile_core::texture::Neighbourhoods;
 
+use crate::command::HandCommand;
 use crate::jobs::Job;
 use crate::theme;
 use crate::viewport::{MeshSet, MeshVertex};
@@ -37,19 +38,61 @@ pub type ShownReadout = (Finger, f64, Readout, egui::TextureHandle);
 
 /// The hand's state in the workbench.
 pub struct HandState {
-    /// The model drawn.
-    pub model: RobotModel,
+    /// The robot drawn: its description, meshes and actuators.
+    pub model: HandModel,
+    /// The recording played, and where playback stands.
+    pub playback: Playback,
+    /// The pose set by hand when no recording plays, and the poses keyed from it.
+    pub posing: Posing,
+    /// How the hand is drawn.
+    pub display: HandDisplay,
+    /// The recording's contacts with the active cloud.
+    pub contacts: Contacts,
+}
+
+/// The hand's triangles for the renderer, rebuilt only when [`HandState::mesh_key`] changes:
+/// the 3D view's own cache.
+#[derive(Default)]
+pub struct HandMeshCache {
+    made: Option<(u64, MeshSet)>,
+    generation: u64,
+}
+
+impl HandMeshCache {
+    /// The hand's triangles now.
+    pub fn get(&mut self, hand: &HandState) -> MeshSet {
+        let key = hand.mesh_key();
+        if let Some((k, set)) = &self.made
+            && *k == key
+        {
+            return set.clone();
+        }
+        self.generation += 1;
+        let set = MeshSet {
+            generation: self.generation,
+            vertices: hand.mesh_vertices().into(),
+            translucent: hand.display.translucent,
+        };
+        self.made = Some((key, set.clone()));
+        set
+    }
+}
+
+/// The robot drawn.
+pub struct HandModel {
+    /// Its description.
+    pub robot: RobotModel,
     /// The URDF it came from; `None` for the bundled RH8D (which follows the recording's hand).
-    pub model_path: Option<PathBuf>,
-    /// The model's mesh files, read.
+    pub path: Option<PathBuf>,
+    /// Its mesh files, read.
     pub meshes: MeshLibrary,
-    /// Draw the hand see-through (the cloud behind stays visible and pickable).
-    pub translucent: bool,
-    /// Show the wrist gizmo in the view (manual posing only).
-    pub gizmo: bool,
     /// Its actuators.
     pub map: ActuatorMap,
-    /// The recording being played, and where it came from.
+}
+
+/// The recording played, and where playback stands.
+pub struct Playback {
+    /// The recording, and where it came from.
     pub recording: Option<(PathBuf, Recording)>,
     /// Playback time, seconds.
     pub time_s: f64,
@@ -59,41 +102,56 @@ pub struct HandState {
     pub speed: f64,
     /// Start again at the end.
     pub looping: bool,
-    /// Actuator values (radians) when no recording plays.
-    pub manual: [f64; 8],
-    /// Wrist pose in the cloud frame when no recording gives one.
-    pub manual_wrist: WristPose,
-    /// Draw the hand.
-    pub visible: bool,
-    /// Contacts of the current recording against the active cloud.
-    pub contacts: Vec<FoundContact>,
-    /// The fingers of the recording that never touch the cloud, with their closest gap.
-    pub misses: Vec<Miss>,
-    /// The contact search in flight and the (recording, cloud) it is for.
-    pub contacts_job: Option<(Job<ContactSearch>, u64)>,
-    contacts_for: Option<u64>,
-    mesh: Option<(u64, MeshSet)>,
-    mesh_generation: u64,
-    /// Text of the recording path field.
-    pub path_entry: String,
-    /// Where "Export replay" writes the GIF.
-    pub export_path: String,
-    /// Frames in an exported replay.
-    pub export_frames: usize,
-    /// Also write the frames as PNG files (in `<gif name>_frames/`).
-    pub export_pngs: bool,
-    /// Export the whole window (panels and view) rather than the 3D view alone.
-    pub export_with_panels: bool,
-    /// Changes whenever the recording does.
-    pub recording_generation: u64,
-    /// Poses keyed from the manual sliders, for a new recording.
+    /// Changes whenever the recording (or the model it plays on) does.
+    pub generation: u64,
+}
+
+/// The pose set by hand, when no recording plays.
+pub struct Posing {
+    /// Actuator values, radians.
+    pub actuators_rad: [f64; 8],
+    /// Wrist pose in the cloud frame.
+    pub wrist: WristPose,
+    /// Poses keyed from the sliders, for a new recording.
     pub keyed: Vec<tactile_core::hand::recording::Sample>,
     /// Seconds between keyed poses.
     pub key_interval_s: f64,
-    /// Where "Save keyed recording" writes.
-    pub save_path: String,
+}
+
+/// How the hand is drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HandDisplay {
+    /// Draw the hand.
+    pub visible: bool,
+    /// Draw it see-through (the cloud behind stays visible and pickable).
+    pub translucent: bool,
+    /// Show the wrist gizmo in the view (manual posing only).
+    pub gizmo: bool,
+}
+
+/// The recording's contacts with the active cloud.
+#[derive(Default)]
+pub struct Contacts {
+    /// The fingers that touch, first contact each.
+    pub found: Vec<FoundContact>,
+    /// The fingers that never touch, with their closest gap.
+    pub misses: Vec<Miss>,
+    /// The search in flight and the (recording, cloud) it is for.
+    pub job: Option<(Job<ContactSearch>, u64)>,
+    /// The (recording, cloud) the contacts were found for.
+    computed_for: Option<u64>,
     /// Changes whenever the contacts do.
-    pub contacts_generation: u64,
+    pub generation: u64,
+}
+
+impl Contacts {
+    /// Forgets the contacts (the recording or the model changed).
+    fn clear(&mut self) {
+        self.found.clear();
+        self.misses.clear();
+        self.generation += 1;
+        self.computed_for = None;
+    }
 }
 
 impl HandState {
@@ -110,37 +168,33 @@ impl HandState {
             }
         });
         Ok(HandState {
-            model,
-            model_path: None,
-            meshes: MeshLibrary::default(),
-            translucent: false,
-            gizmo: true,
-            map,
-            recording: None,
-            time_s: 0.0,
-            playing: false,
-            speed: 1.0,
-            looping: true,
-            manual,
-            manual_wrist: WristPose::default(),
+            model: HandModel {
+                robot: model,
+                path: None,
+                meshes: MeshLibrary::default(),
+                map,
+            },
+            playback: Playback {
+                recording: None,
+                time_s: 0.0,
+                playing: false,
+                speed: 1.0,
+                looping: true,
+                generation: 0,
+            },
+            posing: Posing {
+                actuators_rad: manual,
+                wrist: WristPose::default(),
+                keyed: Vec::new(),
+                key_interval_s: 0.5,
+            },
             // Shown once a recording is opened, or by ticking "Hand" for manual posing.
-            visible: false,
-            contacts: Vec::new(),
-            misses: Vec::new(),
-            contacts_job: None,
-            contacts_for: None,
-            mesh: None,
-            mesh_generation: 0,
-            path_entry: String::new(),
-            export_path: "replay.gif".to_owned(),
-            export_frames: 30,
-            export_pngs: false,
-            export_with_panels: false,
-            recording_generation: 0,
-            keyed: Vec::new(),
-            key_interval_s: 0.5,
-            save_path: "keyed-grasp.csv".to_owned(),
-            contacts_generation: 0,
+            display: HandDisplay {
+                visible: false,
+                translucent: false,
+                gizmo: true,
+            },
+            contacts: Contacts::default(),
         })
     }
 
@@ -155,7 +209,7 @@ impl HandState {
     ) -> Result<(), String> {
         let map = ActuatorMap::for_model(&model).map_err(|e| e.to_string())?;
         let mut dropped = None;
-        if let Some((rpath, recording)) = &self.recording
+        if let Some((rpath, recording)) = &self.playback.recording
             && let Err(e) = recording.clone().check_limits(
                 &model,
                 tactile_core::hand::recording::OutOfRange::Error,
@@ -164,23 +218,19 @@ impl HandState {
         {
             dropped = Some(e.to_string());
         }
-        self.manual = std::array::from_fn(|k| {
+        self.posing.actuators_rad = std::array::from_fn(|k| {
             let (lo, hi) = map.actuators[k].limits;
-            self.manual[k].clamp(lo.min(hi), hi.max(lo))
+            self.posing.actuators_rad[k].clamp(lo.min(hi), hi.max(lo))
         });
-        self.map = map;
-        self.model = model;
-        self.meshes = meshes;
-        self.model_path = Some(path);
-        self.visible = true;
-        self.mesh = None;
-        self.recording_generation += 1;
+        self.model.map = map;
+        self.model.robot = model;
+        self.model.meshes = meshes;
+        self.model.path = Some(path);
+        self.display.visible = true;
+        self.playback.generation += 1;
         self.contacts.clear();
-        self.misses.clear();
-        self.contacts_generation += 1;
-        self.contacts_for = None;
         if let Some(e) = dropped {
-            self.recording = None;
+            self.playback.recording = None;
             return Err(format!(
                 "the recording no longer fits the model and was closed: {e}"
             ));
@@ -192,8 +242,8 @@ impl HandState {
     /// unless a URDF was opened, switches to the bundled hand of the recording's side.
     pub fn open_recording(&mut self, path: PathBuf) -> Result<(), String> {
         let mut recording = Recording::load(&path).map_err(|e| e.to_string())?;
-        let model = match &self.model_path {
-            Some(_) => self.model.clone(),
+        let model = match &self.model.path {
+            Some(_) => self.model.robot.clone(),
             None => tactile_core::hand::bundled::rh8d(recording.metadata.hand)
                 .map_err(|e| e.to_string())?,
         };
@@ -204,39 +254,79 @@ impl HandState {
                 &path.display().to_string(),
             )
             .map_err(|e| e.to_string())?;
-        self.map = ActuatorMap::for_model(&model).map_err(|e| e.to_string())?;
-        self.model = model;
-        self.recording = Some((path, recording));
-        self.time_s = 0.0;
-        self.playing = true;
-        self.visible = true;
-        self.recording_generation += 1;
+        self.model.map = ActuatorMap::for_model(&model).map_err(|e| e.to_string())?;
+        self.model.robot = model;
+        self.playback.recording = Some((path, recording));
+        self.playback.time_s = 0.0;
+        self.playback.playing = true;
+        self.display.visible = true;
+        self.playback.generation += 1;
         self.contacts.clear();
-        self.misses.clear();
-        self.contacts_generation += 1;
-        self.contacts_for = None;
         Ok(())
+    }
+
+    /// Carries out a command of the hand panel (or the gizmo) that concerns the hand alone.
+    pub fn apply(&mut self, command: HandCommand) {
+        match command {
+            HandCommand::Display(display) => self.display = display,
+            HandCommand::Play(playing) => {
+                let p = &mut self.playback;
+                p.playing = playing && p.recording.is_some();
+                if p.playing && p.time_s >= self.duration_s() {
+                    self.playback.time_s = 0.0;
+                }
+            }
+            HandCommand::Seek(t) => self.playback.time_s = t.clamp(0.0, self.duration_s()),
+            HandCommand::Speed(speed) => self.playback.speed = speed,
+            HandCommand::Looping(looping) => self.playback.looping = looping,
+            HandCommand::ToManual => {
+                self.posing.actuators_rad = self.actuators_rad();
+                self.posing.wrist = self
+                    .playback
+                    .recording
+                    .as_ref()
+                    .map(|(_, r)| r.metadata.t_cloud_wrist)
+                    .unwrap_or_default();
+                self.playback.recording = None;
+                self.playback.playing = false;
+                self.contacts.clear();
+            }
+            HandCommand::Actuators(values) => self.posing.actuators_rad = values,
+            HandCommand::Wrist(wrist) => self.posing.wrist = wrist,
+            HandCommand::KeyPose => self.key_pose(),
+            HandCommand::KeyInterval(s) => self.posing.key_interval_s = s,
+            HandCommand::ClearKeys => self.posing.keyed.clear(),
+            // The workbench carries out the rest (they need the cloud, the view or files).
+            HandCommand::SaveKeyed(_)
+            | HandCommand::OpenRecording(_)
+            | HandCommand::Frame
+            | HandCommand::PlaceInFront
+            | HandCommand::Export { .. } => {}
+        }
     }
 
     /// Appends the current manual pose as the next key.
     pub fn key_pose(&mut self) {
         let time_s = self
+            .posing
             .keyed
             .last()
-            .map_or(0.0, |s| s.time_s + self.key_interval_s.max(0.01));
-        self.keyed.push(tactile_core::hand::recording::Sample {
-            time_s,
-            actuators: self.manual,
-            measured: Default::default(),
-        });
+            .map_or(0.0, |s| s.time_s + self.posing.key_interval_s.max(0.01));
+        self.posing
+            .keyed
+            .push(tactile_core::hand::recording::Sample {
+                time_s,
+                actuators: self.posing.actuators_rad,
+                measured: Default::default(),
+            });
     }
 
     /// The keyed poses as a recording (radians, the manual wrist pose, this hand).
     pub fn keyed_recording(&self, cloud: &str) -> Result<Recording, String> {
-        if self.keyed.len() < 2 {
+        if self.posing.keyed.len() < 2 {
             return Err("key at least two poses first".to_owned());
         }
-        let hand = if self.model.name.contains("left") {
+        let hand = if self.model.robot.name.contains("left") {
             HandSide::Left
         } else {
             HandSide::Right
@@ -248,9 +338,9 @@ impl HandState {
                 hand,
                 cloud: cloud.to_owned(),
                 fingers: 5,
-                t_cloud_wrist: self.manual_wrist,
+                t_cloud_wrist: self.posing.wrist,
             },
-            samples: self.keyed.clone(),
+            samples: self.posing.keyed.clone(),
         };
         recording.check("keyed poses").map_err(|e| e.to_string())?;
         Ok(recording)
@@ -258,7 +348,8 @@ impl HandState {
 
     /// Length of the recording, seconds (0 without one).
     pub fn duration_s(&self) -> f64 {
-        self.recording
+        self.playback
+            .recording
             .as_ref()
             .and_then(|(_, r)| r.samples.last())
             .map_or(0.0, |s| s.time_s)
@@ -266,47 +357,50 @@ impl HandState {
 
     /// Advances playback by `dt_s` of wall time.
     pub fn advance(&mut self, dt_s: f64) {
-        if !self.playing || self.recording.is_none() {
+        if !self.playback.playing || self.playback.recording.is_none() {
             return;
         }
         let end = self.duration_s();
-        self.time_s += dt_s * self.speed;
-        if self.time_s > end {
-            if self.looping && end > 0.0 {
-                self.time_s %= end;
+        self.playback.time_s += dt_s * self.playback.speed;
+        if self.playback.time_s > end {
+            if self.playback.looping && end > 0.0 {
+                self.playback.time_s %= end;
             } else {
-                self.time_s = end;
-                self.playing = false;
+                self.playback.time_s = end;
+                self.playback.playing = false;
             }
         }
     }
 
     /// Actuator values now, in radians.
     pub fn actuators_rad(&self) -> [f64; 8] {
-        match &self.recording {
+        match &self.playback.recording {
             Some((_, r)) => {
-                let raw = r.actuators_at(self.time_s);
+                let raw = r.actuators_at(self.playback.time_s);
                 std::array::from_fn(|k| {
-                    let q = self.map.clamp(k, raw[k], r.metadata.units);
+                    let q = self.model.map.clamp(k, raw[k], r.metadata.units);
                     match r.metadata.units {
                         ActuatorUnits::Rad => q,
                         ActuatorUnits::Deg => q.to_radians(),
-                        ActuatorUnits::Ticks => {
-                            self.map.to_joint(k, q, ActuatorUnits::Ticks).unwrap_or(0.0)
-                        }
+                        ActuatorUnits::Ticks => self
+                            .model
+                            .map
+                            .to_joint(k, q, ActuatorUnits::Ticks)
+                            .unwrap_or(0.0),
                     }
                 })
             }
-            None => self.manual,
+            None => self.posing.actuators_rad,
         }
     }
 
     /// `T_cloud_wrist` now.
     pub fn wrist(&self) -> Pose {
         let w = self
+            .playback
             .recording
             .as_ref()
-            .map_or(self.manual_wrist, |(_, r)| r.metadata.t_cloud_wrist);
+            .map_or(self.posing.wrist, |(_, r)| r.metadata.t_cloud_wrist);
         w.pose()
     }
 
@@ -314,10 +408,11 @@ impl HandState {
     pub fn link_poses(&self) -> Vec<Pose> {
         let wrist = self.wrist();
         let values = self
+            .model
             .map
-            .joint_values(&self.model, &self.actuators_rad(), ActuatorUnits::Rad)
+            .joint_values(&self.model.robot, &self.actuators_rad(), ActuatorUnits::Rad)
             .unwrap_or_default();
-        forward(&self.model, &values)
+        forward(&self.model.robot, &values)
             .into_iter()
             .map(|p| wrist * p)
             .collect()
@@ -360,37 +455,33 @@ impl HandState {
         FINGERS
             .iter()
             .filter_map(|&f| {
-                f.fingertip_link(&self.model)
+                f.fingertip_link(&self.model.robot)
                     .map(|l| (f, poses[l].translation))
             })
             .collect()
     }
 
-    /// The triangles of the hand now (rebuilt only when the pose changes; a few thousand vertices).
-    pub fn mesh(&mut self) -> MeshSet {
-        let acts = self.actuators_rad();
+    /// What the hand's triangles depend on: the pose, the model and the see-through option.
+    pub fn mesh_key(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
         let wrist = self.wrist();
-        let key = {
-            use std::hash::{Hash, Hasher};
-            let mut h = std::collections::hash_map::DefaultHasher::new();
-            for a in acts {
-                a.to_bits().hash(&mut h);
-            }
-            for r in wrist.rotation.iter().flatten().chain(&wrist.translation) {
-                r.to_bits().hash(&mut h);
-            }
-            self.recording_generation.hash(&mut h);
-            self.translucent.hash(&mut h);
-            h.finish()
-        };
-        if let Some((k, set)) = &self.mesh
-            && *k == key
-        {
-            return set.clone();
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        for a in self.actuators_rad() {
+            a.to_bits().hash(&mut h);
         }
+        for r in wrist.rotation.iter().flatten().chain(&wrist.translation) {
+            r.to_bits().hash(&mut h);
+        }
+        self.playback.generation.hash(&mut h);
+        self.display.translucent.hash(&mut h);
+        h.finish()
+    }
+
+    /// The triangles of the hand now, in the cloud frame (a few thousand vertices).
+    pub fn mesh_vertices(&self) -> Vec<MeshVertex> {
         let poses = self.link_poses();
         let mut out = Vec::new();
-        let alpha = if self.translucent {
+        let alpha = if self.display.translucent {
             theme::HAND_TRANSLUCENT_ALPHA
         } else {
             255
@@ -398,10 +489,10 @@ impl HandState {
         let drawable = |g: &Geometry| match &g.shape {
             Shape::Mesh { resolved, .. } => resolved
                 .as_ref()
-                .is_some_and(|p| self.meshes.get(p).is_some()),
+                .is_some_and(|p| self.model.meshes.get(p).is_some()),
             _ => true,
         };
-        for (link, pose) in self.model.links.iter().zip(&poses) {
+        for (link, pose) in self.model.robot.links.iter().zip(&poses) {
             let [r, g, b, _] = if link.name.ends_with("fingertip") {
                 theme::HAND_PAD
             } else {
@@ -421,7 +512,7 @@ impl HandState {
                         resolved: Some(path),
                         scale,
                         ..
-                    } => match self.meshes.get(path) {
+                    } => match self.model.meshes.get(path) {
                         Some(mesh) => {
                             triangles(&mut out, *pose * g.origin, mesh, *scale, colour);
                             true
@@ -447,14 +538,7 @@ impl HandState {
                 );
             }
         }
-        self.mesh_generation += 1;
-        let set = MeshSet {
-            generation: self.mesh_generation,
-            vertices: out.into(),
-            translucent: self.translucent,
-        };
-        self.mesh = Some((key, set.clone()));
-        set
+        out
     }
 
     /// Starts the contact search when the recording or the cloud changed.
@@ -464,19 +548,19 @@ impl HandState {
         cloud_id: u64,
         waker: impl FnOnce() + Send + 'static,
     ) {
-        let Some((_, recording)) = &self.recording else {
+        let Some((_, recording)) = &self.playback.recording else {
             return;
         };
-        let key = cloud_id.wrapping_mul(1_000_003) ^ self.recording_generation;
-        if let Some((job, k)) = &self.contacts_job {
+        let key = cloud_id.wrapping_mul(1_000_003) ^ self.playback.generation;
+        if let Some((job, k)) = &self.contacts.job {
             if *k != key {
                 job.cancel();
-                self.contacts_job = None;
+                self.contacts.job = None;
             } else if let Some(outcome) = job.poll() {
-                self.contacts_job = None;
-                self.contacts_for = Some(key);
-                self.contacts_generation += 1;
-                (self.contacts, self.misses) = match outcome {
+                self.contacts.job = None;
+                self.contacts.computed_for = Some(key);
+                self.contacts.generation += 1;
+                (self.contacts.found, self.contacts.misses) = match outcome {
                     crate::jobs::JobOutcome::Done(found) => found,
                     _ => (Vec::new(), Vec::new()),
                 };
@@ -485,10 +569,11 @@ impl HandState {
                 return;
             }
         }
-        if self.contacts_for == Some(key) {
+        if self.contacts.computed_for == Some(key) {
             return;
         }
-        let (cloud, model, recording) = (cloud.clone(), self.model.clone(), recording.clone());
+        let (cloud, model, recording) =
+            (cloud.clone(), self.model.robot.clone(), recording.clone());
         let job = Job::spawn(
             "finding contacts",
             move |_| {
@@ -536,7 +621,7 @@ impl HandState {
             },
             waker,
         );
-        self.contacts_job = Some((job, key));
+        self.contacts.job = Some((job, key));
     }
 
     /// Readouts of the contacts with the current features and labels (cheap: the patches are small).
@@ -547,6 +632,7 @@ impl HandState {
     ) -> Vec<(Finger, f64, Readout)> {
         let params = ContactParams::default();
         self.contacts
+            .found
             .iter()
             .map(|c| {
                 let r = contacts::readout_mapped(

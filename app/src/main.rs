@@ -199,11 +199,11 @@ impl Args {
             bench.open_recording(r);
         }
         if let Some(hand) = bench.hand.as_mut() {
-            hand.translucent |= self.see_through;
+            hand.display.translucent |= self.see_through;
             if let Some(p) = self.hand_pose {
-                hand.visible = true;
-                hand.manual_wrist.xyz = [p[0], p[1], p[2]];
-                hand.manual_wrist.quat_xyzw = [p[3], p[4], p[5], p[6]];
+                hand.display.visible = true;
+                hand.posing.wrist.xyz = [p[0], p[1], p[2]];
+                hand.posing.wrist.quat_xyzw = [p[3], p[4], p[5], p[6]];
             }
         }
     }
@@ -215,18 +215,22 @@ impl Args {
 
     /// Sets the playback time; headless frames show the end of the grasp unless told otherwise.
     fn seek(&self, bench: &mut Workbench, headless: bool) -> anyhow::Result<()> {
-        if let Some(hand) = bench.hand.as_mut().filter(|h| h.recording.is_some()) {
+        if let Some(hand) = bench
+            .hand
+            .as_mut()
+            .filter(|h| h.playback.recording.is_some())
+        {
             let end = hand.duration_s();
             match self.time {
                 Some(t) if !(t.is_finite() && (0.0..=end).contains(&t)) => {
                     bail!("--time {t} is outside the recording (0..{end} s)")
                 }
-                Some(t) => hand.time_s = t,
-                None if headless => hand.time_s = end,
+                Some(t) => hand.playback.time_s = t,
+                None if headless => hand.playback.time_s = end,
                 None => {}
             }
             if headless {
-                hand.playing = false;
+                hand.playback.playing = false;
             }
         }
         if self.fit_hand {

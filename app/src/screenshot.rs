@@ -149,7 +149,11 @@ pub fn render_replay(
         );
     }
     after_load(bench)?;
-    let end = match bench.hand.as_ref().filter(|h| h.recording.is_some()) {
+    let end = match bench
+        .hand
+        .as_ref()
+        .filter(|h| h.playback.recording.is_some())
+    {
         Some(hand) => hand.duration_s(),
         None => bail!("no recording to replay: give one with --recording"),
     };
@@ -157,8 +161,8 @@ pub fn render_replay(
     let mut out = Vec::with_capacity(frames);
     for i in 0..frames {
         if let Some(hand) = bench.hand.as_mut() {
-            hand.playing = false;
-            hand.time_s = end * i as f64 / (frames - 1) as f64;
+            hand.playback.playing = false;
+            hand.playback.time_s = end * i as f64 / (frames - 1) as f64;
         }
         // Two passes: the first lays out (and lets background work land), the second is kept.
         renderer.frame(bench)?;

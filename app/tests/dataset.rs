@@ -151,7 +151,7 @@ fn a_lasso_marks_points_undo_redo_and_the_overrides_survive_a_parameter_change()
     let mut h = harness(dir.path());
     h.get_by_label("Lasso").click();
     h.run_steps(1);
-    let rect = h.state().view.view_rect.unwrap();
+    let rect = h.state().panels.view.view_rect.unwrap();
     let c = rect.center();
     let camera_before = h.state().active_document().unwrap().camera;
     let outline = lasso_square(&mut h, c, 60.0);
@@ -222,7 +222,7 @@ fn a_lasso_marks_points_undo_redo_and_the_overrides_survive_a_parameter_change()
 
     // Excluding points leaves them out of the features (as the batch does); undo brings
     // them back.
-    h.state_mut().annotate.value = Some(tactile_core::dataset::Override::Excluded);
+    h.state_mut().panels.annotate.value = Some(tactile_core::dataset::Override::Excluded);
     lasso_square(&mut h, c, 20.0);
     settle(&mut h);
     let excluded = h
@@ -407,7 +407,7 @@ fn the_lasso_and_brush_draw_over_the_scene_and_counts_include_the_overrides() {
     make_dataset(dir.path());
     let mut h = harness(dir.path());
     h.set_render_every_step(true);
-    let view = h.state().view.view_rect.unwrap();
+    let view = h.state().panels.view.view_rect.unwrap();
     let c = view.center() + egui::vec2(0.0, -60.0);
     h.get_by_label("Lasso").click();
     h.run_steps(2);
@@ -451,7 +451,7 @@ fn the_lasso_and_brush_draw_over_the_scene_and_counts_include_the_overrides() {
     h.hover_at(at);
     h.run_steps(2);
     let image = h.render().unwrap();
-    let r = h.state().annotate.brush_px;
+    let r = h.state().panels.annotate.brush_px;
     let ring = egui::Rect::from_center_size(at, egui::vec2(2.0 * r + 6.0, 2.0 * r + 6.0));
     let inner = egui::Rect::from_center_size(at, egui::vec2(r, r));
     assert!(outline_pixels(&image, ring) > 40, "the brush circle shows");
@@ -478,7 +478,7 @@ fn browsing_reuses_the_tab_and_annotation_needs_the_datasets_view() {
     h.get_by_label_contains("is not this dataset's view");
     assert!(h.get_by_label("Lasso").accesskit_node().is_disabled());
     let camera = h.state().active_document().unwrap().camera;
-    let view = h.state().view.view_rect.unwrap();
+    let view = h.state().panels.view.view_rect.unwrap();
     h.drag_at(view.center());
     h.step();
     h.hover_at(view.center() + egui::vec2(40.0, 10.0));
@@ -493,10 +493,10 @@ fn excluded_points_are_counted_as_excluded_not_as_cropped() {
     let dir = tempfile::tempdir().unwrap();
     make_dataset(dir.path());
     let mut h = harness(dir.path());
-    h.state_mut().annotate.tool = tactile_workbench::panels::annotate::Tool::Lasso;
+    h.state_mut().panels.annotate.tool = tactile_workbench::panels::annotate::Tool::Lasso;
     h.get_by_label("Exclude").click();
     h.run_steps(2);
-    let c = h.state().view.view_rect.unwrap().center();
+    let c = h.state().panels.view.view_rect.unwrap().center();
     lasso_square(&mut h, c, 30.0);
     settle(&mut h);
     assert!(!h.state().settings.crop.enabled);
@@ -520,11 +520,11 @@ fn annotating_does_not_move_the_view() {
     let dir = tempfile::tempdir().unwrap();
     make_dataset(dir.path());
     let mut h = harness(dir.path());
-    let view = h.state().view.view_rect.unwrap();
+    let view = h.state().panels.view.view_rect.unwrap();
     h.get_by_label("Lasso").click();
     h.run_steps(2);
     lasso_square(&mut h, view.center(), 60.0);
     settle(&mut h);
     assert!(h.state().texture_count().unwrap().overridden > 0);
-    assert_eq!(h.state().view.view_rect.unwrap(), view);
+    assert_eq!(h.state().panels.view.view_rect.unwrap(), view);
 }

@@ -126,13 +126,13 @@ fn the_makers_urdf_loads_with_its_meshes_and_a_broken_mesh_falls_back_with_a_war
         note.contains("right_palm_refac.stl") && note.contains("could not be read"),
         "one warning lists the unreadable mesh: {note}"
     );
-    let hand = bench.hand.as_mut().unwrap();
-    assert_eq!(hand.model_path.as_deref(), Some(urdf.as_path()));
-    assert!(hand.model.missing_meshes.is_empty());
-    assert_eq!(hand.meshes.failed.len(), 1);
+    let hand = bench.hand.as_ref().unwrap();
+    assert_eq!(hand.model.path.as_deref(), Some(urdf.as_path()));
+    assert!(hand.model.robot.missing_meshes.is_empty());
+    assert_eq!(hand.model.meshes.failed.len(), 1);
     // Every visual is a 12-triangle cube, except the palm's, drawn with its collision mesh
     // (also a cube) instead.
-    let set = hand.mesh();
+    let set = tactile_workbench::hand_view::HandMeshCache::default().get(hand);
     assert_eq!(set.vertices.len(), visuals * 36, "{visuals} visuals");
     // Scaled by the URDF's 0.001: every cube is 10 mm on a side.
     for cube in set.vertices.chunks(36) {
@@ -186,8 +186,8 @@ fn the_nicol_urdf_opens_in_the_app_and_scrubbing_animates_it() {
     settle(&mut h);
     assert!(h.state().errors.is_empty(), "{:?}", h.state().errors);
     let hand = h.state().hand.as_ref().unwrap();
-    assert_eq!(hand.model_path.as_deref(), Some(nicol.as_path()));
-    assert!(hand.recording.is_some());
+    assert_eq!(hand.model.path.as_deref(), Some(nicol.as_path()));
+    assert!(hand.playback.recording.is_some());
     let tips =
         |h: &Harness<'static, Workbench>| h.state().hand.as_ref().unwrap().fingertips_cloud();
     h.get(by().role(Role::Slider).label("Time (s)"))
@@ -231,7 +231,7 @@ fn a_urdf_that_is_not_an_rh8d_is_refused_with_the_reason() {
         errors[0].message
     );
     // The bundled hand stays.
-    assert!(h.state().hand.as_ref().unwrap().model_path.is_none());
+    assert!(h.state().hand.as_ref().unwrap().model.path.is_none());
 }
 
 #[test]
@@ -239,12 +239,12 @@ fn dragging_the_gizmo_arrow_moves_the_wrist_and_not_the_camera() {
     let mut h = harness(Workbench::open_demo);
     {
         let hand = h.state_mut().hand.as_mut().unwrap();
-        hand.visible = true;
-        hand.manual_wrist.xyz = [0.0, 0.05, 0.0];
+        hand.display.visible = true;
+        hand.posing.wrist.xyz = [0.0, 0.05, 0.0];
     }
     h.run_steps(2);
     let bench = h.state();
-    let rect = bench.view.view_rect.unwrap();
+    let rect = bench.panels.view.view_rect.unwrap();
     let camera = bench.active_document().unwrap().camera;
     let size = glam::Vec2::new(rect.width(), rect.height());
     let at = |p: glam::Vec3| {
@@ -264,7 +264,7 @@ fn dragging_the_gizmo_arrow_moves_the_wrist_and_not_the_camera() {
     h.drop_at(grab + dir * 40.0);
     h.step();
     let bench = h.state();
-    let w = bench.hand.as_ref().unwrap().manual_wrist.xyz;
+    let w = bench.hand.as_ref().unwrap().posing.wrist.xyz;
     assert!(w[1] > 0.05 + 1e-4, "the wrist moved up: {w:?}");
     assert!(
         w[0].abs() < 1e-9 && w[2].abs() < 1e-9,
@@ -284,20 +284,20 @@ fn the_see_through_hand_lets_the_cloud_show_through() {
         let bench = h.state_mut();
         bench.chrome = false;
         let hand = bench.hand.as_mut().unwrap();
-        hand.visible = true;
+        hand.display.visible = true;
         // The gizmo is drawn over the scene whether the hand is see-through or not.
-        hand.gizmo = false;
-        hand.manual_wrist.xyz = [0.0, 0.05, 0.0];
+        hand.display.gizmo = false;
+        hand.posing.wrist.xyz = [0.0, 0.05, 0.0];
     }
     h.run_steps(3);
     let opaque = h.render().unwrap();
-    h.state_mut().hand.as_mut().unwrap().visible = false;
+    h.state_mut().hand.as_mut().unwrap().display.visible = false;
     h.run_steps(3);
     let hidden = h.render().unwrap();
     {
         let hand = h.state_mut().hand.as_mut().unwrap();
-        hand.visible = true;
-        hand.translucent = true;
+        hand.display.visible = true;
+        hand.display.translucent = true;
     }
     h.run_steps(3);
     let translucent = h.render().unwrap();
@@ -337,10 +337,10 @@ fn a_replay_exports_from_the_app_as_gif_and_png_frames() {
     let dir = tempfile::tempdir().unwrap();
     let gif = dir.path().join("replay.gif");
     {
-        let hand = h.state_mut().hand.as_mut().unwrap();
-        hand.export_path = gif.display().to_string();
-        hand.export_frames = 4;
-        hand.export_pngs = true;
+        let panel = &mut h.state_mut().panels.hand;
+        panel.export_path = gif.display().to_string();
+        panel.export_frames = 4;
+        panel.export_pngs = true;
     }
     h.step();
     h.get_by_label("Export GIF").click();
@@ -370,10 +370,10 @@ fn a_replay_exports_from_the_app_as_gif_and_png_frames() {
         assert!(frames.join(format!("frame_{i:04}.png")).is_file());
     }
     // Exporting with nothing to replay is refused, not started.
-    h.state_mut().hand.as_mut().unwrap().recording = None;
+    h.state_mut().hand.as_mut().unwrap().playback.recording = None;
     assert!(
         h.state_mut()
-            .start_export(dir.path().join("x.gif"), None, 4)
+            .start_export(dir.path().join("x.gif"), None, 4, false)
             .unwrap_err()
             .contains("open a recording")
     );

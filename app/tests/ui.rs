@@ -271,7 +271,12 @@ fn a_corrupt_file_shows_an_error_naming_it_and_the_app_keeps_working() {
 fn hovering_a_point_picks_it_and_shows_its_features() {
     let mut setup = harness_with(Workbench::open_demo, true);
     let h = &mut setup.harness;
-    let view = h.state().view.view_rect.expect("the view was laid out");
+    let view = h
+        .state()
+        .panels
+        .view
+        .view_rect
+        .expect("the view was laid out");
     // Hover the centre of the cloud's bounding box: the cup stands there.
     let pos = view.center() + egui::vec2(0.0, 40.0);
     h.hover_at(pos);
@@ -279,7 +284,7 @@ fn hovering_a_point_picks_it_and_shows_its_features() {
         h.step();
     }
     let bench = h.state();
-    let picked = bench.view.hovered.expect("a point under the cursor");
+    let picked = bench.panels.view.hovered.expect("a point under the cursor");
     let doc = bench.active_document().unwrap();
     let p = doc.cloud.positions()[picked as usize];
     let projected = doc
@@ -301,12 +306,12 @@ fn hovering_a_point_picks_it_and_shows_its_features() {
     for _ in 0..3 {
         h.step();
     }
-    assert_eq!(h.state().view.selected, Some(picked));
+    assert_eq!(h.state().panels.view.selected, Some(picked));
     h.hover_at(view.min + egui::vec2(5.0, view.height() - 5.0));
     for _ in 0..4 {
         h.step();
     }
-    assert_eq!(h.state().view.shown_point(), Some(picked));
+    assert_eq!(h.state().panels.view.shown_point(), Some(picked));
     h.get_by_label(&format!("{picked} (pinned)"));
 }
 
@@ -475,7 +480,7 @@ fn scrubbing_the_timeline_moves_the_fingertips_and_contacts_appear() {
     slider.set_value_accesskit(0.0);
     h.step();
     let open = tips(h);
-    assert_eq!(h.state().hand.as_ref().unwrap().time_s, 0.0);
+    assert_eq!(h.state().hand.as_ref().unwrap().playback.time_s, 0.0);
     h.get(by().role(Role::Slider).label("Time (s)"))
         .set_value_accesskit(2.0);
     h.step();
@@ -493,10 +498,14 @@ fn scrubbing_the_timeline_moves_the_fingertips_and_contacts_appear() {
     // The contacts were found in the background and their readouts are shown.
     settle(h);
     let hand = h.state().hand.as_ref().unwrap();
-    assert!(hand.contacts.len() >= 3, "{} contacts", hand.contacts.len());
+    assert!(
+        hand.contacts.found.len() >= 3,
+        "{} contacts",
+        hand.contacts.found.len()
+    );
     h.get_by_label("index: touching since 2.00 s");
     // Scrubbing pauses playback.
-    assert!(!h.state().hand.as_ref().unwrap().playing);
+    assert!(!h.state().hand.as_ref().unwrap().playback.playing);
 }
 
 #[test]
@@ -520,7 +529,7 @@ fn a_bad_recording_is_reported_and_the_hand_keeps_its_state() {
         "{:?}",
         bench.errors
     );
-    assert!(bench.hand.as_ref().unwrap().recording.is_none());
+    assert!(bench.hand.as_ref().unwrap().playback.recording.is_none());
 }
 
 #[test]
@@ -536,8 +545,8 @@ fn manual_poses_key_into_a_new_recording_that_saves_and_replays() {
     h.step();
     h.get_by_label("Key pose").click();
     h.step();
-    assert_eq!(h.state().hand.as_ref().unwrap().keyed.len(), 2);
-    h.state_mut().hand.as_mut().unwrap().save_path = out.display().to_string();
+    assert_eq!(h.state().hand.as_ref().unwrap().posing.keyed.len(), 2);
+    h.state_mut().panels.hand.save_path = out.display().to_string();
     h.get_by_label("Save keyed recording").click();
     h.step();
     h.step();
@@ -548,7 +557,10 @@ fn manual_poses_key_into_a_new_recording_that_saves_and_replays() {
     assert_eq!(saved.samples[1].actuators[5], 1.2);
     // It is now the recording being played.
     let hand = bench.hand.as_ref().unwrap();
-    assert_eq!(hand.recording.as_ref().map(|(p, _)| p.clone()), Some(out));
+    assert_eq!(
+        hand.playback.recording.as_ref().map(|(p, _)| p.clone()),
+        Some(out)
+    );
 }
 
 /// A file dropped on the window, as winit would deliver it.
@@ -588,11 +600,12 @@ fn files_dropped_on_the_window_open_clouds_and_recordings() {
     assert_eq!(bench.active_document().unwrap().name, "dropped.ply");
     let hand = bench.hand.as_ref().unwrap();
     assert!(
-        hand.recording
+        hand.playback
+            .recording
             .as_ref()
             .is_some_and(|(p, _)| p.ends_with("demo_2_fingers.csv"))
     );
-    assert!(!hand.contacts.is_empty());
+    assert!(!hand.contacts.found.is_empty());
 }
 
 #[test]

@@ -34,19 +34,20 @@ fn demo_with(recording: &str) -> Harness<'static, Workbench> {
 }
 
 fn time_s(h: &Harness<'static, Workbench>) -> f64 {
-    h.state().hand.as_ref().unwrap().time_s
+    h.state().hand.as_ref().unwrap().playback.time_s
 }
 
 fn playing(h: &Harness<'static, Workbench>) -> bool {
-    h.state().hand.as_ref().unwrap().playing
+    h.state().hand.as_ref().unwrap().playback.playing
 }
 
 /// Contacts whose first touch lies at or before the playback time: the markers drawn.
 fn shown_contacts(h: &Harness<'static, Workbench>) -> usize {
     let hand = h.state().hand.as_ref().unwrap();
     hand.contacts
+        .found
         .iter()
-        .filter(|c| c.contact.time_s <= hand.time_s + 1e-9)
+        .filter(|c| c.contact.time_s <= hand.playback.time_s + 1e-9)
         .count()
 }
 
@@ -106,7 +107,7 @@ fn a_recording_plays_by_itself_to_the_end_and_the_hand_and_contacts_follow() {
     h.step();
     h.get_by_label("Loop").click();
     h.step();
-    assert!(!h.state().hand.as_ref().unwrap().looping);
+    assert!(!h.state().hand.as_ref().unwrap().playback.looping);
     settle(&mut h);
     assert_eq!(time_s(&h), 0.0, "a paused timeline stays where it is");
     let end = h.state().hand.as_ref().unwrap().duration_s();
@@ -149,7 +150,7 @@ fn a_recording_plays_by_itself_to_the_end_and_the_hand_and_contacts_follow() {
 #[test]
 fn playback_goes_on_while_the_view_orbits_and_loops_at_the_end() {
     let mut h = demo_with("demo_2_fingers.csv");
-    let view = h.state().view.view_rect.unwrap();
+    let view = h.state().panels.view.view_rect.unwrap();
     let camera = h.state().active_document().unwrap().camera;
     let mut times = vec![time_s(&h)];
     h.drag_at(view.center());
@@ -206,7 +207,7 @@ fn every_finger_is_listed_touching_or_not() {
     settle(&mut h);
     let hand = h.state().hand.as_ref().unwrap();
     assert_eq!(
-        hand.contacts.len() + hand.misses.len(),
+        hand.contacts.found.len() + hand.contacts.misses.len(),
         5,
         "five fingers, each touching or missing"
     );
@@ -220,7 +221,7 @@ fn every_finger_is_listed_touching_or_not() {
             .is_some();
         assert!(touching ^ missing, "{name} is listed once");
     }
-    for miss in &h.state().hand.as_ref().unwrap().misses {
+    for miss in &h.state().hand.as_ref().unwrap().contacts.misses {
         assert!(
             miss.closest_gap_m > 0.0,
             "{}: {}",
@@ -327,7 +328,7 @@ fn a_histogram_drag_lands_on_a_rounded_threshold() {
 #[test]
 fn many_errors_collapse_into_a_counted_list_and_never_move_the_view() {
     let (mut h, _) = common::harness(Workbench::open_demo, false);
-    let view = h.state().view.view_rect.unwrap();
+    let view = h.state().panels.view.view_rect.unwrap();
     let dir = tempfile::tempdir().unwrap();
     for k in 0..5 {
         let bad = dir.path().join(format!("bad{k}.pcd"));
@@ -337,7 +338,7 @@ fn many_errors_collapse_into_a_counted_list_and_never_move_the_view() {
     settle(&mut h);
     assert_eq!(h.state().errors.len(), 5);
     assert_eq!(
-        h.state().view.view_rect.unwrap(),
+        h.state().panels.view.view_rect.unwrap(),
         view,
         "the view did not move"
     );
@@ -353,7 +354,7 @@ fn many_errors_collapse_into_a_counted_list_and_never_move_the_view() {
     h.step();
     h.step();
     assert!(h.state().errors.is_empty());
-    assert_eq!(h.state().view.view_rect.unwrap(), view);
+    assert_eq!(h.state().panels.view.view_rect.unwrap(), view);
 }
 
 #[test]
@@ -445,22 +446,27 @@ fn export(h: &mut Harness<'static, Workbench>, item: &str) {
 #[test]
 fn the_panels_keep_their_widths_across_colour_modes_and_hovering() {
     let (mut h, _) = common::harness(Workbench::open_demo, true);
-    let view = h.state().view.view_rect.unwrap();
+    let view = h.state().panels.view.view_rect.unwrap();
     for mode in tactile_workbench::colouring::ColourMode::ALL {
         h.get_by_label("View").click();
         h.run_steps(2);
         h.get_by_label(mode.label()).click();
         h.run_steps(3);
         assert_eq!(h.state().settings.colour_mode, mode);
-        assert_eq!(h.state().view.view_rect.unwrap(), view, "{}", mode.label());
+        assert_eq!(
+            h.state().panels.view.view_rect.unwrap(),
+            view,
+            "{}",
+            mode.label()
+        );
     }
     // Hovering points fills the inspector; the view stays put.
     let mut hovered = 0;
     for k in 0..8 {
         h.hover_at(view.center() + egui::vec2(-80.0 + 20.0 * k as f32, 40.0));
         h.run_steps(3);
-        hovered += usize::from(h.state().view.hovered.is_some());
-        assert_eq!(h.state().view.view_rect.unwrap(), view, "hover {k}");
+        hovered += usize::from(h.state().panels.view.hovered.is_some());
+        assert_eq!(h.state().panels.view.view_rect.unwrap(), view, "hover {k}");
     }
     assert!(hovered > 0, "points were hovered");
 }
@@ -468,7 +474,7 @@ fn the_panels_keep_their_widths_across_colour_modes_and_hovering() {
 /// The demo with a point on the cup pinned by a click; the view's rectangle.
 fn demo_with_a_pinned_point() -> (Harness<'static, Workbench>, egui::Rect) {
     let (mut h, _) = common::harness(Workbench::open_demo, true);
-    let view = h.state().view.view_rect.unwrap();
+    let view = h.state().panels.view.view_rect.unwrap();
     let pos = view.center() + egui::vec2(0.0, 40.0);
     h.hover_at(pos);
     h.run_steps(6);
@@ -476,7 +482,7 @@ fn demo_with_a_pinned_point() -> (Harness<'static, Workbench>, egui::Rect) {
     h.step();
     h.drop_at(pos);
     h.run_steps(3);
-    assert!(h.state().view.selected.is_some());
+    assert!(h.state().panels.view.selected.is_some());
     (h, view)
 }
 
@@ -485,7 +491,7 @@ fn escape_unpins_a_point() {
     let (mut h, _) = demo_with_a_pinned_point();
     h.key_press(egui::Key::Escape);
     h.run_steps(2);
-    assert_eq!(h.state().view.selected, None);
+    assert_eq!(h.state().panels.view.selected, None);
 }
 
 #[test]
@@ -505,9 +511,9 @@ fn the_hand_enabled_by_hand_appears_beside_the_cloud_and_in_view() {
     h.run_steps(3);
     let bench = h.state();
     let hand = bench.hand.as_ref().unwrap();
-    assert!(hand.visible);
+    assert!(hand.display.visible);
     assert_ne!(
-        hand.manual_wrist,
+        hand.posing.wrist,
         Default::default(),
         "not left at the origin"
     );
@@ -520,7 +526,7 @@ fn the_hand_enabled_by_hand_appears_beside_the_cloud_and_in_view() {
         .fold(0.0f32, f32::max);
     assert!(gap < 0.05, "the hand is {gap} m from the cloud");
     // And framed with it.
-    let view = bench.view.view_rect.unwrap();
+    let view = bench.panels.view.view_rect.unwrap();
     let size = glam::Vec2::new(view.width(), view.height());
     for corner in [hmin, hmax, b.min, b.max] {
         let p = doc.camera.project(glam::Vec3::from(corner), size).unwrap();
@@ -641,12 +647,12 @@ fn a_click_on_empty_space_unpins_a_point() {
     let empty = view.right_top() + egui::vec2(-30.0, 60.0);
     h.hover_at(empty);
     h.run_steps(6);
-    assert_eq!(h.state().view.hovered, None);
+    assert_eq!(h.state().panels.view.hovered, None);
     h.drag_at(empty);
     h.step();
     h.drop_at(empty);
     h.run_steps(3);
-    assert_eq!(h.state().view.selected, None);
+    assert_eq!(h.state().panels.view.selected, None);
 }
 
 #[test]

@@ -23,7 +23,7 @@ pub enum Tool {
 }
 
 /// The tool's settings and the drag in progress.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct AnnotateState {
     /// Tool.
     pub tool: Tool,
@@ -37,9 +37,9 @@ pub struct AnnotateState {
     pub stroking: bool,
 }
 
-impl AnnotateState {
+impl Default for AnnotateState {
     /// Brush of 20 points marking texture.
-    pub fn new() -> Self {
+    fn default() -> Self {
         AnnotateState {
             tool: Tool::Off,
             value: Some(Override::Texture),

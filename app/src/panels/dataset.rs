@@ -4,8 +4,9 @@
 
 use tactile_core::dataset::{Override, Status};
 
-use super::annotate::Tool;
-use crate::app::Workbench;
+use super::Context;
+use super::annotate::{AnnotateState, Tool};
+use crate::command::{Command, DatasetCommand};
 use crate::theme;
 
 fn distinct(values: impl Iterator<Item = String>) -> Vec<String> {
@@ -40,21 +41,19 @@ fn filter_combo<T: Clone + PartialEq>(
 }
 
 /// Shows the browser panel if a dataset is open.
-pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
-    if bench.dataset.is_none() {
+pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>, annotate: &mut AnnotateState) {
+    let bench = cx.bench;
+    let Some(d) = bench.dataset.as_ref() else {
         return;
-    }
+    };
+    // What the panel asks of the dataset, sent after it has drawn.
+    let mut out = Vec::new();
     let mut open_object = None;
-    let mut save = false;
-    let mut preset_from_settings = false;
-    let mut apply_checked = false;
-    let mut recover = None;
-    let mut metadata_edited = false;
     let in_view = bench.active_is_dataset_view();
     // Keyboard first: the list's scroll area would take PageUp/PageDown for itself.
     // Next/previous object, undo/redo (not while typing).
     let typing = ui.ctx().memory(|m| m.focused().is_some());
-    if !typing && let Some(d) = bench.dataset.as_mut() {
+    if !typing {
         let (down, up, undo, redo) = ui.input(|i| {
             (
                 i.key_pressed(egui::Key::PageDown),
@@ -72,19 +71,17 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
             open_object = d.step(-1).map(|i| (i, 0));
         }
         if undo {
-            d.undo();
+            out.push(DatasetCommand::Undo);
         }
         if redo {
-            d.redo();
+            out.push(DatasetCommand::Redo);
         }
     }
+    let mut filter = d.filter.clone();
     egui::Panel::left("dataset")
         .resizable(true)
         .default_size(250.0)
         .show(ui, |ui| {
-            let Some(d) = bench.dataset.as_mut() else {
-                return;
-            };
             // Scrolls sideways rather than widen the panel (the view would jump).
             egui::ScrollArea::both()
                 .auto_shrink([false, false])
@@ -108,10 +105,10 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                         );
                         ui.horizontal(|ui| {
                             if ui.button("Recover").clicked() {
-                                recover = Some(true);
+                                out.push(DatasetCommand::Recover(true));
                             }
                             if ui.button("Discard").clicked() {
-                                recover = Some(false);
+                                out.push(DatasetCommand::Recover(false));
                             }
                         });
                     }
@@ -120,11 +117,11 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                         .on_hover_text("Write the manifest and annotations (atomically)")
                         .clicked()
                     {
-                        save = true;
+                        cx.commands.send(Command::SaveDataset);
                     }
                     ui.separator();
                     ui.strong("Annotate");
-                    let a = &mut bench.annotate;
+                    let a = &mut *annotate;
                     if !in_view {
                         ui.weak(
                             "The active cloud is not this dataset's view: pick an object \
@@ -180,14 +177,14 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                                 .on_hover_text("Ctrl+Z")
                                 .clicked()
                             {
-                                d.undo();
+                                out.push(DatasetCommand::Undo);
                             }
                             if ui
                                 .add_enabled(d.can_redo(), egui::Button::new("Redo"))
                                 .on_hover_text("Ctrl+Shift+Z")
                                 .clicked()
                             {
-                                d.redo();
+                                out.push(DatasetCommand::Redo);
                             }
                         });
                     });
@@ -216,23 +213,18 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                             let named = |v: &[String]| -> Vec<(String, String)> {
                                 v.iter().map(|s| (s.clone(), s.clone())).collect()
                             };
-                            filter_combo(
-                                ui,
-                                "Material",
-                                &mut d.filter.material,
-                                &named(&materials),
-                            );
-                            filter_combo(ui, "Shape", &mut d.filter.shape, &named(&shapes));
+                            filter_combo(ui, "Material", &mut filter.material, &named(&materials));
+                            filter_combo(ui, "Shape", &mut filter.shape, &named(&shapes));
                             let counts: Vec<(u8, String)> = counts
                                 .iter()
                                 .map(|n| (*n, format!("{n} fingers")))
                                 .collect();
-                            filter_combo(ui, "Fingers", &mut d.filter.finger_count, &counts);
+                            filter_combo(ui, "Fingers", &mut filter.finger_count, &counts);
                             let statuses: Vec<(Status, String)> = Status::ALL
                                 .iter()
                                 .map(|s| (*s, s.name().to_owned()))
                                 .collect();
-                            filter_combo(ui, "Status", &mut d.filter.status, &statuses);
+                            filter_combo(ui, "Status", &mut filter.status, &statuses);
                         });
                     let visible = d.visible();
                     ui.weak(format!(
@@ -249,11 +241,7 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                                 .on_hover_text("Tick to apply a preset to several objects")
                                 .changed()
                             {
-                                if ticked {
-                                    d.checked.insert(i);
-                                } else {
-                                    d.checked.remove(&i);
-                                }
+                                out.push(DatasetCommand::Tick(i, ticked));
                             }
                             let text = format!("{} · {}", o.id, o.status.name());
                             if ui.selectable_label(d.current == Some(i), text).clicked() {
@@ -273,8 +261,9 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                         return;
                     };
                     ui.separator();
-                    let o = &mut d.manifest.objects[index];
-                    let before = o.clone();
+                    let before = &d.manifest.objects[index];
+                    let mut edited = before.clone();
+                    let o = &mut edited;
                     ui.strong(format!("Object {}", o.id));
                     egui::Grid::new("object metadata")
                         .num_columns(2)
@@ -316,10 +305,11 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                     let l = ui.label("Notes");
                     ui.add(egui::TextEdit::multiline(&mut o.notes).desired_rows(2))
                         .labelled_by(l.id);
-                    if *o != before {
-                        o.touch();
-                        metadata_edited = true;
+                    if edited != *before {
+                        edited.touch();
+                        out.push(DatasetCommand::EditObject(index, Box::new(edited.clone())));
                     }
+                    let o = &edited;
                     if o.clouds.len() > 1 {
                         ui.horizontal_wrapped(|ui| {
                             ui.label("View:");
@@ -335,7 +325,7 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                         .button("Save current parameters as this object's preset")
                         .clicked()
                     {
-                        preset_from_settings = true;
+                        out.push(DatasetCommand::PresetFromSettings);
                     }
                     if ui
                         .add_enabled(
@@ -347,45 +337,17 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                         )
                         .clicked()
                     {
-                        apply_checked = true;
+                        out.push(DatasetCommand::ApplyPresetToChecked);
                     }
                 });
         });
-    if metadata_edited && let Some(d) = bench.dataset.as_mut() {
-        d.edited();
+    if filter != d.filter {
+        out.push(DatasetCommand::Filter(filter));
     }
-    match recover {
-        Some(true) => {
-            if let Some(Err(e)) = bench.dataset.as_mut().map(|d| d.recover()) {
-                bench.report_error("dataset recovery".to_owned(), e);
-            }
-        }
-        Some(false) => {
-            if let Some(d) = bench.dataset.as_mut() {
-                d.discard_recovery();
-            }
-        }
-        None => {}
+    for c in out {
+        cx.send(Command::Dataset(c));
     }
-    if save {
-        bench.save_dataset();
-    }
-    if preset_from_settings {
-        let preset = bench.preset_from_settings();
-        if let Some(d) = bench.dataset.as_mut() {
-            d.set_current_preset(preset);
-        }
-    }
-    if apply_checked
-        && let Some(d) = bench.dataset.as_mut()
-        && let Some(p) = d.current_preset().cloned()
-    {
-        let n = d.apply_preset_to_checked(&p);
-        bench
-            .notes
-            .push(format!("applied the preset to {n} object(s)"));
-    }
-    if let Some((i, view)) = open_object {
-        bench.show_object(i, view);
+    if let Some((index, view)) = open_object {
+        cx.send(Command::ShowObject { index, view });
     }
 }

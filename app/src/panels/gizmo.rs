@@ -7,6 +7,7 @@
 
 use glam::{Vec2, Vec3};
 use tactile_core::hand::Pose;
+use tactile_core::hand::recording::WristPose;
 
 use crate::hand_view::HandState;
 use crate::theme;
@@ -190,8 +191,7 @@ fn pos(v: Vec2) -> egui::Pos2 {
 }
 
 /// Applies a drag from `from` to `to` (screen points) on `handle` to the wrist pose.
-fn apply(layout: &Layout, handle: Handle, from: Vec2, to: Vec2, hand: &mut HandState) {
-    let w = &mut hand.manual_wrist;
+fn apply(layout: &Layout, handle: Handle, from: Vec2, to: Vec2, w: &mut WristPose) {
     match handle {
         Handle::Move(k) => {
             // Exactly under the pointer where the ray meets the axis; else along the arrow's
@@ -235,22 +235,23 @@ fn apply(layout: &Layout, handle: Handle, from: Vec2, to: Vec2, hand: &mut HandS
     }
 }
 
-/// Handles the gizmo's drags. Returns true while it owns the pointer (the camera must not
-/// move then). Only for manual posing: a recording carries its own wrist pose. Paint it with
-/// [`paint_over`] after the scene.
+/// Handles the gizmo's drags on `wrist_pose` (a copy of the hand's). Returns true while it owns
+/// the pointer (the camera must not move then). Only for manual posing: a recording carries its
+/// own wrist pose. Paint it with [`paint_over`] after the scene.
 pub fn interact(
     ui: &egui::Ui,
     response: &egui::Response,
     rect: egui::Rect,
     camera: &OrbitCamera,
-    hand: &mut HandState,
+    hand: &HandState,
+    wrist_pose: &mut WristPose,
     drag: &mut Option<Drag>,
 ) -> bool {
-    if !(hand.visible && hand.gizmo && hand.recording.is_none()) {
+    if !(hand.display.visible && hand.display.gizmo && hand.playback.recording.is_none()) {
         *drag = None;
         return false;
     }
-    let wrist = Vec3::from(hand.manual_wrist.xyz.map(|v| v as f32));
+    let wrist = Vec3::from(wrist_pose.xyz.map(|v| v as f32));
     let Some(layout) = layout(camera, rect, wrist) else {
         *drag = None;
         return false;
@@ -264,7 +265,7 @@ pub fn interact(
         if response.dragged_by(egui::PointerButton::Primary)
             && let Some(p) = pointer
         {
-            apply(&layout, d.handle, v2(d.last), v2(p), hand);
+            apply(&layout, d.handle, v2(d.last), v2(p), wrist_pose);
             d.last = p;
         }
         if !response.dragged() {
@@ -283,10 +284,10 @@ pub fn paint_over(
     hand: &HandState,
     drag: Option<Drag>,
 ) {
-    if !(hand.visible && hand.gizmo && hand.recording.is_none()) {
+    if !(hand.display.visible && hand.display.gizmo && hand.playback.recording.is_none()) {
         return;
     }
-    let wrist = Vec3::from(hand.manual_wrist.xyz.map(|v| v as f32));
+    let wrist = Vec3::from(hand.posing.wrist.xyz.map(|v| v as f32));
     let Some(layout) = layout(camera, rect, wrist) else {
         return;
     };
@@ -367,18 +368,18 @@ mod tests {
         // From the wrist to the arrow's tip on screen: exactly the arrow's length in metres,
         // however foreshortened.
         let (from, to) = (l.origin, l.tips[0]);
-        apply(&l, Handle::Move(0), from, to, &mut hand);
-        let x = hand.manual_wrist.xyz[0];
+        apply(&l, Handle::Move(0), from, to, &mut hand.posing.wrist);
+        let x = hand.posing.wrist.xyz[0];
         let expected = f64::from(l.length_m);
         assert!(
             (x - expected).abs() < 1e-5 * expected.max(1.0),
             "{x} {expected}"
         );
-        assert_eq!(hand.manual_wrist.xyz[1], 0.0);
-        assert_eq!(hand.manual_wrist.xyz[2], 0.0);
+        assert_eq!(hand.posing.wrist.xyz[1], 0.0);
+        assert_eq!(hand.posing.wrist.xyz[2], 0.0);
         // And back.
-        apply(&l, Handle::Move(0), to, from, &mut hand);
-        assert!(hand.manual_wrist.xyz[0].abs() < 1e-6);
+        apply(&l, Handle::Move(0), to, from, &mut hand.posing.wrist);
+        assert!(hand.posing.wrist.xyz[0].abs() < 1e-6);
     }
 
     #[test]
@@ -388,8 +389,8 @@ mod tests {
         let mut hand = HandState::new().unwrap();
         let a = l.rings[1][0];
         let b = l.rings[1][4];
-        apply(&l, Handle::Turn(1), a, b, &mut hand);
-        let pose = Pose::from_quat_xyzw(hand.manual_wrist.quat_xyzw, [0.0; 3]);
+        apply(&l, Handle::Turn(1), a, b, &mut hand.posing.wrist);
+        let pose = Pose::from_quat_xyzw(hand.posing.wrist.quat_xyzw, [0.0; 3]);
         // A rotation about Y only: Y stays, the angle is the ring's 4 segments (30°).
         let y = pose.transform_vector([0.0, 1.0, 0.0]);
         assert!((y[1] - 1.0).abs() < 1e-6, "{y:?}");

@@ -5,18 +5,108 @@ use std::path::PathBuf;
 
 use egui_plot::{Line, Plot, PlotPoints, VLine};
 use tactile_core::hand::actuators::ACTUATOR_NAMES;
+use tactile_core::hand::recording::WristPose;
 use tactile_core::hand::{ActuatorUnits, Finger};
 
+use super::Context;
 use crate::app::Workbench;
+use crate::command::{Command, HandCommand};
+use crate::hand_view::HandState;
 use crate::theme;
 
 /// Smallest height of the actuator plot; the panel is resizable above it.
 const MIN_PLOT_HEIGHT: f32 = 120.0;
 
+/// The hand panel's own fields.
+pub struct HandPanel {
+    /// Text of the recording path field.
+    pub path_entry: String,
+    /// Where "Export GIF" writes.
+    pub export_path: String,
+    /// Frames in an exported replay.
+    pub export_frames: usize,
+    /// Also write the frames as PNG files (in `<gif name>_frames/`).
+    pub export_pngs: bool,
+    /// Export the whole window (panels and view) rather than the 3D view alone.
+    pub export_with_panels: bool,
+    /// Where "Save keyed recording" writes.
+    pub save_path: String,
+}
+
+impl Default for HandPanel {
+    fn default() -> Self {
+        HandPanel {
+            path_entry: String::new(),
+            export_path: "replay.gif".to_owned(),
+            export_frames: 30,
+            export_pngs: false,
+            export_with_panels: false,
+            save_path: "keyed-grasp.csv".to_owned(),
+        }
+    }
+}
+
+/// What the panel's widgets edit: copies of the hand's state, sent as commands when changed.
+struct Edited {
+    display: crate::hand_view::HandDisplay,
+    playing: bool,
+    time_s: f64,
+    speed: f64,
+    looping: bool,
+    actuators_rad: [f64; 8],
+    wrist: WristPose,
+    key_interval_s: f64,
+}
+
+impl Edited {
+    fn of(hand: &HandState) -> Edited {
+        Edited {
+            display: hand.display,
+            playing: hand.playback.playing,
+            time_s: hand.playback.time_s,
+            speed: hand.playback.speed,
+            looping: hand.playback.looping,
+            actuators_rad: hand.posing.actuators_rad,
+            wrist: hand.posing.wrist,
+            key_interval_s: hand.posing.key_interval_s,
+        }
+    }
+
+    /// The commands that make `hand` match these copies.
+    fn send_changes(&self, hand: &HandState, cx: &mut Context<'_>) {
+        let before = Edited::of(hand);
+        let mut send = |c| cx.send(Command::Hand(c));
+        if self.display != before.display {
+            send(HandCommand::Display(self.display));
+        }
+        // A scrub pauses; Play at the end starts again (see `HandCommand::Play`).
+        if self.time_s != before.time_s {
+            send(HandCommand::Seek(self.time_s));
+        }
+        if self.playing != before.playing {
+            send(HandCommand::Play(self.playing));
+        }
+        if self.speed != before.speed {
+            send(HandCommand::Speed(self.speed));
+        }
+        if self.looping != before.looping {
+            send(HandCommand::Looping(self.looping));
+        }
+        if self.actuators_rad != before.actuators_rad {
+            send(HandCommand::Actuators(self.actuators_rad));
+        }
+        if self.wrist != before.wrist {
+            send(HandCommand::Wrist(self.wrist));
+        }
+        if self.key_interval_s != before.key_interval_s {
+            send(HandCommand::KeyInterval(self.key_interval_s));
+        }
+    }
+}
+
 /// Shows the bottom hand panel.
-pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
-    let mut frame_hand = false;
-    let mut place_hand = false;
+pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>, panel: &mut HandPanel) {
+    let bench = cx.bench;
     let shown_cloud = bench.active_document().map(|d| match &d.path {
         Some(p) => p
             .file_name()
@@ -24,52 +114,51 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
             .unwrap_or_default(),
         None => tactile_core::demo::DEMO_FILE_NAME.to_owned(),
     });
-    let mut save_keyed = false;
-    let mut export = false;
     egui::Panel::bottom("hand")
         .resizable(true)
         .default_size(300.0)
         .show(ui, |ui| {
-            let Some(hand) = bench.hand.as_mut() else {
+            let Some(hand) = bench.hand.as_ref() else {
                 ui.label("The hand model could not be loaded");
                 return;
             };
+            let mut edited = Edited::of(hand);
             ui.horizontal_wrapped(|ui| {
-                if ui.checkbox(&mut hand.visible, "Hand").changed()
-                    && hand.visible
-                    && hand.recording.is_none()
-                    && hand.manual_wrist == Default::default()
+                if ui.checkbox(&mut edited.display.visible, "Hand").changed()
+                    && edited.display.visible
+                    && hand.playback.recording.is_none()
+                    && hand.posing.wrist == Default::default()
                 {
-                    place_hand = true;
+                    cx.send(Command::Hand(HandCommand::PlaceInFront));
                 }
-                ui.checkbox(&mut hand.translucent, "See-through")
+                ui.checkbox(&mut edited.display.translucent, "See-through")
                     .on_hover_text("Draw the hand translucent over the cloud");
-                ui.checkbox(&mut hand.gizmo, "Gizmo").on_hover_text(
+                ui.checkbox(&mut edited.display.gizmo, "Gizmo").on_hover_text(
                     "Drag the arrows to move the wrist, the rings to turn it (manual posing)",
                 );
-                let model = match &hand.model_path {
+                let model = match &hand.model.path {
                     Some(p) => p
                         .file_name()
                         .map(|n| n.to_string_lossy().into_owned())
                         .unwrap_or_default(),
                     None => "bundled RH8D".to_owned(),
                 };
-                ui.weak(format!("model: {model} ({})", hand.model.name))
+                ui.weak(format!("model: {model} ({})", hand.model.robot.name))
                     .on_hover_text("Open a .urdf file (File ▸ Open, the path field or drag and drop) to use another model");
                 let label = ui.label("Recording:");
                 let response = ui
                     .add(
-                        egui::TextEdit::singleline(&mut hand.path_entry)
+                        egui::TextEdit::singleline(&mut panel.path_entry)
                             .hint_text("a .csv or .json grasp recording, Enter")
                             .desired_width(260.0),
                     )
                     .labelled_by(label.id);
                 let enter = response.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
                 if enter || ui.button("Open recording").clicked() {
-                    let path = PathBuf::from(hand.path_entry.trim());
-                    bench.pending_recording = Some(path);
+                    let path = PathBuf::from(panel.path_entry.trim());
+                    cx.send(Command::Hand(HandCommand::OpenRecording(path)));
                 }
-                if let Some((path, r)) = &hand.recording {
+                if let Some((path, r)) = &hand.playback.recording {
                     ui.weak(format!(
                         "{} · {} hand · {} fingers · {} samples",
                         path.file_name()
@@ -102,68 +191,53 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                     }
                 }
             });
-            let Some(hand) = bench.hand.as_mut() else {
-                return;
-            };
-            if hand.recording.is_some() {
+            if hand.playback.recording.is_some() {
                 ui.horizontal_wrapped(|ui| {
                     if ui
-                        .button(if hand.playing { "Pause" } else { "Play" })
+                        .button(if edited.playing { "Pause" } else { "Play" })
                         .clicked()
                     {
-                        hand.playing = !hand.playing;
-                        if hand.playing && hand.time_s >= hand.duration_s() {
-                            hand.time_s = 0.0;
-                        }
+                        edited.playing = !edited.playing;
                     }
                     let end = hand.duration_s();
                     let label = ui.label("Time (s)");
-                    let (scrub, scrubbed) = super::numeric::slider(ui, &mut hand.time_s, |t| {
+                    let (scrub, scrubbed) = super::numeric::slider(ui, &mut edited.time_s, |t| {
                         egui::Slider::new(t, 0.0..=end).max_decimals(3)
                     });
                     scrub.labelled_by(label.id);
                     if scrubbed {
-                        hand.playing = false;
+                        edited.playing = false;
                     }
                     let label = ui.label("Speed");
                     egui::ComboBox::from_id_salt("speed")
-                        .selected_text(format!("{}×", hand.speed))
+                        .selected_text(format!("{}×", edited.speed))
                         .show_ui(ui, |ui| {
                             for s in [0.1, 0.25, 0.5, 1.0, 2.0, 4.0] {
-                                ui.selectable_value(&mut hand.speed, s, format!("{s}×"));
+                                ui.selectable_value(&mut edited.speed, s, format!("{s}×"));
                             }
                         })
                         .response
                         .labelled_by(label.id);
-                    ui.checkbox(&mut hand.looping, "Loop");
+                    ui.checkbox(&mut edited.looping, "Loop");
                     if ui.button("Frame hand").clicked() {
-                        frame_hand = true;
+                        cx.send(Command::Hand(HandCommand::Frame));
                     }
                     if ui
                         .button("Manual")
                         .on_hover_text("Leave the recording and drive the actuators by hand")
                         .clicked()
                     {
-                        hand.manual = hand.actuators_rad();
-                        hand.manual_wrist = hand
-                            .recording
-                            .as_ref()
-                            .map(|(_, r)| r.metadata.t_cloud_wrist)
-                            .unwrap_or_default();
-                        hand.recording = None;
-                        hand.contacts.clear();
-                        hand.misses.clear();
-                        hand.contacts_generation += 1;
+                        cx.send(Command::Hand(HandCommand::ToManual));
                     }
                 });
                 ui.horizontal_wrapped(|ui| {
                     let label = ui.label("Export replay to");
                     ui.add(
-                        egui::TextEdit::singleline(&mut hand.export_path).desired_width(180.0),
+                        egui::TextEdit::singleline(&mut panel.export_path).desired_width(180.0),
                     )
                     .labelled_by(label.id);
                     let label = ui.label("frames");
-                    let mut frames = hand.export_frames as f64;
+                    let mut frames = panel.export_frames as f64;
                     if super::numeric::entry(
                         ui,
                         "export frames",
@@ -178,10 +252,10 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                             }
                         },
                     ) {
-                        hand.export_frames = frames as usize;
+                        panel.export_frames = frames as usize;
                     }
-                    ui.checkbox(&mut hand.export_pngs, "PNG frames too");
-                    ui.checkbox(&mut hand.export_with_panels, "with the panels")
+                    ui.checkbox(&mut panel.export_pngs, "PNG frames too");
+                    ui.checkbox(&mut panel.export_with_panels, "with the panels")
                         .on_hover_text("Off: the 3D view alone, without its buttons");
                     if ui
                         .button("Export GIF")
@@ -190,26 +264,26 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                         )
                         .clicked()
                     {
-                        export = true;
+                        cx.send(Command::Hand(export_command(panel)));
                     }
                 });
                 curves(ui, hand);
             } else {
-                manual(ui, hand);
+                manual(ui, hand, &mut edited);
                 ui.horizontal(|ui| {
                     if ui
                         .button("Key pose")
                         .on_hover_text("Append the sliders' pose to a new recording")
                         .clicked()
                     {
-                        hand.key_pose();
+                        cx.send(Command::Hand(HandCommand::KeyPose));
                     }
                     let label = ui.label("every (s)");
                     super::numeric::entry(
                         ui,
                         "key interval",
                         label.id,
-                        &mut hand.key_interval_s,
+                        &mut edited.key_interval_s,
                         50.0,
                         |v| {
                             if (0.01..=60.0).contains(&v) {
@@ -219,83 +293,43 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
                             }
                         },
                     );
-                    ui.label(format!("{} keyed", hand.keyed.len()));
-                    if !hand.keyed.is_empty() && ui.button("Clear keys").clicked() {
-                        hand.keyed.clear();
+                    ui.label(format!("{} keyed", hand.posing.keyed.len()));
+                    if !hand.posing.keyed.is_empty() && ui.button("Clear keys").clicked() {
+                        cx.send(Command::Hand(HandCommand::ClearKeys));
                     }
                     let label = ui.label("Save to");
-                    ui.add(egui::TextEdit::singleline(&mut hand.save_path).desired_width(180.0))
+                    ui.add(egui::TextEdit::singleline(&mut panel.save_path).desired_width(180.0))
                         .labelled_by(label.id);
                     if ui.button("Save keyed recording").clicked() {
-                        save_keyed = true;
+                        let path = PathBuf::from(panel.save_path.trim());
+                        cx.send(Command::Hand(HandCommand::SaveKeyed(path)));
                     }
                 });
             }
+            edited.send_changes(hand, cx);
         });
-    if frame_hand {
-        bench.fit_to_hand();
-    }
-    if place_hand {
-        bench.place_hand_in_front();
-    }
-    if save_keyed {
-        save_keyed_recording(bench);
-    }
-    if export {
-        start_export(bench);
-    }
 }
 
-fn start_export(bench: &mut Workbench) {
-    let Some(hand) = bench.hand.as_ref() else {
-        return;
-    };
-    let gif = PathBuf::from(hand.export_path.trim());
-    let frames_dir = hand.export_pngs.then(|| {
+/// The export the panel's fields describe.
+fn export_command(panel: &HandPanel) -> HandCommand {
+    let gif = PathBuf::from(panel.export_path.trim());
+    let frames_dir = panel.export_pngs.then(|| {
         let stem = gif
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "replay".to_owned());
         gif.with_file_name(format!("{stem}_frames"))
     });
-    let frames = hand.export_frames;
-    if let Err(message) = bench.start_export(gif.clone(), frames_dir, frames) {
-        bench.errors.push(crate::app::UiError {
-            source: gif.display().to_string(),
-            message,
-        });
-    }
-}
-
-/// Saves the keyed poses (atomically) and opens the result for playback.
-fn save_keyed_recording(bench: &mut Workbench) {
-    let cloud = bench
-        .active_document()
-        .map(|d| d.name.clone())
-        .unwrap_or_default();
-    let Some(hand) = bench.hand.as_ref() else {
-        return;
-    };
-    let path = PathBuf::from(hand.save_path.trim());
-    let result = hand
-        .keyed_recording(&cloud)
-        .and_then(|r| r.save(&path).map_err(|e| e.to_string()));
-    match result {
-        Ok(()) => {
-            bench
-                .notes
-                .push(format!("saved recording {}", path.display()));
-            bench.pending_recording = Some(path);
-        }
-        Err(message) => bench.errors.push(crate::app::UiError {
-            source: path.display().to_string(),
-            message,
-        }),
+    HandCommand::Export {
+        gif,
+        frames_dir,
+        frames: panel.export_frames,
+        with_panels: panel.export_with_panels,
     }
 }
 
 fn curves(ui: &mut egui::Ui, hand: &crate::hand_view::HandState) {
-    let Some((_, r)) = &hand.recording else {
+    let Some((_, r)) = &hand.playback.recording else {
         return;
     };
     let units = match r.metadata.units {
@@ -331,33 +365,34 @@ fn curves(ui: &mut egui::Ui, hand: &crate::hand_view::HandState) {
                     .collect();
                 plot_ui.line(Line::new(*name, points).color(theme::ACTUATORS[k]));
             }
-            plot_ui.vline(VLine::new("now", hand.time_s).color(theme::THRESHOLD_LINE));
+            plot_ui.vline(VLine::new("now", hand.playback.time_s).color(theme::THRESHOLD_LINE));
         });
 }
 
-fn manual(ui: &mut egui::Ui, hand: &mut crate::hand_view::HandState) {
+fn manual(ui: &mut egui::Ui, hand: &HandState, edited: &mut Edited) {
     egui::Grid::new("manual actuators")
         .num_columns(8)
         .show(ui, |ui| {
             for k in 0..8 {
-                let (lo, hi) = hand.map.actuators[k].limits;
+                let (lo, hi) = hand.model.map.actuators[k].limits;
                 let label = ui.label(format!(
                     "{} ({})",
-                    ACTUATOR_NAMES[k], hand.map.actuators[k].bus_id
+                    ACTUATOR_NAMES[k], hand.model.map.actuators[k].bus_id
                 ));
                 ui.horizontal(|ui| {
-                    let (response, _) = super::numeric::slider(ui, &mut hand.manual[k], |v| {
-                        egui::Slider::new(v, lo..=hi)
-                            .max_decimals(3)
-                            .show_value(false)
-                    });
+                    let (response, _) =
+                        super::numeric::slider(ui, &mut edited.actuators_rad[k], |v| {
+                            egui::Slider::new(v, lo..=hi)
+                                .max_decimals(3)
+                                .show_value(false)
+                        });
                     response.labelled_by(label.id);
                     let (lo, hi) = (lo.min(hi), hi.max(lo));
                     super::numeric::entry(
                         ui,
                         &format!("actuator {k}"),
                         label.id,
-                        &mut hand.manual[k],
+                        &mut edited.actuators_rad[k],
                         52.0,
                         |v| {
                             if (lo..=hi).contains(&v) {
@@ -374,7 +409,7 @@ fn manual(ui: &mut egui::Ui, hand: &mut crate::hand_view::HandState) {
             }
         });
     ui.horizontal(|ui| {
-        let w = &mut hand.manual_wrist;
+        let w = &mut edited.wrist;
         let label = ui.label("Wrist in the cloud frame (m)");
         for c in 0..3 {
             ui.add(
@@ -410,11 +445,11 @@ pub fn readouts(ui: &mut egui::Ui, bench: &Workbench, cache: &mut ReadoutCache) 
     let Some(hand) = bench.hand.as_ref() else {
         return;
     };
-    let Some((_, recording)) = &hand.recording else {
+    let Some((_, recording)) = &hand.playback.recording else {
         return;
     };
     // Localization error (the paper's Table 5 layout) when the recording carries measurements.
-    match tactile_core::hand::contacts::localization(&hand.model, recording) {
+    match tactile_core::hand::contacts::localization(&hand.model.robot, recording) {
         Ok(Some(l)) => {
             ui.separator();
             ui.heading("Localization error");
@@ -441,14 +476,14 @@ pub fn readouts(ui: &mut egui::Ui, bench: &Workbench, cache: &mut ReadoutCache) 
     }
     ui.separator();
     ui.heading("Contacts");
-    if hand.contacts_job.is_some() {
+    if hand.contacts.job.is_some() {
         ui.horizontal(|ui| {
             ui.spinner();
             ui.label("finding contacts…");
         });
         return;
     }
-    if hand.contacts.is_empty() && hand.misses.is_empty() {
+    if hand.contacts.found.is_empty() && hand.contacts.misses.is_empty() {
         ui.label("no finger touches the cloud");
         return;
     }
@@ -459,7 +494,7 @@ pub fn readouts(ui: &mut egui::Ui, bench: &Workbench, cache: &mut ReadoutCache) 
     let key = {
         use std::hash::{Hash, Hasher};
         let mut h = std::collections::hash_map::DefaultHasher::new();
-        hand.contacts_generation.hash(&mut h);
+        hand.contacts.generation.hash(&mut h);
         doc.id.hash(&mut h);
         doc.computed_generation.hash(&mut h);
         doc.classified_with
@@ -501,7 +536,7 @@ pub fn readouts(ui: &mut egui::Ui, bench: &Workbench, cache: &mut ReadoutCache) 
         let [cr, cg, cb, _] = theme::FINGERS[finger_index(finger)];
         let colour = egui::Color32::from_rgb(cr, cg, cb);
         if let Some((_, time_s, r, texture)) = shown.iter().find(|s| s.0 == finger) {
-            let when = if *time_s <= hand.time_s + 1e-9 {
+            let when = if *time_s <= hand.playback.time_s + 1e-9 {
                 format!("touching since {time_s:.2} s")
             } else {
                 format!("touches at {time_s:.2} s")
@@ -526,7 +561,7 @@ pub fn readouts(ui: &mut egui::Ui, bench: &Workbench, cache: &mut ReadoutCache) 
                     ));
                 });
             });
-        } else if let Some(miss) = hand.misses.iter().find(|m| m.finger == finger) {
+        } else if let Some(miss) = hand.contacts.misses.iter().find(|m| m.finger == finger) {
             ui.colored_label(
                 colour,
                 format!(

@@ -7,7 +7,12 @@ use crate::colouring;
 use crate::theme;
 
 /// Shows the right panel.
-pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>, readouts: &mut ReadoutCache) {
+pub fn show(
+    ui: &mut egui::Ui,
+    cx: &mut Context<'_>,
+    readouts: &mut ReadoutCache,
+    view: &super::view::ViewState,
+) {
     // The content wraps to the panel's width, and scrolls sideways where it cannot: nothing in
     // it may widen the panel (the view would jump as colour modes or picked points change).
     egui::Panel::right("inspector")
@@ -17,11 +22,16 @@ pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>, readouts: &mut ReadoutCache
         .show(ui, |ui| {
             egui::ScrollArea::both()
                 .auto_shrink([false, false])
-                .show(ui, |ui| contents(ui, cx, readouts));
+                .show(ui, |ui| contents(ui, cx, readouts, view));
         });
 }
 
-fn contents(ui: &mut egui::Ui, cx: &mut Context<'_>, readouts: &mut ReadoutCache) {
+fn contents(
+    ui: &mut egui::Ui,
+    cx: &mut Context<'_>,
+    readouts: &mut ReadoutCache,
+    view: &super::view::ViewState,
+) {
     let bench = cx.bench;
     {
         let label = ui.heading("Colours");
@@ -53,7 +63,7 @@ fn contents(ui: &mut egui::Ui, cx: &mut Context<'_>, readouts: &mut ReadoutCache
         }
         ui.separator();
         ui.heading("Point");
-        point(ui, bench);
+        point(ui, bench, view);
         super::hand::readouts(ui, bench, readouts);
         ui.separator();
         ui.weak("Left drag orbits, right/middle or shift drag pans, wheel zooms to the cursor, F fits, click picks");
@@ -73,12 +83,12 @@ fn swatch(ui: &mut egui::Ui, colours: &[[u8; 3]]) {
     }
 }
 
-fn point(ui: &mut egui::Ui, bench: &Workbench) {
+fn point(ui: &mut egui::Ui, bench: &Workbench, view: &super::view::ViewState) {
     let Some(doc) = bench.active_document() else {
         ui.label("no cloud");
         return;
     };
-    let Some(i) = bench.view.shown_point() else {
+    let Some(i) = view.shown_point() else {
         ui.label("hover or click a point");
         return;
     };
@@ -86,7 +96,7 @@ fn point(ui: &mut egui::Ui, bench: &Workbench) {
     let Some(p) = doc.cloud.positions().get(i) else {
         return;
     };
-    let pinned = bench.view.selected.is_some();
+    let pinned = view.selected.is_some();
     egui::Grid::new("point").num_columns(2).show(ui, |ui| {
         let mut row = |k: &str, v: String| {
             ui.label(k);

@@ -45,6 +45,12 @@ pub struct PanelStates {
     pub menu: menu::MenuState,
     /// The RGB-D import form, while open.
     pub import: Option<import::ImportForm>,
+    /// The hand panel's fields.
+    pub hand: hand::HandPanel,
+    /// The 3D view's picks, drags and caches.
+    pub view: view::ViewState,
+    /// The annotation tools and the stroke in progress.
+    pub annotate: annotate::AnnotateState,
     /// The inspector's tactile-image textures.
     pub readouts: hand::ReadoutCache,
 }

@@ -6,8 +6,11 @@ use eframe::egui_wgpu;
 use glam::{Vec2, Vec3};
 use tactile_core::hand::Finger;
 
-use crate::app::Workbench;
+use super::Context;
+use super::annotate::AnnotateState;
+use crate::command::{Command, Commands, HandCommand};
 use crate::document::Document;
+use crate::hand_view::HandMeshCache;
 use crate::settings::Settings;
 use crate::theme;
 use crate::viewport::{
@@ -36,6 +39,8 @@ pub struct ViewState {
     pub gizmo_drag: Option<super::gizmo::Drag>,
     lines: Option<(u64, LineSet)>,
     lines_generation: u64,
+    /// The hand's triangles, rebuilt when its pose changes.
+    pub hand_mesh: HandMeshCache,
 }
 
 impl ViewState {
@@ -53,11 +58,17 @@ impl ViewState {
 }
 
 /// Shows the view in the remaining space.
-pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
+pub fn show(
+    ui: &mut egui::Ui,
+    cx: &mut Context<'_>,
+    view: &mut ViewState,
+    annotate: &mut AnnotateState,
+) {
+    let bench = cx.bench;
     let rect = ui.available_rect_before_wrap();
     let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
-    bench.view.view_rect = Some(rect);
-    let Some(doc) = bench.active.and_then(|i| bench.documents.get_mut(i)) else {
+    view.view_rect = Some(rect);
+    let Some(doc) = bench.active_document() else {
         let text = if !bench.jobs.runs(crate::jobs::JobKind::LoadCloud) {
             "Drop a .pcd or .ply file here, type a path above, or use File ▸ Open"
         } else {
@@ -77,56 +88,50 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
     }
     let aspect = rect.width() / rect.height();
     let bounds = doc.cloud.bounds();
-    if doc.needs_fit {
-        if let Some(b) = bounds {
-            doc.camera.fit(b.min, b.max, aspect);
-        }
-        doc.needs_fit = false;
+    // The camera is edited as a copy and sent back when it moved.
+    let mut camera = doc.camera;
+    if doc.needs_fit
+        && let Some(b) = bounds
+    {
+        camera.fit(b.min, b.max, aspect);
     }
-    let gizmo_owns_pointer = match bench.hand.as_mut() {
-        Some(hand) => super::gizmo::interact(
+    let mut wrist = bench.hand.as_ref().map(|h| h.posing.wrist);
+    let gizmo_owns_pointer = match (bench.hand.as_ref(), wrist.as_mut()) {
+        (Some(hand), Some(wrist)) => super::gizmo::interact(
             ui,
             &response,
             rect,
-            &doc.camera,
+            &camera,
             hand,
-            &mut bench.view.gizmo_drag,
+            wrist,
+            &mut view.gizmo_drag,
         ),
-        None => false,
+        _ => false,
     };
     let annotating = !gizmo_owns_pointer
-        && bench.annotate.tool != super::annotate::Tool::Off
-        && bench.dataset.as_ref().is_some_and(|d| {
-            d.current_cloud().as_deref() == doc.path.as_deref() && doc.path.is_some()
-        });
+        && annotate.tool != super::annotate::Tool::Off
+        && bench.dataset.is_some()
+        && bench.active_is_dataset_view();
     // Drawn after the scene, so that the outline and the brush show over the points.
     let annotation_overlay = if annotating {
-        annotate_input(
-            ui,
-            &response,
-            rect,
-            doc,
-            &mut bench.annotate,
-            bench.dataset.as_mut(),
-        )
+        annotate_input(ui, &response, rect, doc, &mut camera, annotate, cx.commands)
     } else {
         Vec::new()
     };
     if !gizmo_owns_pointer && !annotating {
-        camera_input(ui, &response, rect, &mut doc.camera, bounds);
+        camera_input(ui, &response, rect, &mut camera, bounds);
     }
-
-    let view = &mut bench.view;
     picking(ui, &response, rect, view);
 
     let mut meshes = None;
     let mut markers = Vec::new();
-    if let Some(hand) = bench.hand.as_mut().filter(|h| h.visible) {
-        meshes = Some(hand.mesh());
+    if let Some(hand) = bench.hand.as_ref().filter(|h| h.display.visible) {
+        meshes = Some(view.hand_mesh.get(hand));
         for c in hand
             .contacts
+            .found
             .iter()
-            .filter(|c| c.contact.time_s <= hand.time_s + 1e-9)
+            .filter(|c| c.contact.time_s <= hand.playback.time_s + 1e-9)
         {
             markers.push((c.contact.finger, c.contact.point_cloud.map(|v| v as f32)));
         }
@@ -149,7 +154,7 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
             }
         });
     let request = FrameRequest {
-        view_proj: doc.camera.view_projection(aspect),
+        view_proj: camera.view_projection(aspect),
         size_px,
         point_size_px: bench.settings.point_size_px * ppp,
         background: theme::BACKGROUND,
@@ -164,21 +169,13 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
         rect,
         ViewportCallback(request),
     ));
-    axis_triad(ui, rect, &doc.camera);
+    axis_triad(ui, rect, &camera);
     if let Some(hand) = bench.hand.as_ref() {
-        super::gizmo::paint_over(
-            ui,
-            &response,
-            rect,
-            &doc.camera,
-            hand,
-            bench.view.gizmo_drag,
-        );
+        super::gizmo::paint_over(ui, &response, rect, &camera, hand, view.gizmo_drag);
     }
     for (finger, p) in &markers {
-        if let Some(px) = doc
-            .camera
-            .project(Vec3::from(*p), glam::Vec2::new(rect.width(), rect.height()))
+        if let Some(px) =
+            camera.project(Vec3::from(*p), glam::Vec2::new(rect.width(), rect.height()))
         {
             let at = rect.min + egui::vec2(px.x, px.y) + egui::vec2(8.0, -8.0);
             let [r, g, b, _] = theme::FINGERS[super::hand::finger_index(*finger)];
@@ -195,36 +192,50 @@ pub fn show(ui: &mut egui::Ui, bench: &mut Workbench) {
     // After the callback, so that the buttons paint over the scene; never in exports, which
     // show the scene alone.
     if bench.chrome {
-        toolbar(ui, rect, &mut doc.camera, bounds);
+        toolbar(ui, rect, &mut camera, bounds);
+    }
+    if camera != doc.camera || doc.needs_fit {
+        cx.send(Command::Camera {
+            document: doc.id,
+            camera,
+        });
+    }
+    if let (Some(before), Some(after)) = (bench.hand.as_ref().map(|h| h.posing.wrist), wrist)
+        && before != after
+    {
+        cx.send(Command::Hand(HandCommand::Wrist(after)));
     }
 }
 
 /// Brush and lasso strokes on the dataset view shown (primary button; the others still pan
-/// and the wheel still zooms).
+/// and the wheel still zooms). The points hit are sent as [`Command::Mark`].
 fn annotate_input(
     ui: &egui::Ui,
     response: &egui::Response,
     rect: egui::Rect,
-    doc: &mut Document,
-    state: &mut super::annotate::AnnotateState,
-    dataset: Option<&mut crate::dataset_view::DatasetState>,
+    doc: &Document,
+    camera: &mut OrbitCamera,
+    state: &mut AnnotateState,
+    commands: &mut Commands,
 ) -> Vec<egui::Shape> {
     use super::annotate::{Tool, brush_hits, lasso_hits};
     let mut overlay = Vec::new();
-    let Some(dataset) = dataset else {
-        return overlay;
-    };
     let stroke = egui::Stroke::new(1.5, theme::ANNOTATION_OUTLINE);
     let pointer = ui.input(|i| i.pointer.interact_pos());
     let primary = response.dragged_by(egui::PointerButton::Primary);
-    let n = doc.cloud.len();
+    let cloud_points = doc.cloud.len();
     match state.tool {
         Tool::Off => {}
         Tool::Brush => {
             let pos = pointer.filter(|_| primary || response.clicked());
             if let Some(p) = pos {
-                let hits = brush_hits(&doc.camera, rect, doc.cloud.positions(), p, state.brush_px);
-                dataset.mark_stroke(&hits, state.value, n, state.stroking);
+                let points = brush_hits(camera, rect, doc.cloud.positions(), p, state.brush_px);
+                commands.send(Command::Mark {
+                    points,
+                    value: state.value,
+                    cloud_points,
+                    extend: state.stroking,
+                });
                 state.stroking = primary;
             } else {
                 state.stroking = false;
@@ -247,8 +258,13 @@ fn annotate_input(
                     state.lasso.push(p);
                 }
             } else if !state.lasso.is_empty() {
-                let hits = lasso_hits(&doc.camera, rect, doc.cloud.positions(), &state.lasso);
-                dataset.mark(&hits, state.value, n);
+                let points = lasso_hits(camera, rect, doc.cloud.positions(), &state.lasso);
+                commands.send(Command::Mark {
+                    points,
+                    value: state.value,
+                    cloud_points,
+                    extend: false,
+                });
                 state.lasso.clear();
             }
             if state.lasso.len() > 1 {
@@ -266,7 +282,7 @@ fn annotate_input(
     if response.dragged_by(egui::PointerButton::Secondary)
         || response.dragged_by(egui::PointerButton::Middle)
     {
-        doc.camera.pan(Vec2::new(delta.x, delta.y), rect.height());
+        camera.pan(Vec2::new(delta.x, delta.y), rect.height());
     }
     overlay
 }
