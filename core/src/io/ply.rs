@@ -1,14 +1,18 @@
-//! PLY reader and writer, through `ply-rs-bw`.
+//! PLY reader and writer; the header is parsed and files are written through `ply-rs-bw`.
 //!
-//! Reads ASCII and binary (little and big endian) files. The `vertex` element gives the points:
-//! `x y z` of any scalar type (stored as f32), colour as `red green blue` (also `r g b` or
-//! `diffuse_red …`) in `uchar` or in `float`/`double` 0..1, `intensity` as grey when there is no
-//! colour, and every other scalar vertex property as a [`ScalarField`]. List properties and other
-//! elements (faces) are skipped. Elements are read one at a time, so memory is bounded by the
-//! data actually present, not by the header's counts.
+//! Reads ASCII and binary (little and big endian) files to the letter of the format: ASCII
+//! values are separated by any whitespace, whatever the line layout (RealSense Viewer puts a
+//! vertex's position and colour on separate lines); every scalar type (`char` … `double` and
+//! their `int8` … `float64` names); every element read in header order, those other than the
+//! vertices read past with each list's length checked against the data left, so a file whose
+//! faces lie about their lengths is refused naming the element. The `vertex` element gives the
+//! points: `x y z` of any scalar type (stored as f32), colour as `red green blue` (also `r g b`
+//! or `diffuse_red …`) in `uchar` or in `float`/`double` 0..1, `intensity` as grey when there is
+//! no colour, and every other scalar vertex property as a [`ScalarField`]. Memory is bounded by
+//! the data actually present, not by the header's counts.
 
 use std::cell::Cell;
-use std::io::{BufRead, Cursor};
+use std::io::Cursor;
 use std::path::Path;
 
 use ply_rs_bw::parser::{Parser, Reader};
@@ -121,16 +125,19 @@ pub fn parse(bytes: &[u8], path: Option<&Path>) -> Result<PointCloud, FormatProb
             "no 'vertex' element".into(),
         ));
     };
-    let mut line = reader.line();
+    let body_start = usize::try_from(reader.get_ref().position()).unwrap_or(bytes.len());
+    let mut body = Body::new(
+        &bytes[body_start.min(bytes.len())..],
+        &header.encoding,
+        // The reader's count is already that of the line after `end_header`.
+        reader.line(),
+    );
     for def in header.elements.values() {
         if def.name == "vertex" {
             break;
         }
-        // Elements before the vertices (rare) must be read past.
-        for i in 0..def.count {
-            read_element(&parser, &mut reader, &header, def, &mut line)
-                .map_err(|e| element_error(e, def, i, text_line(&header, line)))?;
-        }
+        // Elements before the vertices (rare) are read past, their bounds checked.
+        skip_element(&mut body, def)?;
     }
 
     let props: Vec<&PropertyDef> = vertex_def.properties.values().collect();
@@ -193,7 +200,7 @@ pub fn parse(bytes: &[u8], path: Option<&Path>) -> Result<PointCloud, FormatProb
         }
     }
 
-    let remaining = (bytes.len() as u64).saturating_sub(reader.get_ref().position());
+    let remaining = body.remaining() as u64;
     let declared = vertex_def.count as u64;
     let min_bytes = min_element_bytes(vertex_def, &header.encoding);
     if declared.saturating_mul(min_bytes) > remaining
@@ -216,9 +223,12 @@ pub fn parse(bytes: &[u8], path: Option<&Path>) -> Result<PointCloud, FormatProb
         })
         .collect();
     let mut dropped = 0usize;
+    let mut e = RawElement::new();
     for i in 0..vertex_def.count {
-        let e = read_element(&parser, &mut reader, &header, vertex_def, &mut line)
-            .map_err(|e| element_error(e, vertex_def, i, text_line(&header, line)))?;
+        e.len = 0;
+        e.overflow.clear();
+        body.read(vertex_def, Some(&mut e))
+            .map_err(|p| element_error(p, vertex_def, i, body.line()))?;
         let p = [
             e.get(xyz[0]) as f32,
             e.get(xyz[1]) as f32,
@@ -254,6 +264,16 @@ pub fn parse(bytes: &[u8], path: Option<&Path>) -> Result<PointCloud, FormatProb
         for (s, &k) in scalars.iter_mut().zip(&scalar_idx) {
             s.values.push(e.get(k) as f32);
         }
+    }
+
+    // Every element after the vertices is read past too: a file whose faces lie about their
+    // list lengths is refused, not half-read.
+    let mut after = false;
+    for def in header.elements.values() {
+        if after {
+            skip_element(&mut body, def)?;
+        }
+        after |= def.name == "vertex";
     }
 
     let (grey, grey_source) = if let Some(rgb) = &rgb {
@@ -293,87 +313,227 @@ pub fn parse(bytes: &[u8], path: Option<&Path>) -> Result<PointCloud, FormatProb
     })
 }
 
-fn read_element(
-    parser: &Parser<RawElement>,
-    reader: &mut Reader<Cursor<&[u8]>>,
-    header: &Header,
-    def: &ElementDef,
-    line: &mut usize,
-) -> std::io::Result<RawElement> {
-    match header.encoding {
-        ply::Encoding::Ascii => {
-            let mut text = String::new();
-            loop {
-                *line += 1;
-                text.clear();
-                if reader.get_mut().read_line(&mut text)? == 0 {
-                    return Err(std::io::Error::new(
-                        std::io::ErrorKind::UnexpectedEof,
-                        "end of file",
-                    ));
-                }
-                if !text.trim().is_empty() {
-                    break;
-                }
-            }
-            // Our own tokeniser: ply-rs' grammar rejects the `nan`/`inf` other tools write.
-            parse_ascii_element(&text, def)
-                .map_err(|m| std::io::Error::new(std::io::ErrorKind::InvalidData, m))
-        }
-        ply::Encoding::BinaryLittleEndian => {
-            Ok(parser.read_little_endian_element(reader.get_mut(), def)?)
-        }
-        ply::Encoding::BinaryBigEndian => {
-            Ok(parser.read_big_endian_element(reader.get_mut(), def)?)
+/// The data after the header: whitespace-separated tokens (ASCII, in any line layout) or
+/// packed values (binary, either byte order).
+enum Body<'a> {
+    Ascii {
+        text: &'a [u8],
+        pos: usize,
+        /// Line of the next token, 1-based in the file.
+        line: usize,
+    },
+    Binary {
+        bytes: &'a [u8],
+        pos: usize,
+        big_endian: bool,
+    },
+}
+
+/// Why an element could not be read.
+enum ElementProblem {
+    /// The data ended first.
+    End,
+    /// A value is wrong.
+    Bad(String),
+}
+
+impl<'a> Body<'a> {
+    fn new(body: &'a [u8], encoding: &ply::Encoding, first_line: usize) -> Body<'a> {
+        match encoding {
+            ply::Encoding::Ascii => Body::Ascii {
+                text: body,
+                pos: 0,
+                line: first_line,
+            },
+            ply::Encoding::BinaryLittleEndian => Body::Binary {
+                bytes: body,
+                pos: 0,
+                big_endian: false,
+            },
+            ply::Encoding::BinaryBigEndian => Body::Binary {
+                bytes: body,
+                pos: 0,
+                big_endian: true,
+            },
         }
     }
-}
 
-/// Line numbers mean something only in ASCII files.
-fn text_line(header: &Header, line: usize) -> Option<usize> {
-    matches!(header.encoding, ply::Encoding::Ascii).then_some(line)
-}
+    /// Bytes not read yet.
+    fn remaining(&self) -> usize {
+        match self {
+            Body::Ascii { text, pos, .. } => text.len() - pos,
+            Body::Binary { bytes, pos, .. } => bytes.len() - pos,
+        }
+    }
 
-fn parse_ascii_element(line: &str, def: &ElementDef) -> Result<RawElement, String> {
-    let mut e = RawElement::new();
-    let mut tokens = line.split_whitespace();
-    let mut next = |name: &str| {
-        tokens
-            .next()
-            .ok_or_else(|| format!("too few values (property {name} missing)"))
-    };
-    for p in def.properties.values() {
-        match &p.data_type {
-            PropertyType::Scalar(t) => {
-                let tok = next(&p.name)?;
-                let v: f64 = tok
-                    .parse()
-                    .map_err(|_| format!("property {}: '{tok}' is not a number", p.name))?;
-                if !matches!(t, ScalarType::Float | ScalarType::Double) && v.fract() != 0.0 {
-                    return Err(format!("property {}: '{tok}' is not an integer", p.name));
+    /// The line of the next token, in ASCII files.
+    fn line(&self) -> Option<usize> {
+        match self {
+            Body::Ascii { line, .. } => Some(*line),
+            Body::Binary { .. } => None,
+        }
+    }
+
+    /// The next ASCII token.
+    fn token(&mut self) -> Result<&'a str, ElementProblem> {
+        let Body::Ascii { text, pos, line } = self else {
+            return Err(ElementProblem::End);
+        };
+        while let Some(&c) = text.get(*pos) {
+            if !c.is_ascii_whitespace() {
+                break;
+            }
+            if c == b'\n' {
+                *line += 1;
+            }
+            *pos += 1;
+        }
+        let start = *pos;
+        while text.get(*pos).is_some_and(|c| !c.is_ascii_whitespace()) {
+            *pos += 1;
+        }
+        if start == *pos {
+            return Err(ElementProblem::End);
+        }
+        std::str::from_utf8(&text[start..*pos])
+            .map_err(|_| ElementProblem::Bad("a value is not text".to_owned()))
+    }
+
+    /// `n` bytes of binary data.
+    fn take(&mut self, n: usize) -> Result<&'a [u8], ElementProblem> {
+        let Body::Binary { bytes, pos, .. } = self else {
+            return Err(ElementProblem::End);
+        };
+        let end = pos.checked_add(n).filter(|&e| e <= bytes.len());
+        let Some(end) = end else {
+            return Err(ElementProblem::End);
+        };
+        let out = &bytes[*pos..end];
+        *pos = end;
+        Ok(out)
+    }
+
+    /// One scalar of type `t`, as f64.
+    fn scalar(&mut self, t: &ScalarType, name: &str) -> Result<f64, ElementProblem> {
+        if let Body::Ascii { .. } = self {
+            let tok = self.token()?;
+            return ascii_scalar(tok, t)
+                .map_err(|m| ElementProblem::Bad(format!("property {name}: {m}")));
+        }
+        let big = matches!(
+            self,
+            Body::Binary {
+                big_endian: true,
+                ..
+            }
+        );
+        let raw = self.take(scalar_size(t) as usize)?;
+        macro_rules! num {
+            ($ty:ty) => {{
+                let mut a = [0u8; std::mem::size_of::<$ty>()];
+                a.copy_from_slice(raw);
+                if big {
+                    <$ty>::from_be_bytes(a)
+                } else {
+                    <$ty>::from_le_bytes(a)
                 }
+            }};
+        }
+        Ok(match t {
+            ScalarType::Char => f64::from(num!(i8)),
+            ScalarType::UChar => f64::from(num!(u8)),
+            ScalarType::Short => f64::from(num!(i16)),
+            ScalarType::UShort => f64::from(num!(u16)),
+            ScalarType::Int => f64::from(num!(i32)),
+            ScalarType::UInt => f64::from(num!(u32)),
+            ScalarType::Float => f64::from(num!(f32)),
+            ScalarType::Double => num!(f64),
+        })
+    }
+
+    /// Reads one element of `def`; its scalar values go to `out` in property order (a list
+    /// as NaN). Every list's length is checked against the data left.
+    fn read(
+        &mut self,
+        def: &ElementDef,
+        mut out: Option<&mut RawElement>,
+    ) -> Result<(), ElementProblem> {
+        for p in def.properties.values() {
+            let v = match &p.data_type {
+                PropertyType::Scalar(t) => self.scalar(t, &p.name)?,
+                PropertyType::List(count_type, item) => {
+                    let n = self.scalar(count_type, &p.name)?;
+                    if n < 0.0 || n.fract() != 0.0 {
+                        return Err(ElementProblem::Bad(format!(
+                            "list {}: length {n} is not a count",
+                            p.name
+                        )));
+                    }
+                    let item_bytes = match self {
+                        Body::Ascii { .. } => 2,
+                        Body::Binary { .. } => scalar_size(item),
+                    };
+                    if n * item_bytes as f64 > self.remaining() as f64 {
+                        return Err(ElementProblem::Bad(format!(
+                            "list {} says {n} entries, more than the {} bytes left hold",
+                            p.name,
+                            self.remaining()
+                        )));
+                    }
+                    for _ in 0..n as u64 {
+                        self.scalar(item, &p.name).map_err(|e| match e {
+                            ElementProblem::End => ElementProblem::Bad(format!(
+                                "list {}: the file ends inside its {n} entries",
+                                p.name
+                            )),
+                            bad => bad,
+                        })?;
+                    }
+                    f64::NAN
+                }
+            };
+            if let Some(e) = out.as_deref_mut() {
                 e.set_property(&p.name, Property::Double(v));
             }
-            PropertyType::List(..) => {
-                let tok = next(&p.name)?;
-                let n: usize = tok
-                    .parse()
-                    .map_err(|_| format!("list {}: '{tok}' is not a count", p.name))?;
-                for _ in 0..n {
-                    next(&p.name)?;
-                }
-                e.set_property(&p.name, Property::ListDouble(Vec::new()));
-            }
         }
+        Ok(())
     }
-    if tokens.next().is_some() {
+}
+
+/// An ASCII value of type `t`: any number for floats (`nan` and `inf` too), an integer in the
+/// type's range otherwise.
+fn ascii_scalar(tok: &str, t: &ScalarType) -> Result<f64, String> {
+    let v: f64 = tok
+        .parse()
+        .map_err(|_| format!("'{tok}' is not a number"))?;
+    let range = match t {
+        ScalarType::Float | ScalarType::Double => return Ok(v),
+        ScalarType::Char => (f64::from(i8::MIN), f64::from(i8::MAX)),
+        ScalarType::UChar => (0.0, f64::from(u8::MAX)),
+        ScalarType::Short => (f64::from(i16::MIN), f64::from(i16::MAX)),
+        ScalarType::UShort => (0.0, f64::from(u16::MAX)),
+        ScalarType::Int => (f64::from(i32::MIN), f64::from(i32::MAX)),
+        ScalarType::UInt => (0.0, f64::from(u32::MAX)),
+    };
+    if v.fract() != 0.0 || !v.is_finite() {
+        return Err(format!("'{tok}' is not an integer"));
+    }
+    if !(range.0..=range.1).contains(&v) {
         return Err(format!(
-            "more values than the {} properties of {}",
-            def.properties.len(),
-            def.name
+            "{tok} is outside {:?}'s {}..{}",
+            t, range.0, range.1
         ));
     }
-    Ok(e)
+    Ok(v)
+}
+
+/// Reads past every item of a non-vertex element, checking its bounds.
+fn skip_element(body: &mut Body<'_>, def: &ElementDef) -> Result<(), FormatProblem> {
+    for i in 0..def.count {
+        body.read(def, None)
+            .map_err(|p| element_error(p, def, i, body.line()))?;
+    }
+    Ok(())
 }
 
 /// ply-rs messages span several lines; ours are one.
@@ -382,27 +542,28 @@ fn one_line(message: &str) -> String {
 }
 
 fn element_error(
-    e: std::io::Error,
+    problem: ElementProblem,
     def: &ElementDef,
     index: usize,
     line: Option<usize>,
 ) -> FormatProblem {
-    if e.kind() == std::io::ErrorKind::UnexpectedEof {
-        let unit = if def.name == "vertex" {
-            "vertices"
-        } else {
-            "elements"
-        };
-        FormatProblem::Truncated {
+    match problem {
+        ElementProblem::End if def.name == "vertex" => FormatProblem::Truncated {
             declared: def.count as u64,
             found: index as u64,
-            unit,
-        }
-    } else {
-        FormatProblem::Data {
+            unit: "vertices",
+        },
+        ElementProblem::End => FormatProblem::Data {
             line,
-            message: one_line(&format!("{} {index}: {e}", def.name)),
-        }
+            message: format!(
+                "element {}: the file ends after {index} of its {}",
+                def.name, def.count
+            ),
+        },
+        ElementProblem::Bad(m) => FormatProblem::Data {
+            line,
+            message: one_line(&format!("{} {index}: {m}", def.name)),
+        },
     }
 }
 
@@ -673,6 +834,129 @@ mod tests {
         let f = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\nnan 0 0\n1 1 1\n";
         let c = parse(f.as_bytes(), None).unwrap();
         assert_eq!((c.len(), c.nonfinite_dropped()), (1, 1));
+    }
+
+    /// RealSense Viewer's ASCII export: each vertex's position on one line, its colour on the
+    /// next.
+    #[test]
+    fn ascii_values_may_be_spread_over_lines() {
+        let f = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n0.1 0.2 0.3\n10 20 30\n  1 2\t3 \n 40\n50 60\n";
+        let c = parse(f.as_bytes(), None).unwrap();
+        assert_eq!(c.positions(), &[[0.1, 0.2, 0.3], [1.0, 2.0, 3.0]]);
+        assert_eq!(c.rgb().unwrap(), &[[10, 20, 30], [40, 50, 60]]);
+    }
+
+    fn header(format: &str, body: &str) -> Vec<u8> {
+        format!("ply\nformat {format} 1.0\n{body}end_header\n").into_bytes()
+    }
+
+    #[test]
+    fn a_face_element_that_lies_about_its_list_lengths_is_refused_naming_it() {
+        let defs = "element vertex 1\nproperty float x\nproperty float y\nproperty float z\nelement face 2\nproperty list uchar int vertex_indices\n";
+        // Binary: the second face claims 200 indices where 4 bytes are left.
+        let mut f = header("binary_little_endian", defs);
+        for v in [0f32, 0.0, 0.0] {
+            f.extend(v.to_le_bytes());
+        }
+        f.push(3);
+        for i in [0i32, 0, 0] {
+            f.extend(i.to_le_bytes());
+        }
+        f.push(200);
+        f.extend(0i32.to_le_bytes());
+        let e = parse(&f, None).unwrap_err().to_string();
+        assert!(e.contains("face 1") && e.contains("200 entries"), "{e}");
+        // ASCII: the second face's list runs past the end of the file.
+        let mut f = header("ascii", defs);
+        f.extend(b"0 0 0\n3 0 0 0\n5 0 0 0\n");
+        let e = parse(&f, None).unwrap_err().to_string();
+        assert!(e.contains("line 12") && e.contains("face 1"), "{e}");
+        // Fewer faces than declared.
+        let mut f = header("ascii", defs);
+        f.extend(b"0 0 0\n3 0 0 0\n");
+        let e = parse(&f, None).unwrap_err().to_string();
+        assert!(
+            e.contains("element face: the file ends after 1 of its 2"),
+            "{e}"
+        );
+        // Honest faces are read past.
+        let mut f = header("ascii", defs);
+        f.extend(b"0 0 0\n3 0 0 0\n4 0 0 0 0\n");
+        assert_eq!(parse(&f, None).unwrap().len(), 1);
+    }
+
+    #[test]
+    fn every_scalar_type_in_both_byte_orders() {
+        let types = [
+            "char", "uchar", "short", "ushort", "int", "uint", "float", "double",
+        ];
+        let names = [
+            "int8", "uint8", "int16", "uint16", "int32", "uint32", "float32", "float64",
+        ];
+        for (big, format) in [(false, "binary_little_endian"), (true, "binary_big_endian")] {
+            for spelling in [types, names] {
+                let mut defs = String::from(
+                    "element vertex 1\nproperty float x\nproperty float y\nproperty float z\n",
+                );
+                for (k, t) in spelling.iter().enumerate() {
+                    defs += &format!("property {t} v{k}\n");
+                }
+                let mut f = header(format, &defs);
+                let mut put = |b: &[u8]| {
+                    let mut b = b.to_vec();
+                    if big {
+                        b.reverse();
+                    }
+                    f.extend(b);
+                };
+                for v in [1f32, 2.0, 3.0] {
+                    put(&v.to_le_bytes());
+                }
+                put(&(-5i8).to_le_bytes());
+                put(&250u8.to_le_bytes());
+                put(&(-30000i16).to_le_bytes());
+                put(&60000u16.to_le_bytes());
+                put(&(-2_000_000_000i32).to_le_bytes());
+                put(&4_000_000_000u32.to_le_bytes());
+                put(&0.5f32.to_le_bytes());
+                put(&0.25f64.to_le_bytes());
+                let c = parse(&f, None).unwrap();
+                assert_eq!(c.positions()[0], [1.0, 2.0, 3.0], "{format}");
+                let got: Vec<f32> = (0..8)
+                    .map(|k| c.scalar(&format!("v{k}")).unwrap().values[0])
+                    .collect();
+                assert_eq!(
+                    got,
+                    [-5.0, 250.0, -30000.0, 60000.0, -2e9, 4e9, 0.5, 0.25],
+                    "{format} {spelling:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn an_ascii_integer_outside_its_type_is_refused() {
+        let mut f = header(
+            "ascii",
+            "element vertex 1\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n",
+        );
+        f.extend(b"0 0 0 300 0 0\n");
+        let e = parse(&f, None).unwrap_err().to_string();
+        assert!(
+            e.contains("vertex 0") && e.contains("300 is outside"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn diffuse_colour_names_and_elements_before_the_vertices() {
+        let mut f = header(
+            "ascii",
+            "element material 1\nproperty list uchar float params\nelement vertex 1\nproperty double x\nproperty double y\nproperty double z\nproperty uchar diffuse_red\nproperty uchar diffuse_green\nproperty uchar diffuse_blue\n",
+        );
+        f.extend(b"2 0.5 0.5\n1 2 3 7 8 9\n");
+        let c = parse(&f, None).unwrap();
+        assert_eq!(c.rgb().unwrap()[0], [7, 8, 9]);
     }
 
     #[test]
