@@ -265,3 +265,112 @@ fn bad_inputs_name_the_file_and_the_problem() {
     let e = rgbd::import(&[bad], &k, None).unwrap_err().to_string();
     assert!(e.contains("trunc.png"), "{e}");
 }
+
+/// Every intrinsics layout of another lab's export gives the same camera as the flat
+/// RealSense layout; one in none of them is refused naming the key and the layouts.
+#[test]
+fn intrinsics_in_every_layout_read_the_same() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let flat = Intrinsics::load(&intrinsics_json(d)).unwrap();
+    let write = |name: &str, text: String| {
+        let p = d.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let pinhole = |k: &Intrinsics| (k.width, k.height, k.ppx, k.ppy, k.fx, k.fy);
+    let stream = format!(
+        r#"{{"width": {W}, "height": {H}, "ppx": 81.5, "ppy": 58.25, "fx": 140.0, "fy": 141.0}}"#
+    );
+    let layouts = [
+        // The principal point under cx/cy.
+        format!(
+            r#"{{"width": {W}, "height": {H}, "cx": 81.5, "cy": 58.25, "fx": 140.0, "fy": 141.0, "depth_scale": {SCALE}}}"#
+        ),
+        // Per stream, the scale beside the streams or with the depth stream.
+        format!(r#"{{"color": {{"intrinsics": {stream}}}, "depth_scale": {SCALE}}}"#),
+        format!(
+            r#"{{"color": {{"intrinsics": {stream}}}, "depth": {{"intrinsics": {stream}, "depth_scale": {SCALE}}}}}"#
+        ),
+        format!(r#"{{"depth": {{"intrinsics": {stream}, "depth_scale": {SCALE}}}}}"#),
+        // Open3D's PinholeCameraIntrinsic: the matrix column by column.
+        format!(
+            r#"{{"width": {W}, "height": {H}, "intrinsic_matrix": [140.0, 0, 0, 0, 141.0, 0, 81.5, 58.25, 1], "depth_scale": {SCALE}}}"#
+        ),
+    ];
+    for (n, text) in layouts.into_iter().enumerate() {
+        let k = Intrinsics::load(&write(&format!("layout{n}.json"), text)).unwrap();
+        assert_eq!(pinhole(&k), pinhole(&flat), "layout {n}");
+        assert_eq!(k.depth_scale, SCALE, "layout {n}");
+    }
+    let e = Intrinsics::load(&write(
+        "bad.json",
+        format!(r#"{{"width": {W}, "height": {H}, "focal": 140.0}}"#),
+    ))
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("bad.json")
+            && e.contains("'ppx' is missing")
+            && e.contains("PinholeCameraIntrinsic"),
+        "{e}"
+    );
+    let e = Intrinsics::load(&write(
+        "row_major.json",
+        format!(
+            r#"{{"width": {W}, "height": {H}, "intrinsic_matrix": [140.0, 0, 81.5, 0, 141.0, 58.25, 0, 0, 1]}}"#
+        ),
+    ))
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("column-major"), "{e}");
+}
+
+/// A JPEG colour image gives the same points as the PNG, and nearly the same colours.
+#[test]
+fn jpeg_colour_images_are_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let k = Intrinsics::load(&intrinsics_json(d)).unwrap();
+    let frame = render(d, "plane", &k, Extrinsics::default(), |_| Some(0.5));
+    let png_colours = image::open(&frame.colour).unwrap().to_rgb8();
+    let jpeg = d.join("plane_color.jpg");
+    let mut out = std::fs::File::create(&jpeg).unwrap();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, 95)
+        .encode_image(&png_colours)
+        .unwrap();
+    let from_png = rgbd::import(std::slice::from_ref(&frame), &k, None).unwrap();
+    let from_jpeg = rgbd::import(
+        &[Frame {
+            colour: jpeg,
+            ..frame.clone()
+        }],
+        &k,
+        None,
+    )
+    .unwrap();
+    assert_eq!(from_jpeg.positions(), from_png.positions());
+    let worst = from_jpeg
+        .rgb()
+        .unwrap()
+        .iter()
+        .zip(from_png.rgb().unwrap())
+        .flat_map(|(a, b)| (0..3).map(move |c| a[c].abs_diff(b[c])))
+        .max()
+        .unwrap();
+    assert!(worst <= 16, "JPEG colours differ by up to {worst}");
+    // Not an image at all: the formats accepted are named.
+    let junk = d.join("junk.png");
+    std::fs::write(&junk, b"not an image").unwrap();
+    let e = rgbd::import(
+        &[Frame {
+            colour: junk,
+            ..frame
+        }],
+        &k,
+        None,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("junk.png") && e.contains("PNG or JPEG"), "{e}");
+}

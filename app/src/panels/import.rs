@@ -114,14 +114,14 @@ pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>, form: &mut Option<ImportFor
                                 "16-bit; several: a.png; b.png",
                             ),
                             (
-                                "Colour PNG(s)",
+                                "Colour image(s)",
                                 &mut form.colour,
-                                "aligned to the depth images",
+                                "PNG or JPEG, aligned to the depth images",
                             ),
                             (
                                 "Intrinsics JSON",
                                 &mut form.intrinsics,
-                                "RealSense field names",
+                                "RealSense, per-stream or Open3D layout",
                             ),
                             (
                                 "Extrinsics JSON(s)",

@@ -68,11 +68,12 @@ enum Command {
         /// 16-bit depth PNG (repeat for several frames)
         #[arg(long, required = true)]
         depth: Vec<PathBuf>,
-        /// Colour PNG aligned to the depth image (one per --depth)
+        /// Colour PNG or JPEG aligned to the depth image (one per --depth)
         #[arg(long = "color", alias = "colour", required = true)]
         color: Vec<PathBuf>,
-        /// Intrinsics JSON (RealSense field names: width, height, ppx, ppy, fx, fy, model,
-        /// coeffs, depth_scale)
+        /// Intrinsics JSON: the RealSense layout (width, height, ppx, ppy, fx, fy, model,
+        /// coeffs, depth_scale), the same with cx/cy, nested per stream, or Open3D's
+        /// PinholeCameraIntrinsic (width, height, intrinsic_matrix)
         #[arg(long)]
         intrinsics: PathBuf,
         /// Extrinsics JSON ({"R": rows, "T": [..]}, world → camera): none for the paper's

@@ -10,11 +10,15 @@
 //!
 //! Files:
 //! - depth: a 16-bit greyscale PNG, aligned to the colour image;
-//! - colour: an 8-bit RGB, RGBA or grey PNG of the same size;
-//! - intrinsics: JSON with the RealSense SDK's `rs2_intrinsics` names, `width`, `height`,
-//!   `ppx`, `ppy`, `fx`, `fy`, optionally `model` (`"none"`, `"brown_conrady"`,
-//!   `"inverse_brown_conrady"`; default none) with `coeffs` (5 numbers), and optionally
-//!   `depth_scale` (metres per unit; default 0.001, the D400 series');
+//! - colour: an 8-bit RGB, RGBA or grey PNG, or a JPEG, of the same size;
+//! - intrinsics: JSON in one of the layouts of [`INTRINSICS_LAYOUTS`]: the RealSense SDK's
+//!   `rs2_intrinsics` names (`width`, `height`, `ppx`, `ppy`, `fx`, `fy`, optionally `model`
+//!   — `"none"`, `"brown_conrady"`, `"inverse_brown_conrady"`; default none — with `coeffs`, 5
+//!   numbers), the same with `cx`/`cy` for the principal point, either nested per stream
+//!   (`{"color": {"intrinsics": {…}}}`, the colour stream's first since the depth is aligned to
+//!   it), or Open3D's `PinholeCameraIntrinsic` (`width`, `height`, `intrinsic_matrix`: the 3×3
+//!   matrix column-major); optionally `depth_scale` (metres per unit, at the top or in the
+//!   stream; default 0.001, the D400 series');
 //! - extrinsics: JSON `{"R": [[..], [..], [..]], "T": [x, y, z]}` (rows, world → camera, the
 //!   paper's convention), or the SDK's `rs2_extrinsics` form `{"rotation": [9 numbers,
 //!   column-major], "translation": [3]}`.
@@ -136,13 +140,47 @@ fn numbers(v: &serde_json::Value, key: &str, n: usize, path: &Path) -> Result<Ve
     Ok(flat)
 }
 
+/// The intrinsics layouts [`Intrinsics::load`] understands, as its errors list them.
+pub const INTRINSICS_LAYOUTS: &str = "the RealSense layout (width, height, ppx, ppy, fx, fy), \
+the same with cx, cy, either nested per stream ({\"color\": {\"intrinsics\": {…}}}), or \
+Open3D's PinholeCameraIntrinsic (width, height, intrinsic_matrix)";
+
+/// The object that holds the intrinsics: the document itself, or its `intrinsics` member, or a
+/// stream's (`color`, `colour`, `depth`; each maybe with its own `intrinsics` member).
+fn intrinsics_object(v: &serde_json::Value) -> &serde_json::Value {
+    let holds = |o: &serde_json::Value| {
+        o.get("fx").is_some() || o.get("intrinsic_matrix").is_some() || o.get("width").is_some()
+    };
+    if holds(v) {
+        return v;
+    }
+    for key in ["intrinsics", "color", "colour", "rgb", "depth"] {
+        if let Some(o) = v.get(key)
+            && let Some(inner) = o.get("intrinsics").or(Some(o))
+            && holds(inner)
+        {
+            return inner;
+        }
+    }
+    v
+}
+
 impl Intrinsics {
-    /// Reads intrinsics JSON (the RealSense SDK's field names).
+    /// Reads intrinsics JSON in any of [`INTRINSICS_LAYOUTS`]; a file in none of them is
+    /// refused naming the key it lacks and listing the layouts.
     pub fn load(path: &Path) -> Result<Intrinsics, Error> {
-        let v = json(path)?;
-        // Some exports nest the depth stream's intrinsics.
-        let v = v.get("intrinsics").cloned().unwrap_or(v);
+        let root = json(path)?;
+        let v = intrinsics_object(&root).clone();
+        let layout_problem = |key: &str| {
+            problem(
+                path,
+                format!("'{key}' is missing: the intrinsics must be in {INTRINSICS_LAYOUTS}"),
+            )
+        };
         let dim = |key: &str| -> Result<u32, Error> {
+            if v.get(key).is_none() {
+                return Err(layout_problem(key));
+            }
             let x = number(&v, key, path)?;
             if x < 1.0 || x.fract() != 0.0 || x > 65_535.0 {
                 return Err(problem(path, format!("'{key}' = {x} is not an image size")));
@@ -150,12 +188,39 @@ impl Intrinsics {
             Ok(x as u32)
         };
         let (width, height) = (dim("width")?, dim("height")?);
-        let (ppx, ppy, fx, fy) = (
-            number(&v, "ppx", path)?,
-            number(&v, "ppy", path)?,
-            number(&v, "fx", path)?,
-            number(&v, "fy", path)?,
-        );
+        let (ppx, ppy, fx, fy) = if v.get("intrinsic_matrix").is_some() {
+            // Open3D: [fx, 0, 0, 0, fy, 0, cx, cy, 1], the matrix column by column.
+            let k = numbers(&v, "intrinsic_matrix", 9, path)?;
+            if k[1] != 0.0 || k[2] != 0.0 || k[5] != 0.0 || k[8] != 1.0 {
+                return Err(problem(
+                    path,
+                    format!(
+                        "'intrinsic_matrix' {k:?} is not a pinhole matrix [fx, 0, 0, 0, fy, 0, cx, cy, 1] (column-major)"
+                    ),
+                ));
+            }
+            (k[6], k[7], k[0], k[4])
+        } else {
+            let pick = |a: &str, b: &str| -> Result<f64, Error> {
+                match (v.get(a), v.get(b)) {
+                    (Some(_), _) => number(&v, a, path),
+                    (None, Some(_)) => number(&v, b, path),
+                    (None, None) => Err(layout_problem(a)),
+                }
+            };
+            let focal = |key: &str| -> Result<f64, Error> {
+                if v.get(key).is_none() {
+                    return Err(layout_problem(key));
+                }
+                number(&v, key, path)
+            };
+            (
+                pick("ppx", "cx")?,
+                pick("ppy", "cy")?,
+                focal("fx")?,
+                focal("fy")?,
+            )
+        };
         if fx <= 0.0 || fy <= 0.0 {
             return Err(problem(
                 path,
@@ -192,8 +257,13 @@ impl Intrinsics {
                 ));
             }
         };
-        let depth_scale = match v.get("depth_scale") {
-            Some(_) => number(&v, "depth_scale", path)?,
+        // The scale sits beside the intrinsics, at the top, or with the depth stream.
+        let scale_holder = [Some(&v), Some(&root), root.get("depth")]
+            .into_iter()
+            .flatten()
+            .find(|o| o.get("depth_scale").is_some());
+        let depth_scale = match scale_holder {
+            Some(o) => number(o, "depth_scale", path)?,
             None => 0.001,
         };
         if !(depth_scale > 0.0 && depth_scale < 1.0) {
@@ -317,16 +387,20 @@ struct Image<T> {
     pixels: Vec<T>,
 }
 
-fn decode(path: &Path) -> Result<(png::OutputInfo, Vec<u8>), Error> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let mut decoder = png::Decoder::new(std::io::Cursor::new(&bytes));
+/// A PNG's pixels; `accepted` names the formats the file could have been, for the error.
+fn decode_png(
+    path: &Path,
+    bytes: &[u8],
+    accepted: &str,
+) -> Result<(png::OutputInfo, Vec<u8>), Error> {
+    let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
     decoder.set_limits(png::Limits {
         bytes: (MAX_PIXELS * 8) as usize,
     });
     decoder.set_transformations(png::Transformations::EXPAND);
     let mut reader = decoder
         .read_info()
-        .map_err(|e| problem(path, format!("not a readable PNG: {e}")))?;
+        .map_err(|e| problem(path, format!("not a readable {accepted}: {e}")))?;
     let info = reader.info();
     if u64::from(info.width) * u64::from(info.height) > MAX_PIXELS {
         return Err(problem(
@@ -349,7 +423,8 @@ fn decode(path: &Path) -> Result<(png::OutputInfo, Vec<u8>), Error> {
 }
 
 fn load_depth(path: &Path) -> Result<Image<u16>, Error> {
-    let (info, buf) = decode(path)?;
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let (info, buf) = decode_png(path, &bytes, "16-bit PNG")?;
     if info.color_type != png::ColorType::Grayscale || info.bit_depth != png::BitDepth::Sixteen {
         return Err(problem(
             path,
@@ -370,8 +445,49 @@ fn load_depth(path: &Path) -> Result<Image<u16>, Error> {
     })
 }
 
+/// A JPEG colour image, decoded to 8-bit RGB.
+fn load_jpeg(path: &Path, bytes: &[u8]) -> Result<Image<[u8; 3]>, Error> {
+    use zune_core::colorspace::ColorSpace;
+    use zune_core::options::DecoderOptions;
+    let side = 65_535;
+    let options = DecoderOptions::default()
+        .jpeg_set_out_colorspace(ColorSpace::RGB)
+        .set_max_width(side)
+        .set_max_height(side);
+    let mut decoder =
+        zune_jpeg::JpegDecoder::new_with_options(std::io::Cursor::new(bytes), options);
+    decoder
+        .decode_headers()
+        .map_err(|e| problem(path, format!("not a readable JPEG: {e}")))?;
+    let info = decoder
+        .info()
+        .ok_or_else(|| problem(path, "not a readable JPEG"))?;
+    let (width, height) = (u32::from(info.width), u32::from(info.height));
+    if u64::from(width) * u64::from(height) > MAX_PIXELS {
+        return Err(problem(
+            path,
+            format!("{width}×{height} pixels is larger than accepted"),
+        ));
+    }
+    let rgb = decoder
+        .decode()
+        .map_err(|e| problem(path, format!("cannot decode the JPEG: {e}")))?;
+    if rgb.len() != width as usize * height as usize * 3 {
+        return Err(problem(path, "the JPEG decoded to an unexpected size"));
+    }
+    Ok(Image {
+        width,
+        height,
+        pixels: rgb.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+    })
+}
+
 fn load_colour(path: &Path) -> Result<Image<[u8; 3]>, Error> {
-    let (info, buf) = decode(path)?;
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    if bytes.starts_with(&[0xFF, 0xD8, 0xFF]) {
+        return load_jpeg(path, &bytes);
+    }
+    let (info, buf) = decode_png(path, &bytes, "PNG or JPEG")?;
     if info.bit_depth != png::BitDepth::Eight {
         return Err(problem(
             path,
