@@ -255,7 +255,11 @@ impl Workbench {
                     .iter()
                     .find(|doc| doc.path.as_ref().is_some_and(|p| p.starts_with(&d.dir)))
                     .map(|doc| doc.id);
-                self.start_load(&cloud, tab);
+                let scale = d
+                    .current_preset()
+                    .and_then(|p| p.scale_to_metres().ok().flatten())
+                    .unwrap_or(1.0);
+                self.start_load(&cloud, tab, scale);
             }
         }
     }
@@ -431,19 +435,21 @@ impl Workbench {
         self.queue_load(None, job, None);
     }
 
-    /// Starts loading a cloud file (PCD or PLY) into a new tab.
+    /// Starts loading a cloud file (PCD or PLY) into a new tab, in the units of the settings.
     pub fn open_path(&mut self, path: &Path) {
-        self.start_load(path, None);
+        self.start_load(path, None, self.settings.open_scale);
     }
 
-    fn start_load(&mut self, path: &Path, replaces: Option<u64>) {
+    /// Starts loading `path`, its coordinates times `scale` into metres.
+    fn start_load(&mut self, path: &Path, replaces: Option<u64>, scale: f64) {
         let path = path.to_path_buf();
         let for_job = path.clone();
         let job = Job::spawn(
             format!("loading {}", path.display()),
             move |_| {
                 let started = Instant::now();
-                let cloud = tactile_core::io::load(&for_job).map_err(|e| e.to_string())?;
+                let cloud =
+                    tactile_core::io::load_scaled(&for_job, scale).map_err(|e| e.to_string())?;
                 Ok((cloud, started.elapsed().as_secs_f64()))
             },
             self.waker(),
@@ -676,6 +682,7 @@ impl Workbench {
                 }
             }
             Command::Settings(settings) => self.settings = *settings,
+            Command::OpenScale(scale) => self.set_open_scale(scale),
             Command::ShowImport => {
                 if self.panels.import.is_none() {
                     self.panels.import = Some(Default::default());
@@ -713,6 +720,24 @@ impl Workbench {
             Command::Dataset(command) => self.apply_dataset(command),
             Command::Hand(command) => self.apply_hand(command),
             Command::Finished(finished) => self.finished(*finished),
+        }
+    }
+
+    /// Sets the units of the clouds opened, and reads the active cloud again in them.
+    fn set_open_scale(&mut self, scale: f64) {
+        if !(scale.is_finite() && scale > 0.0) {
+            self.report(
+                "units".to_owned(),
+                format!("the scale must be a finite number > 0, not {scale}"),
+            );
+            return;
+        }
+        self.settings.open_scale = scale;
+        let reload = self
+            .active_document()
+            .and_then(|d| d.path.clone().map(|p| (p, d.id)));
+        if let Some((path, id)) = reload {
+            self.start_load(&path, Some(id), scale);
         }
     }
 

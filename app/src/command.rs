@@ -33,6 +33,8 @@ pub enum Command {
     Close(usize),
     /// Replace the parameters and view options (the panels edit a copy).
     Settings(Box<Settings>),
+    /// Read clouds in these metres per unit from now on, the active one again at once.
+    OpenScale(f64),
     /// Show the RGB-D import form.
     ShowImport,
     /// Import RGB-D frames into a cloud file and open it.

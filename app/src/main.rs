@@ -34,6 +34,13 @@ struct Args {
     /// Up axis for abs_ny: x, y or z.
     #[arg(long)]
     up: Option<UpAxis>,
+    /// Units of the clouds' coordinates: m, cm or mm.
+    #[arg(long = "units", value_name = "m|cm|mm")]
+    units: Option<tactile_core::io::Units>,
+    /// Metres per unit of the clouds' coordinates, e.g. 0.001 (instead of --units; --scale is
+    /// the headless frame's pixel scale).
+    #[arg(long = "cloud-scale", value_name = "S")]
+    cloud_scale: Option<f64>,
     /// Colour mode: paper, original, abs-ny, variance, label or degenerate.
     #[arg(long, value_parser = parse_mode)]
     colour_mode: Option<ColourMode>,
@@ -170,6 +177,9 @@ impl Args {
         }
         if self.show_normals {
             settings.show_normals = true;
+        }
+        if self.units.is_some() || self.cloud_scale.is_some() {
+            settings.open_scale = tactile_core::io::scale_to_metres(self.units, self.cloud_scale)?;
         }
         FeatureParams {
             ..settings.feature_params()

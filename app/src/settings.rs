@@ -71,6 +71,8 @@ pub struct Settings {
     pub show_excluded: bool,
     /// Recently opened files, newest first.
     pub recent_files: Vec<PathBuf>,
+    /// Metres per unit of the clouds opened (1 for metres, 0.001 for millimetres).
+    pub open_scale: f64,
 }
 
 impl Default for Settings {
@@ -91,6 +93,7 @@ impl Default for Settings {
             show_grid: true,
             show_excluded: true,
             recent_files: Vec::new(),
+            open_scale: 1.0,
         }
     }
 }
@@ -104,6 +107,9 @@ impl Settings {
         self.normal_threshold = p.normal_threshold;
         self.variance_threshold = p.variance_threshold;
         self.up = p.up.unwrap_or_default();
+        if let Ok(Some(scale)) = p.scale_to_metres() {
+            self.open_scale = scale;
+        }
         self.crop.enabled = p.crop.is_some();
         if let Some(c) = p.crop {
             self.crop.min_m = c.min_m;
@@ -123,6 +129,7 @@ impl Settings {
                 max_m: self.crop.max_m,
             }),
             up: (self.up != UpAxis::default()).then_some(self.up),
+            scale: (self.open_scale != 1.0).then_some(self.open_scale),
             ..Default::default()
         }
     }

@@ -673,3 +673,51 @@ fn the_cloud_opened_last_is_the_active_one_whichever_loads_first() {
     assert_eq!(bench.documents.len(), 2);
     assert_eq!(bench.active_document().unwrap().name, "small.ply");
 }
+
+/// A cloud in millimetres: the status bar says it looks like millimetres; File ▸ Cloud units ▸
+/// millimetres reads it again in metres, in the same tab, and the next cloud opens in them too.
+#[test]
+fn a_millimetre_cloud_is_read_again_in_the_units_chosen() {
+    let dir = tempfile::tempdir().unwrap();
+    let mm = dir.path().join("demo_mm.ply");
+    let demo = tactile_core::demo::demo_cloud();
+    let metres_diagonal = demo.bounds().unwrap().diagonal();
+    tactile_core::io::save(&demo.scaled(1000.0).unwrap(), &mm).unwrap();
+    let open = mm.clone();
+    let (mut h, _) = common::harness(move |bench| bench.open_path(&open), false);
+    let bench = h.state();
+    assert!(
+        bench
+            .notes
+            .iter()
+            .any(|n| n.contains("looks like millimetres")),
+        "{:?}",
+        bench.notes
+    );
+    let diagonal = |h: &Harness<'static, Workbench>| {
+        h.state()
+            .active_document()
+            .unwrap()
+            .cloud
+            .bounds()
+            .unwrap()
+            .diagonal()
+    };
+    assert!((diagonal(&h) / metres_diagonal - 1000.0).abs() < 1e-3);
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label("Cloud units").click();
+    h.run_steps(3);
+    h.get_by_label("millimetres").click();
+    h.step();
+    settle(&mut h);
+    let bench = h.state();
+    assert!(bench.errors.is_empty(), "{:?}", bench.errors);
+    assert_eq!(bench.settings.open_scale, 0.001);
+    assert_eq!(bench.documents.len(), 1, "read again in its own tab");
+    assert!((diagonal(&h) / metres_diagonal - 1.0).abs() < 1e-5);
+    assert!(
+        h.state().active_document().unwrap().labels.is_some(),
+        "and processed at the paper's radius"
+    );
+}

@@ -91,6 +91,15 @@ pub struct Aabb {
 }
 
 impl Aabb {
+    /// Length of the diagonal, in float64.
+    pub fn diagonal(&self) -> f64 {
+        self.size()
+            .iter()
+            .map(|&c| f64::from(c).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
+
     /// Extent along each axis.
     pub fn size(&self) -> [f32; 3] {
         [
@@ -322,17 +331,66 @@ impl PointCloud {
         self.bounds
     }
 
-    /// A warning when the coordinates look like they are not in metres (a cloud more than 50 m
-    /// across is almost certainly in millimetres), `None` otherwise.
+    /// The cloud with every coordinate multiplied by `scale` (metres per file unit). Errors
+    /// when a scaled coordinate does not fit a float32.
+    pub fn scaled(self, scale: f64) -> Result<PointCloud, String> {
+        let mut parts = self.parts;
+        for p in &mut parts.positions {
+            for c in p.iter_mut() {
+                let v = (f64::from(*c) * scale) as f32;
+                if !v.is_finite() {
+                    return Err(format!(
+                        "a coordinate of {c} times the scale {scale} is too large"
+                    ));
+                }
+                *c = v;
+            }
+        }
+        Ok(PointCloud::assemble(parts))
+    }
+
+    /// A warning when the coordinates look like millimetres: the cloud is more than 50 units
+    /// across *and* its points lie about half a unit or more apart (a RealSense frame in
+    /// millimetres has points 1–5 units apart; in metres, 0.001–0.005, however large the
+    /// scene). `None` otherwise.
     pub fn units_warning(&self) -> Option<String> {
         let b = self.bounds()?;
         let extent = b.size().iter().fold(0.0f32, |m, &s| m.max(s));
-        (extent > 50.0).then(|| {
+        if extent <= 50.0 {
+            return None;
+        }
+        let spacing = self.typical_spacing()?;
+        (spacing >= 0.5).then(|| {
             format!(
-                "{}: the cloud spans {extent:.1} units; tactile expects metres (millimetres would need scaling by 0.001)",
+                "{}: the cloud spans {extent:.1} units with points about {spacing:.2} apart: it looks like millimetres, and tactile works in metres (read it with --units mm, or --scale)",
                 self.display_name()
             )
         })
+    }
+
+    /// The median distance from a point to its nearest neighbour, over up to 1000 points
+    /// spread through the cloud; `None` with fewer than two points.
+    pub fn typical_spacing(&self) -> Option<f32> {
+        let positions = self.positions();
+        if positions.len() < 2 {
+            return None;
+        }
+        let index = crate::texture::Neighbourhoods::build(positions, 32).ok()?;
+        let step = (positions.len() / 1000).max(1);
+        let mut gaps: Vec<f64> = positions
+            .iter()
+            .step_by(step)
+            .filter_map(|&p| {
+                // The point itself comes first; duplicates count as no gap.
+                index.nearest(p, 2).get(1).map(|&(_, d)| d)
+            })
+            .collect();
+        if gaps.is_empty() {
+            return None;
+        }
+        let mid = gaps.len() / 2;
+        gaps.select_nth_unstable_by(mid, f64::total_cmp);
+        Some(gaps[mid] as f32)
     }
 
     /// The sub-cloud of the points whose `keep` flag is true, in their original order.

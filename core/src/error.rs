@@ -152,6 +152,18 @@ pub enum ParamError {
         /// The value given.
         value: f64,
     },
+    /// A radius far larger than the cloud it is for (see
+    /// [`crate::texture::FeatureParams::validate_for`]).
+    #[error(
+        "radius_m {radius_m} is more than {} times the whole cloud (its bounding box's diagonal is {diagonal_m:.4}): are the units right?",
+        crate::texture::MAX_RADIUS_OVER_CLOUD
+    )]
+    RadiusBeyondCloud {
+        /// The radius given.
+        radius_m: f64,
+        /// The cloud's bounding-box diagonal.
+        diagonal_m: f64,
+    },
     /// Anything else about parameters.
     #[error("{0}")]
     Invalid(String),

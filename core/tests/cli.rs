@@ -340,7 +340,10 @@ fn empty_cloud_and_millimetre_units_are_reported() {
     let out = tactile(&["extract", s(&mm), "--json"]);
     assert!(out.status.success());
     let err = String::from_utf8(out.stderr).unwrap();
-    assert!(err.contains("expects metres"), "{err}");
+    assert!(
+        err.contains("looks like millimetres") && err.contains("--units mm"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -1061,4 +1064,79 @@ fn fails_with_env(args: &[&str], key: &str, value: &str) -> String {
         .unwrap();
     assert_eq!(o.status.code(), Some(2), "{args:?} with {key}={value}");
     String::from_utf8(o.stderr).unwrap()
+}
+
+/// A cloud in millimetres read with --units mm or --scale 0.001 gives the metre cloud's
+/// results; the millimetre warning fires only without them; a preset can carry the units.
+#[test]
+fn clouds_in_millimetres_are_read_with_units_or_scale() {
+    let dir = tempfile::tempdir().unwrap();
+    let metres = dir.path().join("demo.ply");
+    ok(&["demo", "--out", s(&metres)]);
+    let cloud = tactile_core::io::load(&metres).unwrap();
+    let mm = dir.path().join("demo_mm.ply");
+    tactile_core::io::save(&cloud.clone().scaled(1000.0).unwrap(), &mm).unwrap();
+    let summary = |args: &[&str]| -> serde_json::Value {
+        let o = tactile(args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let base = summary(&["extract", s(&metres), "--json"]);
+    for flags in [["--units", "mm"], ["--scale", "0.001"]] {
+        let mut args = vec!["extract", s(&mm), "--json"];
+        args.extend(flags);
+        let got = summary(&args);
+        for key in ["points", "texture_points", "degenerate_points"] {
+            assert_eq!(got[key], base[key], "{flags:?}: {key}");
+        }
+    }
+    // Read as metres, the millimetre cloud is flagged (and its radius is absurd for it).
+    let o = tactile(&["info", s(&mm)]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains("looks like millimetres") && stderr.contains("--units mm"),
+        "{stderr}"
+    );
+    let o = tactile(&["info", s(&mm), "--units", "mm"]);
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("millimetres"));
+    // Disagreeing or nonsensical units are refused, exit 2.
+    let e = fails(&["extract", s(&mm), "--units", "mm", "--scale", "0.01"]);
+    assert!(e.contains("give one of the two"), "{e}");
+    let e = fails(&["extract", s(&mm), "--scale", "-1"]);
+    assert!(e.contains("scale"), "{e}");
+    let o = tactile(&["extract", s(&mm), "--units", "inch"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("m, cm or mm"), "{e}");
+    // A preset that says millimetres.
+    let preset = dir.path().join("mm.toml");
+    std::fs::write(
+        &preset,
+        "leaf_size = 32\nradius_m = 0.05\nnormal_threshold = 0.15\nvariance_threshold = 0.002\nunits = \"mm\"\n",
+    )
+    .unwrap();
+    let got = summary(&["extract", s(&mm), "--preset", s(&preset), "--json"]);
+    assert_eq!(got["texture_points"], base["texture_points"]);
+}
+
+/// The radius is bounded by the cloud, not by a constant: a millimetre-sized radius on a
+/// millimetre cloud read as such works, a radius far beyond the cloud is refused.
+#[test]
+fn the_radius_limit_is_relative_to_the_cloud() {
+    let dir = tempfile::tempdir().unwrap();
+    let metres = dir.path().join("demo.ply");
+    ok(&["demo", "--out", s(&metres)]);
+    let cloud = tactile_core::io::load(&metres).unwrap();
+    let diagonal = cloud.bounds().unwrap().diagonal();
+    let e = fails(&["extract", s(&metres), "--radius", "50"]);
+    assert!(
+        e.contains("radius_m 50") && e.contains("whole cloud"),
+        "{e}"
+    );
+    // Beyond the old constant limit of 1000, on a cloud large enough for it.
+    let big = dir.path().join("demo_mm.ply");
+    tactile_core::io::save(&cloud.scaled(1000.0).unwrap(), &big).unwrap();
+    let radius = format!("{}", (diagonal * 1000.0 * 1.5).round());
+    let o = tactile(&["extract", s(&big), "--radius", &radius, "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }

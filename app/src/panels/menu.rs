@@ -195,6 +195,36 @@ fn file_menu(ui: &mut egui::Ui, cx: &mut Context<'_>, state: &mut MenuState) {
         cx.send(Command::OpenDemo);
         ui.close();
     }
+    ui.menu_button("Cloud units", |ui| {
+        use tactile_core::io::Units;
+        ui.label("The coordinates of the clouds opened are in");
+        let scale = bench.settings.open_scale;
+        for (units, name) in [
+            (Units::M, "metres"),
+            (Units::Cm, "centimetres"),
+            (Units::Mm, "millimetres"),
+        ] {
+            if ui.radio(scale == units.metres(), name).clicked() && scale != units.metres() {
+                cx.send(Command::OpenScale(units.metres()));
+                ui.close();
+            }
+        }
+        ui.horizontal(|ui| {
+            let label = ui.label("Metres per unit");
+            let mut custom = scale;
+            if super::numeric::entry(ui, "open scale", label.id, &mut custom, 90.0, |v| {
+                if v.is_finite() && v > 0.0 {
+                    Ok(())
+                } else {
+                    Err(format!("the scale is a number > 0, not {v}"))
+                }
+            }) && custom != scale
+            {
+                cx.send(Command::OpenScale(custom));
+            }
+        });
+        ui.weak("The active cloud is read again in the units chosen");
+    });
     ui.menu_button("Recent files", |ui| {
         if cx.settings.recent_files.is_empty() {
             ui.label("none yet");

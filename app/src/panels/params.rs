@@ -11,12 +11,13 @@ const RADIUS_SLIDER_M: std::ops::RangeInclusive<f64> = 0.001..=0.5;
 /// Limits of the variance slider (grey is 0..1, so variance is at most 0.25).
 const VARIANCE_SLIDER: std::ops::RangeInclusive<f64> = 0.0..=0.25;
 
-fn check_radius(v: f64) -> Result<(), String> {
+/// A radius for the cloud whose bounding-box diagonal is `diagonal_m` (0 before one is open).
+fn check_radius(v: f64, diagonal_m: f64) -> Result<(), String> {
     FeatureParams {
         radius_m: v,
         ..FeatureParams::default()
     }
-    .validate()
+    .validate_for(diagonal_m)
     .map_err(|e| e.to_string())
 }
 
@@ -49,7 +50,12 @@ pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>) {
                 .auto_shrink([false, false])
                 .show(ui, |ui| {
                     ui.heading("Parameters");
-                    parameters(ui, cx.settings);
+                    let diagonal_m = cx
+                        .bench
+                        .active_document()
+                        .and_then(|d| d.cloud.bounds())
+                        .map_or(0.0, |b| b.diagonal());
+                    parameters(ui, cx.settings, diagonal_m);
                     ui.separator();
                     crop(ui, &mut cx.settings.crop, cx.bench.active_document());
                     ui.separator();
@@ -58,7 +64,7 @@ pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>) {
         });
 }
 
-fn parameters(ui: &mut egui::Ui, s: &mut Settings) {
+fn parameters(ui: &mut egui::Ui, s: &mut Settings, diagonal_m: f64) {
     egui::Grid::new("params")
         .num_columns(2)
         .spacing([8.0, 6.0])
@@ -89,14 +95,9 @@ fn parameters(ui: &mut egui::Ui, s: &mut Settings) {
                     "Neighbourhood radius; changing it recomputes in the background. \
                      Type a value beyond the slider's range in the field below",
                 );
-                numeric::entry(
-                    ui,
-                    "radius entry",
-                    label.id,
-                    &mut s.radius_m,
-                    90.0,
-                    check_radius,
-                );
+                numeric::entry(ui, "radius entry", label.id, &mut s.radius_m, 90.0, |v| {
+                    check_radius(v, diagonal_m)
+                });
             });
             ui.end_row();
 

@@ -24,6 +24,8 @@ fn load_model(urdf: Option<&Path>, hand: HandSide) -> Result<(RobotModel, String
 /// Arguments of `tactile contacts`.
 pub struct ContactsArgs<'a> {
     pub cloud: &'a Path,
+    /// Metres per unit of the cloud's coordinates.
+    pub scale: f64,
     pub recording: &'a Path,
     pub urdf: Option<&'a Path>,
     pub tolerance: f64,
@@ -54,7 +56,7 @@ pub fn contacts(a: ContactsArgs<'_>) -> Result<()> {
     for w in recording.check_limits(&model, policy, &a.recording.display().to_string())? {
         eprintln!("tactile: {}: {w}", a.recording.display());
     }
-    let cloud = tactile_core::io::load(a.cloud)?;
+    let (cloud, _) = crate::load(a.cloud, a.scale)?;
     let params = FeatureParams {
         radius_m: a.radius,
         ..FeatureParams::default()
@@ -199,6 +201,8 @@ pub fn localization(
 /// Arguments of `tactile grasp`.
 pub struct GraspArgs<'a> {
     pub cloud: &'a Path,
+    /// Metres per unit of the cloud's coordinates.
+    pub scale: f64,
     pub hand: &'a str,
     pub urdf: Option<&'a Path>,
     pub wrist: &'a [f64],
@@ -264,7 +268,7 @@ pub fn grasp(a: GraspArgs<'_>) -> Result<()> {
     for (k, v) in start.iter().enumerate() {
         map.to_joint(k, *v, tactile_core::hand::ActuatorUnits::Rad)?;
     }
-    let cloud = tactile_core::io::load(a.cloud)?;
+    let (cloud, _) = crate::load(a.cloud, a.scale)?;
     let search = Neighbourhoods::build(cloud.positions(), 32)?;
     let object = Object::geometric(&cloud, &search);
     let metadata = Metadata {

@@ -29,6 +29,27 @@ struct Cli {
     command: Option<Command>,
 }
 
+/// How the coordinates of the cloud read are turned into metres.
+#[derive(clap::Args, Clone, Copy, Debug, Default)]
+pub(crate) struct CloudUnits {
+    /// Units of the cloud's coordinates: m, cm or mm [default: m, or the preset's]
+    #[arg(long = "units", value_name = "m|cm|mm")]
+    units: Option<io::Units>,
+    /// Metres per unit of the cloud's coordinates, e.g. 0.001 (instead of --units)
+    #[arg(long = "scale", value_name = "S")]
+    scale: Option<f64>,
+}
+
+impl CloudUnits {
+    /// Metres per file unit: these flags', else `fallback`'s (a preset's), else 1.
+    fn scale(&self, fallback: Option<f64>) -> Result<f64> {
+        if self.units.is_none() && self.scale.is_none() {
+            return Ok(fallback.unwrap_or(1.0));
+        }
+        Ok(io::scale_to_metres(self.units, self.scale)?)
+    }
+}
+
 #[derive(Subcommand)]
 enum DatasetCommand {
     /// Write a manifest (dataset.toml) for the clouds under DIR: numbered files (cup_1, cup_2)
@@ -96,6 +117,8 @@ enum Command {
     Info {
         /// PCD or PLY file
         file: PathBuf,
+        #[command(flatten)]
+        units: CloudUnits,
         /// Print one JSON object
         #[arg(long)]
         json: bool,
@@ -105,6 +128,8 @@ enum Command {
     Extract {
         /// PCD or PLY file
         file: PathBuf,
+        #[command(flatten)]
+        units: CloudUnits,
         /// Parameters from a preset file (TOML, as the app's File ▸ Export parameters writes
         /// it); the options below override its values
         #[arg(long, value_name = "PRESET.toml")]
@@ -141,6 +166,8 @@ enum Command {
     Crop {
         /// PCD or PLY file
         file: PathBuf,
+        #[command(flatten)]
+        units: CloudUnits,
         /// Move the minimum corner to the origin (done first)
         #[arg(long)]
         translate_to_origin: bool,
@@ -190,6 +217,8 @@ enum Command {
         /// The object's cloud (PCD or PLY), in the frame T_cloud_wrist refers to
         #[arg(long)]
         cloud: PathBuf,
+        #[command(flatten)]
+        units: CloudUnits,
         /// The grasp recording (CSV or JSON)
         #[arg(long)]
         recording: PathBuf,
@@ -226,6 +255,8 @@ enum Command {
         /// The object's cloud
         #[arg(long)]
         cloud: PathBuf,
+        #[command(flatten)]
+        units: CloudUnits,
         /// right or left
         #[arg(long, default_value = "right")]
         hand: String,
@@ -387,9 +418,14 @@ fn main() -> ExitCode {
     }
 }
 
-fn load(path: &Path) -> Result<(tactile_core::PointCloud, f64)> {
+/// Reads a cloud, its coordinates multiplied by `scale` into metres, and warns when they
+/// still look like millimetres.
+pub(crate) fn load(path: &Path, scale: f64) -> Result<(tactile_core::PointCloud, f64)> {
     let t = Instant::now();
-    let cloud = io::load(path)?;
+    let cloud = io::load_scaled(path, scale)?;
+    if let Some(warning) = cloud.units_warning() {
+        eprintln!("tactile: warning: {warning}");
+    }
     Ok((cloud, t.elapsed().as_secs_f64()))
 }
 
@@ -440,8 +476,8 @@ fn run(cli: Cli) -> Result<()> {
         return run_demo_summary();
     };
     match command {
-        Command::Info { file, json } => {
-            let (cloud, _) = load(&file)?;
+        Command::Info { file, units, json } => {
+            let (cloud, _) = load(&file, units.scale(None)?)?;
             let info = cloud.info();
             if json {
                 return print_json(&info);
@@ -474,6 +510,7 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Extract {
             file,
+            units,
             preset,
             radius,
             normal_threshold,
@@ -512,7 +549,7 @@ fn run(cli: Cli) -> Result<()> {
                     out.display()
                 );
             }
-            let (cloud, load_s) = load(&file)?;
+            let (cloud, load_s) = load(&file, units.scale(preset.scale_to_metres()?)?)?;
             let cloud = match preset.crop_box() {
                 Some(crop) => {
                     let keep: Vec<bool> = cloud
@@ -531,9 +568,6 @@ fn run(cli: Cli) -> Result<()> {
                 }
                 None => cloud,
             };
-            if let Some(w) = cloud.units_warning() {
-                eprintln!("tactile: warning: {w}");
-            }
             let mut features = texture::compute_features(&cloud, &params, Control::default())?;
             let mut extraction_s = Vec::with_capacity(repeat);
             extraction_s.push(features.tree_s + features.features_s);
@@ -597,6 +631,7 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Crop {
             file,
+            units,
             translate_to_origin,
             min,
             max,
@@ -609,7 +644,7 @@ fn run(cli: Cli) -> Result<()> {
             if io::CloudFormat::from_extension(&out).is_none() {
                 bail!("{}: output must end in .pcd or .ply", out.display());
             }
-            let (mut cloud, _) = load(&file)?;
+            let (mut cloud, _) = load(&file, units.scale(None)?)?;
             let mut reports = Vec::new();
             if translate_to_origin {
                 let (c, r, _) = preprocess::translate_to_origin(&cloud);
@@ -666,6 +701,7 @@ fn run(cli: Cli) -> Result<()> {
         } => fk(&urdf, &joints, actuators.as_deref(), units),
         Command::Contacts {
             cloud,
+            units,
             recording,
             urdf,
             tolerance,
@@ -678,6 +714,7 @@ fn run(cli: Cli) -> Result<()> {
             json: _,
         } => hand_cli::contacts(hand_cli::ContactsArgs {
             cloud: &cloud,
+            scale: units.scale(None)?,
             recording: &recording,
             urdf: urdf.as_deref(),
             tolerance: tolerance.unwrap_or(ContactParams::default().tolerance_m),
@@ -728,6 +765,7 @@ fn run(cli: Cli) -> Result<()> {
         } => hand_cli::localization(&recordings, urdf.as_deref(), json),
         Command::Grasp {
             cloud,
+            units,
             hand,
             urdf,
             wrist,
@@ -739,6 +777,7 @@ fn run(cli: Cli) -> Result<()> {
             out,
         } => hand_cli::grasp(hand_cli::GraspArgs {
             cloud: &cloud,
+            scale: units.scale(None)?,
             hand: &hand,
             urdf: urdf.as_deref(),
             wrist: &wrist,

@@ -235,7 +235,11 @@ pub fn process_object(
         let view = view_name(object, k);
         let path = dir.join(&c.path);
         let preset = object.preset_for(k);
-        let cloud = crate::io::load(&path)?;
+        let scale = preset
+            .scale_to_metres()
+            .map_err(Error::from)?
+            .unwrap_or(1.0);
+        let cloud = crate::io::load_scaled(&path, scale)?;
         if cloud.is_empty() {
             return Err(DatasetError::EmptyCloud { path });
         }

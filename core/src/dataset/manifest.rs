@@ -107,6 +107,12 @@ pub struct Preset {
     /// The vertical axis, when it is not the paper's Y.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub up: Option<UpAxis>,
+    /// The cloud file's units, when they are not metres (`m`, `cm`, `mm`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub units: Option<crate::io::Units>,
+    /// Metres per unit of the cloud file, instead of `units`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale: Option<f64>,
     /// Keys this version does not know.
     #[serde(flatten)]
     pub extra: toml::Table,
@@ -124,12 +130,22 @@ impl Default for Preset {
             variance_threshold: t.variance,
             crop: None,
             up: None,
+            units: None,
+            scale: None,
             extra: toml::Table::new(),
         }
     }
 }
 
 impl Preset {
+    /// Metres per unit of the cloud it is for, when the preset says (`units` or `scale`).
+    pub fn scale_to_metres(&self) -> Result<Option<f64>, ParamError> {
+        if self.units.is_none() && self.scale.is_none() {
+            return Ok(None);
+        }
+        crate::io::scale_to_metres(self.units, self.scale).map(Some)
+    }
+
     /// Feature parameters (Y up unless the preset says otherwise).
     pub fn feature_params(&self) -> FeatureParams {
         FeatureParams {
@@ -188,6 +204,7 @@ impl Preset {
     /// Checks every value; the message names the offending key.
     pub fn validate(&self) -> Result<(), ParamError> {
         self.feature_params().validate()?;
+        self.scale_to_metres()?;
         self.thresholds().validate()?;
         if let Some(c) = self.crop_box() {
             c.validate()?;

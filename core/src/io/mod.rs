@@ -58,6 +58,96 @@ impl CloudFormat {
     }
 }
 
+/// The length unit of a cloud file's coordinates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Units {
+    /// Metres: what the workbench works in.
+    M,
+    /// Centimetres.
+    Cm,
+    /// Millimetres (CAD exports, some scanners).
+    Mm,
+}
+
+impl Units {
+    /// Metres per unit.
+    pub fn metres(self) -> f64 {
+        match self {
+            Units::M => 1.0,
+            Units::Cm => 0.01,
+            Units::Mm => 0.001,
+        }
+    }
+
+    /// Its name on the command line and in presets.
+    pub fn name(self) -> &'static str {
+        match self {
+            Units::M => "m",
+            Units::Cm => "cm",
+            Units::Mm => "mm",
+        }
+    }
+}
+
+impl std::str::FromStr for Units {
+    type Err = crate::error::ParamError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "m" => Ok(Units::M),
+            "cm" => Ok(Units::Cm),
+            "mm" => Ok(Units::Mm),
+            other => Err(crate::error::ParamError::Invalid(format!(
+                "units '{other}': choose m, cm or mm"
+            ))),
+        }
+    }
+}
+
+/// The factor that turns a file's coordinates into metres: `scale` if given, else that of
+/// `units`, else 1. Giving both is allowed only when they agree; the scale must be a finite
+/// number > 0.
+pub fn scale_to_metres(
+    units: Option<Units>,
+    scale: Option<f64>,
+) -> Result<f64, crate::error::ParamError> {
+    use crate::error::ParamError;
+    if let Some(s) = scale
+        && !(s.is_finite() && s > 0.0)
+    {
+        return Err(ParamError::OutOfRange {
+            name: "scale",
+            range: "a finite number > 0 (metres per file unit)",
+            value: s,
+        });
+    }
+    match (units, scale) {
+        (Some(u), Some(s)) if (u.metres() - s).abs() > 1e-12 * s => {
+            Err(ParamError::Invalid(format!(
+                "--units {} means a scale of {}, not {s}: give one of the two",
+                u.name(),
+                u.metres()
+            )))
+        }
+        (_, Some(s)) => Ok(s),
+        (Some(u), None) => Ok(u.metres()),
+        (None, None) => Ok(1.0),
+    }
+}
+
+/// Loads a cloud (see [`load`]) and multiplies its coordinates by `scale` to have them in
+/// metres (the source file is not touched).
+pub fn load_scaled(path: &Path, scale: f64) -> Result<PointCloud, Error> {
+    let cloud = load(path)?;
+    if scale == 1.0 {
+        return Ok(cloud);
+    }
+    cloud.scaled(scale).map_err(|message| Error::Cloud {
+        cloud: path.display().to_string(),
+        message,
+    })
+}
+
 /// Loads a PCD or PLY cloud. The format comes from the file's first bytes (so a mislabelled file
 /// still loads), else from its extension.
 pub fn load(path: &Path) -> Result<PointCloud, Error> {
@@ -125,4 +215,56 @@ pub(crate) fn normalise_intensity(
         }
     };
     Ok(values.iter().map(|v| (v / scale).min(1.0)).collect())
+}
+
+#[cfg(test)]
+mod units_tests {
+    use super::*;
+    use crate::cloud::CloudParts;
+
+    fn grid(n: usize, spacing: f32) -> PointCloud {
+        let positions: Vec<[f32; 3]> = (0..n * n)
+            .map(|k| [(k % n) as f32 * spacing, 0.0, (k / n) as f32 * spacing])
+            .collect();
+        PointCloud::from_parts(CloudParts {
+            grey: vec![0.5; positions.len()],
+            positions,
+            ..CloudParts::default()
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn units_and_scales_agree_or_are_refused() {
+        assert_eq!(scale_to_metres(None, None), Ok(1.0));
+        assert_eq!(scale_to_metres(Some(Units::Mm), None), Ok(0.001));
+        assert_eq!(scale_to_metres(Some(Units::Cm), Some(0.01)), Ok(0.01));
+        assert_eq!(scale_to_metres(None, Some(0.0254)), Ok(0.0254));
+        assert!(scale_to_metres(Some(Units::Mm), Some(0.01)).is_err());
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            assert!(scale_to_metres(None, Some(bad)).is_err(), "{bad}");
+        }
+        assert_eq!("MM".parse::<Units>(), Ok(Units::Mm));
+        assert!("inch".parse::<Units>().is_err());
+    }
+
+    #[test]
+    fn the_millimetre_warning_needs_extent_and_spacing() {
+        // 2 mm spacing, 0.4 m across: metres, no warning; the same in millimetres: warned.
+        let metres = grid(200, 0.002);
+        assert_eq!(metres.units_warning(), None);
+        let mm = metres.clone().scaled(1000.0).unwrap();
+        let w = mm.units_warning().unwrap();
+        assert!(
+            w.contains("millimetres") && w.contains("about 2.00 apart"),
+            "{w}"
+        );
+        // A scene 60 m across in metres, points 30 cm apart: no warning.
+        let scene = grid(200, 0.3).scaled(1.0).unwrap();
+        assert!(scene.bounds().unwrap().size()[0] > 50.0);
+        assert_eq!(scene.units_warning(), None);
+        // Scaling multiplies every coordinate.
+        let back = mm.scaled(0.001).unwrap();
+        assert!((back.positions()[201][0] - 0.002).abs() < 1e-9);
+    }
 }

@@ -128,6 +128,8 @@ pub struct FeatureIndex {
     cloud_name: String,
     grey_informative: bool,
     build_s: f64,
+    /// The cloud's bounding-box diagonal, which bounds the radius.
+    diagonal_m: f64,
 }
 
 impl std::fmt::Debug for FeatureIndex {
@@ -175,6 +177,7 @@ impl FeatureIndex {
             cloud_name: cloud.display_name(),
             grey_informative: cloud.grey_source().is_informative(),
             build_s: t0.elapsed().as_secs_f64(),
+            diagonal_m: cloud.bounds().map_or(0.0, |b| b.diagonal()),
         })
     }
 
@@ -205,7 +208,7 @@ impl FeatureIndex {
         params: &FeatureParams,
         control: Control<'_>,
     ) -> Result<Features, Error> {
-        params.validate()?;
+        params.validate_for(self.diagonal_m)?;
         if params.leaf_size != self.leaf_size {
             return Err(Error::Cloud {
                 cloud: self.cloud_name.clone(),

@@ -17,7 +17,7 @@ pub mod reference;
 pub use classify::{Classification, classify};
 pub use features::{Control, FeatureIndex, Features, compute_features, degenerate_by_eigenvalues};
 pub use neighbourhood::{ALLOWED_LEAF_SIZES, Neighbourhoods};
-pub use params::{FeatureParams, Thresholds, UpAxis};
+pub use params::{FeatureParams, MAX_RADIUS_OVER_CLOUD, Thresholds, UpAxis};
 
 /// A xorshift64 stream for the tests: the same pseudo-random words from the same `seed`.
 #[cfg(test)]

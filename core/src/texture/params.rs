@@ -74,16 +74,37 @@ impl Default for FeatureParams {
 impl FeatureParams {
     /// Checks every parameter.
     pub fn validate(&self) -> Result<(), ParamError> {
-        if !(self.radius_m.is_finite() && self.radius_m > 0.0 && self.radius_m <= 1e3) {
+        if !(self.radius_m.is_finite() && self.radius_m > 0.0) {
             return Err(ParamError::OutOfRange {
                 name: "radius_m",
-                range: "a finite number of metres in (0, 1000]",
+                range: "a finite number of metres > 0",
                 value: self.radius_m,
             });
         }
         super::neighbourhood::check_leaf_size(self.leaf_size)
     }
+
+    /// [`FeatureParams::validate`], and the radius against the cloud it is for: one more than
+    /// [`MAX_RADIUS_OVER_CLOUD`] times the cloud's bounding-box diagonal is a unit mistake (0.05
+    /// typed as 50), not a neighbourhood. The paper's radius is accepted for any cloud (on a
+    /// cloud a few millimetres across every neighbourhood is then the whole cloud), and any
+    /// radius for a cloud of one point.
+    pub fn validate_for(&self, diagonal_m: f64) -> Result<(), ParamError> {
+        self.validate()?;
+        let limit_m = (MAX_RADIUS_OVER_CLOUD * diagonal_m).max(FeatureParams::default().radius_m);
+        if diagonal_m > 0.0 && self.radius_m > limit_m {
+            return Err(ParamError::RadiusBeyondCloud {
+                radius_m: self.radius_m,
+                diagonal_m,
+            });
+        }
+        Ok(())
+    }
 }
+
+/// The largest radius, as a multiple of the cloud's bounding-box diagonal. Beyond the diagonal
+/// every neighbourhood is already the whole cloud; ten times over is a unit mistake.
+pub const MAX_RADIUS_OVER_CLOUD: f64 = 10.0;
 
 /// The two thresholds of equations 9 and 10.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
