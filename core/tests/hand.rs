@@ -367,6 +367,10 @@ fn malformed_urdfs_are_refused_with_a_reason() {
             "not a valid URDF",
         ),
         (robot(String::new()), "no links"),
+        (
+            "<robot name=\"g\" xmlns:xacro=\"http://www.ros.org/wiki/xacro\"><xacro:include filename=\"g.xacro\"/><xacro:gripper prefix=\"\"/></robot>".to_owned(),
+            "this is a xacro file",
+        ),
     ];
     for (text, expected) in cases {
         let err = RobotModel::parse(&text, "bad.urdf", None, &SearchPath::default())

@@ -155,6 +155,11 @@ pub enum UrdfProblem {
     /// The XML is not a URDF robot.
     #[error("not a valid URDF: {0}")]
     Invalid(String),
+    /// A xacro macro file, which must be expanded into URDF first.
+    #[error(
+        "this is a xacro file, not a URDF: expand it first (`xacro FILE.urdf.xacro > FILE.urdf`, or `ros2 run xacro xacro …`) and open the result"
+    )]
+    Xacro,
     /// The robot has no link.
     #[error("the robot has no links")]
     NoLinks,

@@ -3,8 +3,9 @@
 //!
 //! Meshes are read into one indexed triangle list in the mesh file's own frame, in metres:
 //! STL and OBJ carry no unit and are taken as metres (the URDF convention; the `<mesh scale>`
-//! attribute converts millimetre files); COLLADA's `<unit meter="…">` is applied, its
-//! `<up_axis>` is turned into Z up, and the node transforms of its visual scene are applied.
+//! attribute converts millimetre files); COLLADA's `<unit meter="…">` and the node transforms
+//! of its visual scene are applied and its `<up_axis>` is ignored, as RViz does, since ROS
+//! packages author their meshes in the link's frame whatever the tag says.
 //!
 //! Every reader checks what it is given: counts against the file's length, indices against the
 //! vertex count, every coordinate finite. A problem is an [`Error::Model`] naming the file and
@@ -161,7 +162,7 @@ impl TriangleMesh {
 
     /// Parses a COLLADA document: every `<triangles>`, `<polylist>` and `<polygons>` of the
     /// geometries its visual scene instantiates (all geometries when it has no scene), with the
-    /// scene's node transforms, the document's unit and its up axis turned into Z up.
+    /// scene's node transforms and the document's unit (its up axis ignored, as RViz does).
     pub fn parse_dae(text: &str, source: &str) -> Result<TriangleMesh, Error> {
         let doc = roxmltree::Document::parse(text)
             .map_err(|e| problem(source, format!("not valid XML: {e}")))?;
@@ -190,36 +191,9 @@ impl TriangleMesh {
             },
             None => 1.0,
         };
-        let up = asset
-            .and_then(|a| child(a, "up_axis"))
-            .and_then(|u| u.text())
-            .map(str::trim)
-            .unwrap_or("Y_UP");
-        // Columns of the rotation that brings the document's axes to Z up.
-        let to_z_up: Mat4 = match up {
-            "Z_UP" => IDENTITY,
-            // Y up: x stays, y becomes z, z becomes −y.
-            "Y_UP" => [
-                [1.0, 0.0, 0.0, 0.0],
-                [0.0, 0.0, -1.0, 0.0],
-                [0.0, 1.0, 0.0, 0.0],
-                [0.0, 0.0, 0.0, 1.0],
-            ],
-            // X up: x becomes z, y becomes −x.
-            "X_UP" => [
-                [0.0, -1.0, 0.0, 0.0],
-                [1.0, 0.0, 0.0, 0.0],
-                [0.0, 0.0, 1.0, 0.0],
-                [0.0, 0.0, 0.0, 1.0],
-            ],
-            other => {
-                return Err(problem(
-                    source,
-                    format!("<up_axis> '{other}' is not X_UP, Y_UP or Z_UP"),
-                ));
-            }
-        };
-        let mut base = to_z_up;
+        // `<up_axis>` is ignored, as RViz ignores it: ROS packages author their meshes in the
+        // link's frame whatever the tag says (the same vertices ship tagged Z_UP and Y_UP).
+        let mut base = IDENTITY;
         for row in base.iter_mut().take(3) {
             for v in row.iter_mut() {
                 *v *= unit_m;
@@ -849,15 +823,25 @@ mod tests {
 </COLLADA>"##;
 
     #[test]
-    fn dae_applies_units_up_axis_and_node_transforms() {
+    fn dae_applies_units_and_node_transforms_and_ignores_the_up_axis() {
         let m = TriangleMesh::parse_dae(DAE, "q.dae").unwrap();
         assert_eq!(m.triangles.len(), 3);
-        // x: (0..10 mm) + 5 mm; document y (0..20 mm) becomes z; document z (0) becomes −y.
+        // x: (0..10 mm) + 5 mm; y 0..20 mm as written, although the file says Y_UP.
         let (lo, hi) = m.bounds_m().unwrap();
         let close = |a: f32, b: f32| (a - b).abs() < 1e-6;
         assert!(close(lo[0], 0.005) && close(hi[0], 0.015), "{lo:?} {hi:?}");
-        assert!(close(lo[1], 0.0) && close(hi[1], 0.0), "{lo:?} {hi:?}");
-        assert!(close(lo[2], 0.0) && close(hi[2], 0.020), "{lo:?} {hi:?}");
+        assert!(close(lo[1], 0.0) && close(hi[1], 0.020), "{lo:?} {hi:?}");
+        assert!(close(lo[2], 0.0) && close(hi[2], 0.0), "{lo:?} {hi:?}");
+        // The same vertices tagged otherwise (as Robotiq ships its visual and collision
+        // knuckles) give the same mesh, as in RViz.
+        for tag in ["Z_UP", "X_UP", "anything"] {
+            let other = DAE.replace(
+                "<up_axis>Y_UP</up_axis>",
+                &format!("<up_axis>{tag}</up_axis>"),
+            );
+            let o = TriangleMesh::parse_dae(&other, "q.dae").unwrap();
+            assert_eq!(o.positions_m, m.positions_m, "{tag}");
+        }
     }
 
     #[test]

@@ -204,6 +204,11 @@ impl RobotModel {
             source_name: source_name.to_owned(),
             problem: HandError::Urdf(problem),
         };
+        // xacro files declare the namespace and use its macros; urdf-rs would read them as a
+        // robot without links.
+        if text.contains("xmlns:xacro") || text.contains("<xacro:") {
+            return Err(err(UrdfProblem::Xacro));
+        }
         let robot = urdf_rs::read_from_string(text)
             .map_err(|e| err(UrdfProblem::Invalid(e.to_string())))?;
         RobotModel::from_urdf(&robot, urdf_dir, search).map_err(err)
