@@ -32,7 +32,7 @@ struct Cli {
 /// How the coordinates of the cloud read are turned into metres.
 #[derive(clap::Args, Clone, Copy, Debug, Default)]
 pub(crate) struct CloudUnits {
-    /// Units of the cloud's coordinates: m, cm or mm [default: m, or the preset's]
+    /// Units of the cloud's coordinates: m, cm or mm [default: m]
     #[arg(long = "units", value_name = "m|cm|mm")]
     units: Option<io::Units>,
     /// Metres per unit of the cloud's coordinates, e.g. 0.001 (instead of --units)
@@ -47,6 +47,35 @@ impl CloudUnits {
             return Ok(fallback.unwrap_or(1.0));
         }
         Ok(io::scale_to_metres(self.units, self.scale)?)
+    }
+}
+
+/// The texture extraction's radius and thresholds, as every command that extracts takes them.
+#[derive(clap::Args, Clone, Copy, Debug, Default)]
+pub(crate) struct TextureFlags {
+    /// Neighbourhood radius in metres [default: 0.05, the paper's]
+    #[arg(long)]
+    radius: Option<f64>,
+    /// Threshold on |n · up| (0..1) [default: 0.15]
+    #[arg(long)]
+    normal_threshold: Option<f64>,
+    /// Threshold on the grey variance (>= 0) [default: 0.002]
+    #[arg(long)]
+    variance_threshold: Option<f64>,
+}
+
+impl TextureFlags {
+    /// The radius given, else `default`.
+    fn radius_m(&self, default: f64) -> f64 {
+        self.radius.unwrap_or(default)
+    }
+
+    /// The thresholds given, each else `defaults`'.
+    fn thresholds(&self, defaults: Thresholds) -> Thresholds {
+        Thresholds {
+            normal: self.normal_threshold.unwrap_or(defaults.normal),
+            variance: self.variance_threshold.unwrap_or(defaults.variance),
+        }
     }
 }
 
@@ -130,19 +159,12 @@ enum Command {
         file: PathBuf,
         #[command(flatten)]
         units: CloudUnits,
-        /// Parameters from a preset file (TOML, as the app's File ▸ Export parameters writes
-        /// it); the options below override its values
+        /// Parameters and units from a preset file (TOML, as the app's File ▸ Export parameters
+        /// writes it); the other options override its values
         #[arg(long, value_name = "PRESET.toml")]
         preset: Option<PathBuf>,
-        /// Neighbourhood radius in metres [default: 0.05, the paper's]
-        #[arg(long)]
-        radius: Option<f64>,
-        /// Threshold on |n · up| (0..1) [default: 0.15]
-        #[arg(long)]
-        normal_threshold: Option<f64>,
-        /// Threshold on the grey variance (>= 0) [default: 0.002]
-        #[arg(long)]
-        variance_threshold: Option<f64>,
+        #[command(flatten)]
+        texture: TextureFlags,
         /// KD-tree leaf size (8, 16, 32, 64, 128 or 256) [default: 32]
         #[arg(long)]
         leaf_size: Option<usize>,
@@ -231,15 +253,8 @@ enum Command {
         /// Radius of the contact patch, metres [default: 0.005]
         #[arg(long)]
         patch_radius: Option<f64>,
-        /// Texture extraction radius, metres [default: 0.05, the paper's]
-        #[arg(long)]
-        radius: Option<f64>,
-        /// Normal threshold [default: 0.15]
-        #[arg(long)]
-        normal_threshold: Option<f64>,
-        /// Variance threshold [default: 0.002]
-        #[arg(long)]
-        variance_threshold: Option<f64>,
+        #[command(flatten)]
+        texture: TextureFlags,
         /// Clamp out-of-range actuator values (with a warning) instead of refusing the recording
         #[arg(long)]
         clamp: bool,
@@ -512,9 +527,7 @@ fn run(cli: Cli) -> Result<()> {
             file,
             units,
             preset,
-            radius,
-            normal_threshold,
-            variance_threshold,
+            texture,
             leaf_size,
             up,
             out,
@@ -530,15 +543,11 @@ fn run(cli: Cli) -> Result<()> {
             };
             let defaults = preset.feature_params();
             let params = FeatureParams {
-                radius_m: radius.unwrap_or(defaults.radius_m),
+                radius_m: texture.radius_m(defaults.radius_m),
                 leaf_size: leaf_size.unwrap_or(defaults.leaf_size),
                 up: up.unwrap_or(defaults.up),
             };
-            let defaults = preset.thresholds();
-            let thresholds = Thresholds {
-                normal: normal_threshold.unwrap_or(defaults.normal),
-                variance: variance_threshold.unwrap_or(defaults.variance),
-            };
+            let thresholds = texture.thresholds(preset.thresholds());
             params.validate()?;
             thresholds.validate()?;
             if let Some(out) = &out
@@ -706,9 +715,7 @@ fn run(cli: Cli) -> Result<()> {
             urdf,
             tolerance,
             patch_radius,
-            radius,
-            normal_threshold,
-            variance_threshold,
+            texture,
             clamp,
             tactile_dir,
             json: _,
@@ -719,11 +726,8 @@ fn run(cli: Cli) -> Result<()> {
             urdf: urdf.as_deref(),
             tolerance: tolerance.unwrap_or(ContactParams::default().tolerance_m),
             patch_radius: patch_radius.unwrap_or(ContactParams::default().patch_radius_m),
-            radius: radius.unwrap_or(FeatureParams::default().radius_m),
-            thresholds: Thresholds {
-                normal: normal_threshold.unwrap_or(Thresholds::default().normal),
-                variance: variance_threshold.unwrap_or(Thresholds::default().variance),
-            },
+            radius: texture.radius_m(FeatureParams::default().radius_m),
+            thresholds: texture.thresholds(Thresholds::default()),
             clamp,
             tactile_dir: tactile_dir.as_deref(),
         }),
