@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use tactile_core::hand::{MeshLibrary, RobotModel, SearchPath};
 
 use crate::colouring::{self, ColourInputs};
-use crate::command::{Command, Commands, DatasetCommand, Finished, HandCommand};
+use crate::command::{Command, Commands, DatasetCommand, Finished, HandCommand, LoadedCloud};
 use crate::document::{self, ComputeKey, Document};
 use crate::jobs::{Job, JobKind, JobOutcome, JobQueue};
 use crate::panels;
@@ -425,10 +425,8 @@ impl Workbench {
             "generating the demo scene",
             |_| {
                 let started = Instant::now();
-                Ok((
-                    tactile_core::demo::demo_cloud(),
-                    started.elapsed().as_secs_f64(),
-                ))
+                let cloud = tactile_core::demo::demo_cloud();
+                Ok(LoadedCloud::new(cloud, started.elapsed().as_secs_f64()))
             },
             self.waker(),
         );
@@ -450,7 +448,7 @@ impl Workbench {
                 let started = Instant::now();
                 let cloud =
                     tactile_core::io::load_scaled(&for_job, scale).map_err(|e| e.to_string())?;
-                Ok((cloud, started.elapsed().as_secs_f64()))
+                Ok(LoadedCloud::new(cloud, started.elapsed().as_secs_f64()))
             },
             self.waker(),
         );
@@ -459,12 +457,7 @@ impl Workbench {
 
     /// Queues a cloud load; `replaces` names the tab (document id) it replaces when it
     /// arrives, e.g. the dataset's tab when the browser moves to another object.
-    fn queue_load(
-        &mut self,
-        path: Option<PathBuf>,
-        job: Job<(tactile_core::PointCloud, f64)>,
-        replaces: Option<u64>,
-    ) {
+    fn queue_load(&mut self, path: Option<PathBuf>, job: Job<LoadedCloud>, replaces: Option<u64>) {
         let requested = self.generation();
         self.latest_request = requested;
         self.jobs
@@ -888,15 +881,19 @@ impl Workbench {
         path: Option<PathBuf>,
         replaces: Option<u64>,
         requested: u64,
-        outcome: JobOutcome<(tactile_core::PointCloud, f64)>,
+        outcome: JobOutcome<LoadedCloud>,
     ) {
         let newer_requested = self.latest_request > requested;
         let source = path
             .as_ref()
             .map_or("demo scene".to_owned(), |p| p.display().to_string());
         match outcome {
-            JobOutcome::Done((cloud, load_s)) => {
-                if let Some(warning) = cloud.units_warning() {
+            JobOutcome::Done(LoadedCloud {
+                cloud,
+                load_s,
+                units_warning,
+            }) => {
+                if let Some(warning) = units_warning {
                     self.notes.push(format!("{source}: {warning}"));
                 }
                 if cloud.is_empty() {

@@ -160,6 +160,29 @@ impl Command {
     }
 }
 
+/// A cloud as a load job hands it over: everything that needs the whole cloud (its units
+/// check builds a KD tree on large clouds) is done in the job, never on the UI thread.
+pub struct LoadedCloud {
+    /// The cloud, in metres.
+    pub cloud: PointCloud,
+    /// Seconds the read took.
+    pub load_s: f64,
+    /// [`PointCloud::units_warning`]'s finding, if any.
+    pub units_warning: Option<String>,
+}
+
+impl LoadedCloud {
+    /// Wraps a cloud read in `load_s` seconds and checks its units.
+    pub fn new(cloud: PointCloud, load_s: f64) -> Self {
+        let units_warning = cloud.units_warning();
+        LoadedCloud {
+            cloud,
+            load_s,
+            units_warning,
+        }
+    }
+}
+
 /// The outcome of a queued job, with what is needed to apply it.
 pub enum Finished {
     /// A cloud was read (or the demo scene made).
@@ -170,8 +193,8 @@ pub enum Finished {
         replaces: Option<u64>,
         /// When it was asked for (see [`crate::app::Workbench`]'s newest-request rule).
         requested: u64,
-        /// The cloud and the seconds it took.
-        outcome: JobOutcome<(PointCloud, f64)>,
+        /// The cloud, the seconds it took and its units warning.
+        outcome: JobOutcome<LoadedCloud>,
     },
     /// A robot model and its meshes were read.
     ModelLoaded {
