@@ -30,6 +30,11 @@ out=screenshots
 # Manual posing: the hand see-through over the cup, with the wrist gizmo (arrows move, rings turn).
 "$bin" --screenshot "$out/demo-hand-gizmo.png" --hand-pose=-0.235,0.49,0,0,0.7071067811865476,0,0.7071067811865476 --see-through --fit-hand
 
+# A robot that is not an RH8D: the sample gripper (a mimic finger, a GLB mesh) closing on a ball
+# by its joint recording, its pads found automatically, with their contacts and readouts.
+g=assets/robots/gripper
+"$bin" --screenshot "$out/gripper-joint-recording.png" "$g/gripper.urdf" "$g/ball.ply" --recording "$g/close.csv" --time 1.4 --radius 0.004
+
 # A real RealSense cloud from the paper's dataset, with the paper's parameters for it.
 seed=../shared/data/seed-clouds
 if [ -f "$seed/cup_1.pcd" ]; then

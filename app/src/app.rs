@@ -111,6 +111,9 @@ pub struct Workbench {
     pub fit_hand_pending: bool,
     /// The whole window's area last frame, for exports with the panels.
     pub window_rect: Option<egui::Rect>,
+    /// Recordings opened while a robot model was loading: they play on that model once it is
+    /// in, since a recording is checked against the model it plays on.
+    recordings_waiting: Vec<PathBuf>,
     /// The newest cloud load asked for: the newest requested cloud becomes the active one,
     /// whichever finishes loading first.
     latest_request: u64,
@@ -137,6 +140,7 @@ impl Workbench {
             chrome: true,
             fit_hand_pending: false,
             window_rect: None,
+            recordings_waiting: Vec::new(),
             latest_request: 0,
             ctx: None,
             next_generation: 1,
@@ -145,6 +149,10 @@ impl Workbench {
 
     /// Opens a grasp recording for the hand; problems are reported like any load failure.
     pub fn open_recording(&mut self, path: &Path) {
+        if self.jobs.runs(JobKind::LoadModel) {
+            self.recordings_waiting.push(path.to_path_buf());
+            return;
+        }
         let result = match self.hand.as_mut() {
             Some(hand) => hand.open_recording(path.to_path_buf()),
             None => Err("the hand model is not available".to_owned()),
@@ -401,6 +409,11 @@ impl Workbench {
             JobOutcome::Failed(message) => self.report(source, message),
             JobOutcome::Panicked(message) => {
                 self.report(source, format!("reading the model failed: {message}"))
+            }
+        }
+        if !self.jobs.runs(JobKind::LoadModel) {
+            for recording in std::mem::take(&mut self.recordings_waiting) {
+                self.open_recording(&recording);
             }
         }
     }

@@ -124,6 +124,9 @@ pub enum HandCommand {
     ToManual,
     /// The manual pose's actuator values, radians.
     Actuators([f64; 8]),
+    /// Sets the independent joints of a robot without the RH8D's actuators, in
+    /// [`crate::hand_view::HandModel::joints`]' order.
+    Joints(Vec<f64>),
     /// The manual pose's wrist, in the cloud frame.
     Wrist(tactile_core::hand::recording::WristPose),
     /// Append the manual pose to the keyed poses.

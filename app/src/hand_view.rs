@@ -10,8 +10,8 @@ use tactile_core::hand::contacts::{self, Contact, ContactParams, Miss, Object, R
 use tactile_core::hand::model::{Geometry, Shape};
 use tactile_core::hand::recording::{HandSide, Recording, WristPose};
 use tactile_core::hand::{
-    ActuatorMap, ActuatorUnits, FINGERS, Finger, MeshLibrary, Pose, RobotModel, TriangleMesh,
-    forward,
+    ActuatorMap, ActuatorUnits, Drive, JointValues, MeshLibrary, Pose, RobotModel, Tip,
+    TriangleMesh, forward,
 };
 use tactile_core::texture::Neighbourhoods;
 
@@ -33,8 +33,8 @@ pub struct FoundContact {
 /// The contact search's result: contacts with their neighbourhoods, and the fingers that miss.
 pub type ContactSearch = (Vec<FoundContact>, Vec<Miss>);
 
-/// A contact's readout as the panel shows it: finger, first-contact time, readout, image texture.
-pub type ShownReadout = (Finger, f64, Readout, egui::TextureHandle);
+/// A contact's readout as the panel shows it: tip, first-contact time, readout, image texture.
+pub type ShownReadout = (String, f64, Readout, egui::TextureHandle);
 
 /// The hand's state in the workbench.
 pub struct HandState {
@@ -86,8 +86,65 @@ pub struct HandModel {
     pub path: Option<PathBuf>,
     /// Its mesh files, read.
     pub meshes: MeshLibrary,
-    /// Its actuators.
-    pub map: ActuatorMap,
+    /// Its eight actuators when it is an RH8D; `None` for any other robot, which is posed by
+    /// its independent joints.
+    pub map: Option<ActuatorMap>,
+    /// Why it is not bound to the RH8D's actuators, when it is not.
+    pub not_rh8d: Option<String>,
+    /// The independent joints (model indices) a robot without actuators is posed by.
+    pub joints: Vec<usize>,
+    /// Where it touches: found automatically or named by the user.
+    pub tips: Vec<Tip>,
+    /// Tip links the user named (`--tip`); empty to find them automatically.
+    pub tip_names: Vec<String>,
+}
+
+impl HandModel {
+    /// A model with its actuators (an RH8D) or its independent joints (any other robot), and
+    /// its tips; `tip_names` replace the automatic tips when given.
+    fn new(
+        robot: RobotModel,
+        path: Option<PathBuf>,
+        meshes: MeshLibrary,
+        tip_names: Vec<String>,
+    ) -> Result<HandModel, String> {
+        let (map, not_rh8d) = match ActuatorMap::for_model(&robot) {
+            Ok(map) => (Some(map), None),
+            Err(e) => (None, Some(e.to_string())),
+        };
+        let joints = robot.independent_joints();
+        let tips = tactile_core::hand::tips(&robot, &tip_names).map_err(|e| e.to_string())?;
+        Ok(HandModel {
+            robot,
+            path,
+            meshes,
+            map,
+            not_rh8d,
+            joints,
+            tips,
+            tip_names,
+        })
+    }
+
+    /// The limits a slider of independent joint `joint` spans: the URDF's, else a full turn
+    /// for a continuous joint.
+    pub fn joint_limits(&self, joint: usize) -> (f64, f64) {
+        self.robot.joints[joint]
+            .limits
+            .map(|(lo, hi)| (lo.min(hi), hi.max(lo)))
+            .unwrap_or((-std::f64::consts::PI, std::f64::consts::PI))
+    }
+
+    /// The starting pose of each independent joint: 0, or its nearest limit.
+    fn rest_joints(&self) -> Vec<f64> {
+        self.joints
+            .iter()
+            .map(|&j| {
+                let (lo, hi) = self.joint_limits(j);
+                0.0f64.clamp(lo, hi)
+            })
+            .collect()
+    }
 }
 
 /// The recording played, and where playback stands.
@@ -104,12 +161,17 @@ pub struct Playback {
     pub looping: bool,
     /// Changes whenever the recording (or the model it plays on) does.
     pub generation: u64,
+    /// How the recording moves the model: its actuators, or its joints by name.
+    pub drive: Option<Drive>,
 }
 
 /// The pose set by hand, when no recording plays.
 pub struct Posing {
-    /// Actuator values, radians.
+    /// Actuator values, radians (an RH8D).
     pub actuators_rad: [f64; 8],
+    /// Independent joint values, radians or metres, in [`HandModel::joints`]' order (any
+    /// other robot).
+    pub joints: Vec<f64>,
     /// Wrist pose in the cloud frame.
     pub wrist: WristPose,
     /// Poses keyed from the sliders, for a new recording.
@@ -167,13 +229,10 @@ impl HandState {
                 map.actuators[k].limits.0
             }
         });
+        let model = HandModel::new(model, None, MeshLibrary::default(), Vec::new())?;
+        let joints = model.rest_joints();
         Ok(HandState {
-            model: HandModel {
-                robot: model,
-                path: None,
-                meshes: MeshLibrary::default(),
-                map,
-            },
+            model,
             playback: Playback {
                 recording: None,
                 time_s: 0.0,
@@ -181,9 +240,11 @@ impl HandState {
                 speed: 1.0,
                 looping: true,
                 generation: 0,
+                drive: None,
             },
             posing: Posing {
                 actuators_rad: manual,
+                joints,
                 wrist: WristPose::default(),
                 keyed: Vec::new(),
                 key_interval_s: 0.5,
@@ -198,39 +259,53 @@ impl HandState {
         })
     }
 
-    /// Replaces the model by one loaded from a URDF (with its meshes). It must have the RH8D's
-    /// eight actuated joints; a playing recording is checked against it and dropped if it does
-    /// not fit (the error says why).
+    /// Replaces the model by one loaded from a URDF (with its meshes): any robot. An RH8D is
+    /// posed by its eight actuators, any other robot by its independent joints. A playing
+    /// recording is checked against it and dropped if it does not fit (the error says why).
     pub fn set_model(
         &mut self,
         path: PathBuf,
         model: RobotModel,
         meshes: MeshLibrary,
     ) -> Result<(), String> {
-        let map = ActuatorMap::for_model(&model).map_err(|e| e.to_string())?;
+        let tip_names = self.model.tip_names.clone();
+        let new = HandModel::new(model, Some(path), meshes, tip_names)?;
         let mut dropped = None;
-        if let Some((rpath, recording)) = &self.playback.recording
-            && let Err(e) = recording.clone().check_limits(
-                &model,
-                tactile_core::hand::recording::OutOfRange::Error,
-                &rpath.display().to_string(),
-            )
-        {
-            dropped = Some(e.to_string());
+        if let Some((rpath, recording)) = &self.playback.recording {
+            let fits = recording
+                .clone()
+                .check_limits(
+                    &new.robot,
+                    tactile_core::hand::recording::OutOfRange::Error,
+                    &rpath.display().to_string(),
+                )
+                .map_err(|e| e.to_string())
+                .and_then(|_| {
+                    Drive::for_recording(&new.robot, recording).map_err(|e| e.to_string())
+                });
+            match fits {
+                Ok(drive) => self.playback.drive = Some(drive),
+                Err(e) => dropped = Some(e),
+            }
         }
-        self.posing.actuators_rad = std::array::from_fn(|k| {
-            let (lo, hi) = map.actuators[k].limits;
-            self.posing.actuators_rad[k].clamp(lo.min(hi), hi.max(lo))
-        });
-        self.model.map = map;
-        self.model.robot = model;
-        self.model.meshes = meshes;
-        self.model.path = Some(path);
+        if let Some(map) = &new.map {
+            self.posing.actuators_rad = std::array::from_fn(|k| {
+                let (lo, hi) = map.actuators[k].limits;
+                self.posing.actuators_rad[k].clamp(lo.min(hi), hi.max(lo))
+            });
+        }
+        self.posing.joints = new.rest_joints();
+        if new.map.is_none() || self.model.map.is_none() {
+            // Keys of one robot's joints mean nothing to another's.
+            self.posing.keyed.clear();
+        }
+        self.model = new;
         self.display.visible = true;
         self.playback.generation += 1;
         self.contacts.clear();
         if let Some(e) = dropped {
             self.playback.recording = None;
+            self.playback.drive = None;
             return Err(format!(
                 "the recording no longer fits the model and was closed: {e}"
             ));
@@ -242,11 +317,27 @@ impl HandState {
     /// unless a URDF was opened, switches to the bundled hand of the recording's side.
     pub fn open_recording(&mut self, path: PathBuf) -> Result<(), String> {
         let mut recording = Recording::load(&path).map_err(|e| e.to_string())?;
+        // A joint recording plays on the model shown; an actuator recording on the URDF opened,
+        // else on the bundled hand of its side.
         let model = match &self.model.path {
             Some(_) => self.model.robot.clone(),
+            None if recording.is_joint_recording() => self.model.robot.clone(),
             None => tactile_core::hand::bundled::rh8d(recording.metadata.hand)
                 .map_err(|e| e.to_string())?,
         };
+        if !recording.is_joint_recording() && ActuatorMap::for_model(&model).is_err() {
+            return Err(format!(
+                "this recording drives the RH8D's eight actuators and '{}' has none; record \
+                 it by joint name instead (a column per joint: {})",
+                model.name,
+                model
+                    .independent_joints()
+                    .iter()
+                    .map(|&j| model.joints[j].name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
         recording
             .check_limits(
                 &model,
@@ -254,8 +345,12 @@ impl HandState {
                 &path.display().to_string(),
             )
             .map_err(|e| e.to_string())?;
-        self.model.map = ActuatorMap::for_model(&model).map_err(|e| e.to_string())?;
-        self.model.robot = model;
+        let drive = Drive::for_recording(&model, &recording).map_err(|e| e.to_string())?;
+        if self.model.path.is_none() && model != self.model.robot {
+            let tip_names = self.model.tip_names.clone();
+            self.model = HandModel::new(model, None, MeshLibrary::default(), tip_names)?;
+        }
+        self.playback.drive = Some(drive);
         self.playback.recording = Some((path, recording));
         self.playback.time_s = 0.0;
         self.playback.playing = true;
@@ -281,6 +376,7 @@ impl HandState {
             HandCommand::Looping(looping) => self.playback.looping = looping,
             HandCommand::ToManual => {
                 self.posing.actuators_rad = self.actuators_rad();
+                self.posing.joints = self.joints_now();
                 self.posing.wrist = self
                     .playback
                     .recording
@@ -288,10 +384,16 @@ impl HandState {
                     .map(|(_, r)| r.metadata.t_cloud_wrist)
                     .unwrap_or_default();
                 self.playback.recording = None;
+                self.playback.drive = None;
                 self.playback.playing = false;
                 self.contacts.clear();
             }
             HandCommand::Actuators(values) => self.posing.actuators_rad = values,
+            HandCommand::Joints(values) => {
+                if values.len() == self.model.joints.len() {
+                    self.posing.joints = values;
+                }
+            }
             HandCommand::Wrist(wrist) => self.posing.wrist = wrist,
             HandCommand::KeyPose => self.key_pose(),
             HandCommand::KeyInterval(s) => self.posing.key_interval_s = s,
@@ -312,16 +414,23 @@ impl HandState {
             .keyed
             .last()
             .map_or(0.0, |s| s.time_s + self.posing.key_interval_s.max(0.01));
+        // An RH8D keys its actuators, any other robot its independent joints.
+        let (actuators, joints) = match &self.model.map {
+            Some(_) => (self.posing.actuators_rad, Vec::new()),
+            None => ([0.0; 8], self.posing.joints.clone()),
+        };
         self.posing
             .keyed
             .push(tactile_core::hand::recording::Sample {
                 time_s,
-                actuators: self.posing.actuators_rad,
+                actuators,
+                joints,
                 measured: Default::default(),
             });
     }
 
-    /// The keyed poses as a recording (radians, the manual wrist pose, this hand).
+    /// The keyed poses as a recording (radians, the manual wrist pose, this hand): of the
+    /// actuators for an RH8D, else of the independent joints by name.
     pub fn keyed_recording(&self, cloud: &str) -> Result<Recording, String> {
         if self.posing.keyed.len() < 2 {
             return Err("key at least two poses first".to_owned());
@@ -337,8 +446,17 @@ impl HandState {
                 units: ActuatorUnits::Rad,
                 hand,
                 cloud: cloud.to_owned(),
-                fingers: 5,
+                fingers: if self.model.map.is_some() { 5 } else { 0 },
                 t_cloud_wrist: self.posing.wrist,
+                joints: match &self.model.map {
+                    Some(_) => Vec::new(),
+                    None => self
+                        .model
+                        .joints
+                        .iter()
+                        .map(|&j| self.model.robot.joints[j].name.clone())
+                        .collect(),
+                },
             },
             samples: self.posing.keyed.clone(),
         };
@@ -372,26 +490,58 @@ impl HandState {
         }
     }
 
-    /// Actuator values now, in radians.
+    /// Actuator values now, in radians (the manual ones for a model without actuators).
     pub fn actuators_rad(&self) -> [f64; 8] {
+        let Some(map) = &self.model.map else {
+            return self.posing.actuators_rad;
+        };
         match &self.playback.recording {
-            Some((_, r)) => {
+            Some((_, r)) if !r.is_joint_recording() => {
                 let raw = r.actuators_at(self.playback.time_s);
                 std::array::from_fn(|k| {
-                    let q = self.model.map.clamp(k, raw[k], r.metadata.units);
+                    let q = map.clamp(k, raw[k], r.metadata.units);
                     match r.metadata.units {
                         ActuatorUnits::Rad => q,
                         ActuatorUnits::Deg => q.to_radians(),
-                        ActuatorUnits::Ticks => self
-                            .model
-                            .map
-                            .to_joint(k, q, ActuatorUnits::Ticks)
-                            .unwrap_or(0.0),
+                        ActuatorUnits::Ticks => {
+                            map.to_joint(k, q, ActuatorUnits::Ticks).unwrap_or(0.0)
+                        }
                     }
                 })
             }
-            None => self.posing.actuators_rad,
+            _ => self.posing.actuators_rad,
         }
+    }
+
+    /// The independent joints' values now ([`HandModel::joints`]' order): the manual ones, or
+    /// those a joint recording plays (joints it does not name stay as posed).
+    pub fn joints_now(&self) -> Vec<f64> {
+        let mut out = self.posing.joints.clone();
+        if let Some((_, r)) = &self.playback.recording
+            && r.is_joint_recording()
+        {
+            let now = r.channels_at(self.playback.time_s);
+            let robot = &self.model.robot;
+            for (slot, &j) in out.iter_mut().zip(&self.model.joints) {
+                let joint = &robot.joints[j];
+                if let Some(c) = r.metadata.joints.iter().position(|n| *n == joint.name) {
+                    let q = tactile_core::hand::drive::joint_value(joint, now[c], r.metadata.units);
+                    *slot = joint.limits.map_or(q, |(lo, hi)| q.clamp(lo, hi));
+                }
+            }
+        }
+        out
+    }
+
+    /// The colour a tip is drawn in: the finger colours, in the order of the model's tips.
+    pub fn tip_colour(&self, label: &str) -> [u8; 4] {
+        let k = self
+            .model
+            .tips
+            .iter()
+            .position(|t| t.label(&self.model.robot) == label)
+            .unwrap_or(0);
+        theme::FINGERS[k % theme::FINGERS.len()]
     }
 
     /// `T_cloud_wrist` now.
@@ -407,12 +557,26 @@ impl HandState {
     /// Link poses in the cloud frame now.
     pub fn link_poses(&self) -> Vec<Pose> {
         let wrist = self.wrist();
-        let values = self
-            .model
-            .map
-            .joint_values(&self.model.robot, &self.actuators_rad(), ActuatorUnits::Rad)
-            .unwrap_or_default();
-        forward(&self.model.robot, &values)
+        let robot = &self.model.robot;
+        let joint_recording = self
+            .playback
+            .recording
+            .as_ref()
+            .is_some_and(|(_, r)| r.is_joint_recording());
+        let values = match &self.model.map {
+            Some(map) if !joint_recording => map
+                .joint_values(robot, &self.actuators_rad(), ActuatorUnits::Rad)
+                .unwrap_or_default(),
+            _ => {
+                let mut values = JointValues::zero();
+                for (&j, &q) in self.model.joints.iter().zip(&self.joints_now()) {
+                    // Values are kept within limits; a stale one stays at 0.
+                    let _ = values.set(robot, &robot.joints[j].name, q);
+                }
+                values
+            }
+        };
+        forward(robot, &values)
             .into_iter()
             .map(|p| wrist * p)
             .collect()
@@ -449,15 +613,13 @@ impl HandState {
             .fold(0.0, f64::max)
     }
 
-    /// Fingertip positions in the cloud frame now.
-    pub fn fingertips_cloud(&self) -> Vec<(Finger, [f64; 3])> {
+    /// Each tip's label and position in the cloud frame now.
+    pub fn tips_cloud(&self) -> Vec<(String, [f64; 3])> {
         let poses = self.link_poses();
-        FINGERS
+        self.model
+            .tips
             .iter()
-            .filter_map(|&f| {
-                f.fingertip_link(&self.model.robot)
-                    .map(|l| (f, poses[l].translation))
-            })
+            .map(|t| (t.label(&self.model.robot), poses[t.link].translation))
             .collect()
     }
 
@@ -466,7 +628,7 @@ impl HandState {
         use std::hash::{Hash, Hasher};
         let wrist = self.wrist();
         let mut h = std::collections::hash_map::DefaultHasher::new();
-        for a in self.actuators_rad() {
+        for a in self.actuators_rad().iter().chain(&self.joints_now()) {
             a.to_bits().hash(&mut h);
         }
         for r in wrist.rotation.iter().flatten().chain(&wrist.translation) {
@@ -492,8 +654,8 @@ impl HandState {
                 .is_some_and(|p| self.model.meshes.get(p).is_some()),
             _ => true,
         };
-        for (link, pose) in self.model.robot.links.iter().zip(&poses) {
-            let [r, g, b, _] = if link.name.ends_with("fingertip") {
+        for (index, (link, pose)) in self.model.robot.links.iter().zip(&poses).enumerate() {
+            let [r, g, b, _] = if self.model.tips.iter().any(|t| t.link == index) {
                 theme::HAND_PAD
             } else {
                 theme::HAND
@@ -574,6 +736,7 @@ impl HandState {
         }
         let (cloud, model, recording) =
             (cloud.clone(), self.model.robot.clone(), recording.clone());
+        let pads = contacts::pads_for(&model, &self.model.tips);
         let job = Job::spawn(
             "finding contacts",
             move |_| {
@@ -581,12 +744,12 @@ impl HandState {
                     Neighbourhoods::build(cloud.positions(), 32).map_err(|e| e.to_string())?;
                 let object = Object::geometric(&cloud, &search);
                 let params = ContactParams::default();
-                let outcome = contacts::search_contacts(&model, &recording, &object, &params)
-                    .map_err(|e| e.to_string())?;
+                let outcome =
+                    contacts::search_contacts(&model, &recording, &object, &params, &pads)
+                        .map_err(|e| e.to_string())?;
                 let reach = contacts::readout_reach_m(&params);
                 let wrist = recording.metadata.t_cloud_wrist.pose();
-                let map = ActuatorMap::for_model(&model).map_err(|e| e.to_string())?;
-                let pads = contacts::pads(&model);
+                let drive = Drive::for_recording(&model, &recording).map_err(|e| e.to_string())?;
                 let found = outcome
                     .contacts
                     .into_iter()
@@ -597,13 +760,13 @@ impl HandState {
                             reach,
                             |j, _| near.push(j),
                         );
-                        let acts = recording.actuators_at(contact.time_s);
+                        let values = recording.channels_at(contact.time_s);
                         let pad_cloud = pads
                             .iter()
-                            .find(|p| p.finger == contact.finger)
+                            .find(|p| p.label == contact.tip)
                             .and_then(|p| {
-                                let v = map
-                                    .joint_values(&model, &acts, recording.metadata.units)
+                                let v = drive
+                                    .joint_values_clamped(&model, &values, recording.metadata.units)
                                     .ok()?;
                                 Some(wrist.transform_point(
                                     forward(&model, &v)[p.link].transform_point(p.centre_link),
@@ -629,7 +792,7 @@ impl HandState {
         &self,
         cloud: &PointCloud,
         measured: contacts::Measured<'_>,
-    ) -> Vec<(Finger, f64, Readout)> {
+    ) -> Vec<(String, f64, Readout)> {
         let params = ContactParams::default();
         self.contacts
             .found
@@ -643,7 +806,7 @@ impl HandState {
                     &params,
                     &c.near,
                 );
-                (c.contact.finger, c.contact.time_s, r)
+                (c.contact.tip.clone(), c.contact.time_s, r)
             })
             .collect()
     }

@@ -72,6 +72,9 @@ struct Args {
     /// Draw the hand see-through.
     #[arg(long)]
     see_through: bool,
+    /// A tip link of the robot, repeatable: replaces the tips found automatically.
+    #[arg(long = "tip", value_name = "LINK")]
+    tips: Vec<String>,
     /// Render one frame offscreen (no window, no X server) to this PNG and exit.
     #[arg(long, value_name = "OUT.png")]
     screenshot: Option<PathBuf>,
@@ -201,6 +204,9 @@ impl Args {
         };
         if !self.files.iter().any(is_cloud) {
             bench.open_demo();
+        }
+        if let Some(hand) = bench.hand.as_mut() {
+            hand.model.tip_names = self.tips.clone();
         }
         for file in &self.files {
             bench.open_any(file);

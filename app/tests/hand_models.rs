@@ -188,8 +188,7 @@ fn the_nicol_urdf_opens_in_the_app_and_scrubbing_animates_it() {
     let hand = h.state().hand.as_ref().unwrap();
     assert_eq!(hand.model.path.as_deref(), Some(nicol.as_path()));
     assert!(hand.playback.recording.is_some());
-    let tips =
-        |h: &Harness<'static, Workbench>| h.state().hand.as_ref().unwrap().fingertips_cloud();
+    let tips = |h: &Harness<'static, Workbench>| h.state().hand.as_ref().unwrap().tips_cloud();
     h.get(by().role(Role::Slider).label("Time (s)"))
         .set_value_accesskit(0.0);
     h.step();
@@ -208,30 +207,109 @@ fn the_nicol_urdf_opens_in_the_app_and_scrubbing_animates_it() {
 }
 
 #[test]
-fn a_urdf_that_is_not_an_rh8d_is_refused_with_the_reason() {
+fn a_robot_that_is_not_an_rh8d_loads_with_a_slider_per_joint_and_its_tips() {
     let dir = tempfile::tempdir().unwrap();
-    let urdf = dir.path().join("arm.urdf");
+    let urdf = dir.path().join("gripper.urdf");
+    // A parallel gripper: one driven finger, the other mimicking it, a fixed camera frame.
     std::fs::write(
         &urdf,
-        r#"<robot name="arm"><link name="a"/><link name="b"/>
-        <joint name="j" type="revolute"><parent link="a"/><child link="b"/>
-        <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>"#,
+        r#"<robot name="gripper"><link name="base"><visual><geometry><box size="0.06 0.02 0.03"/></geometry></visual></link>
+        <link name="camera"/><link name="left_finger"><visual><geometry><box size="0.01 0.01 0.04"/></geometry></visual></link>
+        <link name="right_finger"><visual><geometry><box size="0.01 0.01 0.04"/></geometry></visual></link>
+        <joint name="camera_joint" type="fixed"><parent link="base"/><child link="camera"/></joint>
+        <joint name="left_joint" type="prismatic"><parent link="base"/><child link="left_finger"/>
+          <origin xyz="0 0 0.03"/><axis xyz="1 0 0"/><limit lower="0" upper="0.04" effort="1" velocity="1"/></joint>
+        <joint name="right_joint" type="prismatic"><parent link="base"/><child link="right_finger"/>
+          <origin xyz="0 0 0.03"/><axis xyz="1 0 0"/><limit lower="-0.04" upper="0" effort="1" velocity="1"/>
+          <mimic joint="left_joint" multiplier="-1"/></joint></robot>"#,
     )
     .unwrap();
-    let h = harness(|bench| {
+    let mut h = harness(|bench| {
         bench.open_demo();
         bench.open_any(&urdf);
     });
+    settle(&mut h);
+    assert!(h.state().errors.is_empty(), "{:?}", h.state().errors);
+    let hand = h.state().hand.as_ref().unwrap();
+    assert_eq!(hand.model.path.as_deref(), Some(urdf.as_path()));
+    assert!(hand.model.map.is_none());
+    assert!(hand.display.visible);
+    let tips = |h: &Harness<'static, Workbench>| h.state().hand.as_ref().unwrap().tips_cloud();
+    let open = tips(&h);
+    let names: Vec<&str> = open.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["left_finger", "right_finger"]);
+    // One slider, for the independent joint; the mimic finger follows it the other way.
+    h.get(by().role(Role::Slider).label("left_joint (m)"))
+        .set_value_accesskit(0.03);
+    h.run_steps(2);
+    assert!(
+        h.query(by().role(Role::Slider).label("right_joint (m)"))
+            .is_none(),
+        "a mimic joint has no slider"
+    );
+    let moved = tips(&h);
+    let dx = |k: usize| moved[k].1[0] - open[k].1[0];
+    assert!(
+        (dx(0) - 0.03).abs() < 1e-9 && (dx(1) + 0.03).abs() < 1e-9,
+        "{moved:?}"
+    );
+    // Keyed poses of this robot save as a recording by joint name, which then plays.
+    h.get_by_label("Key pose").click();
+    h.step();
+    h.get(by().role(Role::Slider).label("left_joint (m)"))
+        .set_value_accesskit(0.0);
+    h.step();
+    h.get_by_label("Key pose").click();
+    h.step();
+    let keyed = dir.path().join("keyed.csv");
+    h.state_mut().panels.hand.save_path = keyed.display().to_string();
+    h.get_by_label("Save keyed recording").click();
+    settle(&mut h);
+    assert!(h.state().errors.is_empty(), "{:?}", h.state().errors);
+    let saved = tactile_core::hand::recording::Recording::load(&keyed).unwrap();
+    assert_eq!(saved.metadata.joints, ["left_joint"]);
+    assert_eq!(saved.samples[0].joints, [0.03]);
+    assert!(
+        h.state()
+            .hand
+            .as_ref()
+            .unwrap()
+            .playback
+            .recording
+            .is_some()
+    );
+    h.get(by().role(Role::Slider).label("Time (s)"))
+        .set_value_accesskit(0.0);
+    h.step();
+    let at_start = tips(&h);
+    assert!(
+        (at_start[0].1[0] - moved[0].1[0]).abs() < 1e-9,
+        "{at_start:?}"
+    );
+    h.get(by().role(Role::Slider).label("Time (s)"))
+        .set_value_accesskit(0.5);
+    h.step();
+    let at_end = tips(&h);
+    assert!((at_end[0].1[0] - open[0].1[0]).abs() < 1e-9, "{at_end:?}");
+    // The curves are named by joint.
+    h.get_by_label("left_joint");
+    h.get_by_label("Manual").click();
+    h.step();
+    // A recording of the RH8D's actuators is refused with the reason, the robot stays.
+    let recording = repo("assets/recordings/demo_3_fingers.csv");
+    h.state_mut().open_any(&recording);
+    settle(&mut h);
     let errors = &h.state().errors;
     assert_eq!(errors.len(), 1, "{errors:?}");
-    assert!(errors[0].source.contains("arm.urdf"));
     assert!(
-        errors[0].message.contains("not an RH8D"),
+        errors[0].message.contains("actuators"),
         "{}",
         errors[0].message
     );
-    // The bundled hand stays.
-    assert!(h.state().hand.as_ref().unwrap().model.path.is_none());
+    assert_eq!(
+        h.state().hand.as_ref().unwrap().model.path.as_deref(),
+        Some(urdf.as_path())
+    );
 }
 
 #[test]
@@ -377,4 +455,41 @@ fn a_replay_exports_from_the_app_as_gif_and_png_frames() {
             .unwrap_err()
             .contains("open a recording")
     );
+}
+
+#[test]
+fn the_sample_gripper_plays_its_joint_recording_on_the_ball_and_both_pads_touch() {
+    let g = repo("assets/robots/gripper");
+    let mut h = harness(|bench| {
+        bench.open_any(&g.join("gripper.urdf"));
+        bench.open_any(&g.join("ball.ply"));
+        // Given while the model still loads: it plays on that model once it is in.
+        bench.open_any(&g.join("close.csv"));
+    });
+    settle(&mut h);
+    let bench = h.state();
+    assert!(bench.errors.is_empty(), "{:?}", bench.errors);
+    assert!(
+        bench.notes.iter().all(|n| !n.contains("mesh")),
+        "{:?}",
+        bench.notes
+    );
+    let hand = bench.hand.as_ref().unwrap();
+    assert_eq!(hand.model.meshes.len(), 1, "the GLB base is read");
+    assert!(hand.playback.recording.is_some());
+    let mut tips: Vec<&str> = hand
+        .contacts
+        .found
+        .iter()
+        .map(|c| c.contact.tip.as_str())
+        .collect();
+    tips.sort_unstable();
+    assert_eq!(tips, ["left_inner_finger_pad", "right_inner_finger_pad"]);
+    for c in &hand.contacts.found {
+        assert!(
+            (c.contact.time_s - 1.18).abs() < 0.02,
+            "{}",
+            c.contact.time_s
+        );
+    }
 }

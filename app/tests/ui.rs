@@ -474,8 +474,7 @@ fn scrubbing_the_timeline_moves_the_fingertips_and_contacts_appear() {
     );
     let h = &mut setup.harness;
     assert!(h.state().errors.is_empty(), "{:?}", h.state().errors);
-    let tips =
-        |h: &Harness<'static, Workbench>| h.state().hand.as_ref().unwrap().fingertips_cloud();
+    let tips = |h: &Harness<'static, Workbench>| h.state().hand.as_ref().unwrap().tips_cloud();
     let slider = h.get(by().role(Role::Slider).label("Time (s)"));
     slider.set_value_accesskit(0.0);
     h.step();

@@ -111,7 +111,7 @@ fn a_recording_plays_by_itself_to_the_end_and_the_hand_and_contacts_follow() {
     settle(&mut h);
     assert_eq!(time_s(&h), 0.0, "a paused timeline stays where it is");
     let end = h.state().hand.as_ref().unwrap().duration_s();
-    let tips_at_start = h.state().hand.as_ref().unwrap().fingertips_cloud();
+    let tips_at_start = h.state().hand.as_ref().unwrap().tips_cloud();
     assert_eq!(shown_contacts(&h), 0);
     h.get_by_label("Play").click();
     h.run_steps(2);
@@ -138,7 +138,7 @@ fn a_recording_plays_by_itself_to_the_end_and_the_hand_and_contacts_follow() {
         contacts.windows(2).all(|w| w[1] >= w[0]) && *contacts.last().unwrap() >= 4,
         "contacts appear as the grasp closes: {contacts:?}"
     );
-    let tips_at_end = h.state().hand.as_ref().unwrap().fingertips_cloud();
+    let tips_at_end = h.state().hand.as_ref().unwrap().tips_cloud();
     let moved = tips_at_start
         .iter()
         .zip(&tips_at_end)
@@ -225,7 +225,7 @@ fn every_finger_is_listed_touching_or_not() {
         assert!(
             miss.closest_gap_m > 0.0,
             "{}: {}",
-            miss.finger.name(),
+            miss.tip,
             miss.closest_gap_m
         );
     }

@@ -4,6 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+mod common;
+
 fn tactile(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_tactile"))
         .args(args)
@@ -1139,4 +1141,351 @@ fn the_radius_limit_is_relative_to_the_cloud() {
     let radius = format!("{}", (diagonal * 1000.0 * 1.5).round());
     let o = tactile(&["extract", s(&big), "--radius", &radius, "--json"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// A joint of a test robot: revolute about Z within ±1.5 rad unless `kind` says otherwise.
+fn urdf_joint(name: &str, kind: &str, parent: &str, child: &str, xyz: &str, extra: &str) -> String {
+    format!(
+        r#"<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>
+        <origin xyz="{xyz}" rpy="0 0 0"/><axis xyz="0 0 1"/>
+        <limit lower="-1.5" upper="1.5" effort="1" velocity="1"/>{extra}</joint>"#
+    )
+}
+
+/// A four-finger hand in the layout of the Allegro description: `link_N_0` links, four joints
+/// a finger, and a fixed `link_M_0_tip` at the end of each.
+fn four_finger_hand() -> String {
+    let mut s = String::from(r#"<robot name="four_fingers"><link name="palm_link"/>"#);
+    for finger in 0..4 {
+        let mut parent = "palm_link".to_owned();
+        for segment in 0..4 {
+            let n = finger * 4 + segment;
+            let link = format!("link_{n}_0");
+            s += &format!(r#"<link name="{link}"/>"#);
+            let xyz = if segment == 0 {
+                format!("0 {} 0.09", 0.045 * finger as f64 - 0.07)
+            } else {
+                "0.04 0 0".to_owned()
+            };
+            s += &urdf_joint(
+                &format!("joint_{n}_0"),
+                "revolute",
+                &parent,
+                &link,
+                &xyz,
+                "",
+            );
+            parent = link;
+        }
+        let tip = format!("{parent}_tip");
+        s += &format!(r#"<link name="{tip}"/>"#);
+        s += &urdf_joint(
+            &format!("{tip}_joint"),
+            "fixed",
+            &parent,
+            &tip,
+            "0.03 0 0",
+            "",
+        );
+    }
+    s + "</robot>"
+}
+
+/// A binary glTF (GLB) holding one triangle, written following the glTF 2.0 binary layout.
+fn triangle_glb() -> Vec<u8> {
+    let mut bin = Vec::new();
+    for v in [0f32, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 0.01, 0.0] {
+        bin.extend_from_slice(&v.to_le_bytes());
+    }
+    let json = r#"{"asset":{"version":"2.0"},"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],
+        "meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],
+        "buffers":[{"byteLength":36}],"bufferViews":[{"buffer":0,"byteLength":36}],
+        "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3",
+        "min":[0,0,0],"max":[0.01,0.01,0]}]}"#;
+    // Chunks are 4-byte aligned; JSON pads with spaces.
+    let json = format!("{json}{}", " ".repeat((4 - json.len() % 4) % 4));
+    let mut out = b"glTF".to_vec();
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&((12 + 8 + json.len() + 8 + bin.len()) as u32).to_le_bytes());
+    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(json.as_bytes());
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(&bin);
+    out
+}
+
+/// A parallel gripper in the Robotiq layout: one driven knuckle, the other finger mimicking
+/// it, a camera frame on the base, GLB visuals (one of them unreadable).
+fn gripper() -> String {
+    let visual =
+        |file: &str| format!(r#"<visual><geometry><mesh filename="{file}"/></geometry></visual>"#);
+    let mut s = String::from(r#"<robot name="gripper">"#);
+    s += &format!(r#"<link name="gripper_base">{}</link>"#, visual("base.glb"));
+    s += r#"<link name="camera_frame"/>"#;
+    for side in ["left", "right"] {
+        s += &format!(
+            r#"<link name="{side}_knuckle">{}</link>"#,
+            visual("knuckle.glb")
+        );
+        s += &format!(r#"<link name="{side}_finger"/>"#);
+    }
+    s += &urdf_joint(
+        "camera_joint",
+        "fixed",
+        "gripper_base",
+        "camera_frame",
+        "0 0 0",
+        "",
+    );
+    s += &urdf_joint(
+        "finger_joint",
+        "revolute",
+        "gripper_base",
+        "left_knuckle",
+        "0 0.03 0.05",
+        "",
+    );
+    s += &urdf_joint(
+        "right_knuckle_joint",
+        "revolute",
+        "gripper_base",
+        "right_knuckle",
+        "0 -0.03 0.05",
+        r#"<mimic joint="finger_joint" multiplier="-1"/>"#,
+    );
+    for side in ["left", "right"] {
+        s += &urdf_joint(
+            &format!("{side}_finger_joint"),
+            "fixed",
+            &format!("{side}_knuckle"),
+            &format!("{side}_finger"),
+            "0 0 0.04",
+            "",
+        );
+    }
+    s + "</robot>"
+}
+
+/// The tip links `fk --json` lists.
+fn tip_links(fk: &serde_json::Value) -> Vec<&str> {
+    fk["tips"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["link"].as_str().unwrap())
+        .collect()
+}
+
+#[test]
+fn fk_finds_the_tips_of_robots_that_are_not_rh8ds() {
+    let dir = tempfile::tempdir().unwrap();
+    let hand = dir.path().join("four_fingers.urdf");
+    std::fs::write(&hand, four_finger_hand()).unwrap();
+    let fk: serde_json::Value =
+        serde_json::from_str(&ok(&["fk", "--urdf", s(&hand), "--json"])).unwrap();
+    let tips = tip_links(&fk);
+    assert_eq!(
+        tips,
+        [
+            "link_3_0_tip",
+            "link_7_0_tip",
+            "link_11_0_tip",
+            "link_15_0_tip"
+        ]
+    );
+    assert_eq!(fk["independent_joints"].as_array().unwrap().len(), 16);
+    assert!(fk["tips"][0]["finger"].is_null());
+    // Straight fingers: each tip 3 × 0.04 + 0.03 out along X from its base.
+    let x = fk["tips"][0]["xyz"][0].as_f64().unwrap();
+    assert!((x - 0.15).abs() < 1e-12, "{x}");
+    // Bending the first finger's base joint moves its tip and no other.
+    let bent: serde_json::Value = serde_json::from_str(&ok(&[
+        "fk",
+        "--urdf",
+        s(&hand),
+        "--joint",
+        "joint_1_0=1.0",
+        "--json",
+    ]))
+    .unwrap();
+    assert_ne!(bent["tips"][0]["xyz"], fk["tips"][0]["xyz"]);
+    assert_eq!(bent["tips"][1]["xyz"], fk["tips"][1]["xyz"]);
+
+    std::fs::write(dir.path().join("base.glb"), triangle_glb()).unwrap();
+    std::fs::write(dir.path().join("knuckle.glb"), b"glTF\x02\0\0\0 not really").unwrap();
+    let gripper_urdf = dir.path().join("gripper.urdf");
+    std::fs::write(&gripper_urdf, gripper()).unwrap();
+    let out = tactile(&["fk", "--urdf", s(&gripper_urdf), "--json"]);
+    assert!(out.status.success());
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        stderr.contains("1 mesh file(s) could not be read") && stderr.contains("knuckle.glb"),
+        "the unreadable mesh is reported: {stderr}"
+    );
+    assert!(!stderr.contains("base.glb"), "{stderr}");
+    let fk: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let tips = tip_links(&fk);
+    assert_eq!(
+        tips,
+        ["left_finger", "right_finger"],
+        "the camera frame is no tip"
+    );
+    assert_eq!(
+        fk["independent_joints"],
+        serde_json::json!(["finger_joint"])
+    );
+    // The user's tips replace the guess; an unknown link is named.
+    let chosen: serde_json::Value = serde_json::from_str(&ok(&[
+        "fk",
+        "--urdf",
+        s(&gripper_urdf),
+        "--tip",
+        "left_knuckle",
+        "--tip",
+        "right_knuckle",
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(chosen["tips"][1]["link"], "right_knuckle");
+    let err = fails(&["fk", "--urdf", s(&hand), "--tip", "nowhere"]);
+    assert!(
+        err.contains("four_fingers.urdf") && err.contains("'nowhere'"),
+        "{err}"
+    );
+}
+
+#[test]
+fn contacts_of_a_gripper_recorded_by_joint_name_with_tips_found_or_chosen() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = dir.path().join("gripper.urdf");
+    std::fs::write(&urdf, common::parallel_gripper_urdf()).unwrap();
+    let recording = dir.path().join("close.csv");
+    std::fs::write(
+        &recording,
+        "# tactile-recording: 1\n# units: rad\ntime_s,left_joint\n0,0\n1,0.04\n",
+    )
+    .unwrap();
+    // A ball 20 mm in radius between the pads, as a coloured ASCII PLY.
+    let n = 4000;
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let mut ply = format!(
+        "ply\nformat ascii 1.0\nelement vertex {n}\nproperty float x\nproperty float y\n\
+         property float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n"
+    );
+    for i in 0..n {
+        let y = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+        let r = (1.0 - y * y).sqrt();
+        let t = golden * i as f64;
+        let grey = 100 + (i % 50);
+        ply += &format!(
+            "{} {} {} {grey} {grey} {grey}\n",
+            0.02 * r * t.cos(),
+            0.02 * y,
+            0.05 + 0.02 * r * t.sin()
+        );
+    }
+    let cloud = dir.path().join("ball.ply");
+    std::fs::write(&cloud, ply).unwrap();
+    let run = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec![
+            "contacts",
+            "--cloud",
+            s(&cloud),
+            "--recording",
+            s(&recording),
+            "--urdf",
+            s(&urdf),
+            "--radius",
+            "0.005",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        serde_json::from_str(&ok(&args)).unwrap()
+    };
+    let both = run(&[]);
+    let tips: Vec<&str> = both["contacts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["tip"].as_str().unwrap())
+        .collect();
+    assert_eq!(tips, ["left_pad", "right_pad"], "{both}");
+    for c in both["contacts"].as_array().unwrap() {
+        assert!(c["finger"].is_null());
+        let t = c["first_contact_s"].as_f64().unwrap();
+        assert!((t - 0.6).abs() < 0.05, "first contact at {t} s");
+        assert!(c["patch_points"].as_u64().unwrap() > 10);
+    }
+    let chosen = run(&["--tip", "right_pad"]);
+    assert_eq!(chosen["contacts"].as_array().unwrap().len(), 1);
+    assert_eq!(chosen["contacts"][0]["tip"], "right_pad");
+    // A tip far from the ball never touches and is listed.
+    let base = run(&["--tip", "left_finger", "--tip", "base"]);
+    assert_eq!(base["no_contact"], serde_json::json!(["base"]));
+}
+
+#[test]
+fn grasp_closes_a_robot_that_is_not_an_rh8d_by_its_joints() {
+    let g = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/robots/gripper");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("grasp.csv");
+    let (cloud, urdf) = (g.join("ball.ply"), g.join("gripper.urdf"));
+    let said = ok(&[
+        "grasp",
+        "--cloud",
+        s(&cloud),
+        "--urdf",
+        s(&urdf),
+        "--start",
+        "0.8",
+        "--out",
+        s(&out),
+    ]);
+    assert!(said.contains("of 1 joint to"), "{said}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.contains("time_s,finger_joint"), "{text}");
+    let contacts: serde_json::Value = serde_json::from_str(&ok(&[
+        "contacts",
+        "--cloud",
+        s(&cloud),
+        "--recording",
+        s(&out),
+        "--urdf",
+        s(&urdf),
+        "--json",
+    ]))
+    .unwrap();
+    let found = contacts["contacts"].as_array().unwrap();
+    assert_eq!(found.len(), 2, "both pads touch: {contacts}");
+    for c in found {
+        let d = c["distance_m"].as_f64().unwrap();
+        assert!((-0.001..=0.001).contains(&d), "{d}");
+    }
+    let err = fails(&[
+        "grasp",
+        "--cloud",
+        s(&cloud),
+        "--urdf",
+        s(&urdf),
+        "--start",
+        "0.1,0.2",
+        "--out",
+        s(&out),
+    ]);
+    assert!(err.contains("--start needs 1 values"), "{err}");
+    let err = fails(&[
+        "grasp",
+        "--cloud",
+        s(&cloud),
+        "--tip",
+        "r_index_fingertip",
+        "--out",
+        s(&out),
+    ]);
+    assert!(
+        err.contains("is an RH8D") && err.contains("--fingers"),
+        "{err}"
+    );
 }

@@ -3,6 +3,8 @@
 
 use std::path::Path;
 
+mod common;
+
 use tactile_core::PointCloud;
 use tactile_core::hand::contacts::{self, ContactParams, Object};
 use tactile_core::hand::recording::{HandSide, Metadata, Recording, Sample, WristPose};
@@ -24,6 +26,7 @@ fn metadata(fingers: u8) -> Metadata {
         cloud: "synthetic".to_owned(),
         fingers,
         t_cloud_wrist: WristPose::default(),
+        joints: Vec::new(),
     }
 }
 
@@ -50,7 +53,7 @@ fn sphere(centre: [f64; 3], radius_m: f64, spacing_m: f64) -> PointCloud {
 fn index_pad(model: &RobotModel) -> contacts::Pad {
     contacts::pads(model)
         .into_iter()
-        .find(|p| p.finger == Finger::Index)
+        .find(|p| p.finger == Some(Finger::Index))
         .unwrap()
 }
 
@@ -129,7 +132,8 @@ fn the_index_pad_touches_a_sphere_placed_where_it_will_be() {
     let found = contacts::find_contacts(&model, &grasp, &object, &params).unwrap();
     assert_eq!(found.len(), 1, "{found:?}");
     let contact = &found[0];
-    assert_eq!(contact.finger, Finger::Index);
+    assert_eq!(contact.finger, Some(Finger::Index));
+    assert_eq!(contact.tip, "index");
     assert!(contact.distance_m <= params.tolerance_m);
     let on_sphere = (0..3)
         .map(|k| (contact.point_cloud[k] - centre[k]).powi(2))
@@ -157,12 +161,14 @@ fn the_index_pad_touches_a_sphere_placed_where_it_will_be() {
 
     // Every finger is accounted for: the index touches, the others report how close they
     // came, no nearer than brute force finds at the samples, and no farther than a step.
-    let search_result = contacts::search_contacts(&model, &grasp, &object, &params).unwrap();
+    let search_result =
+        contacts::search_contacts(&model, &grasp, &object, &params, &contacts::pads(&model))
+            .unwrap();
     assert_eq!(search_result.contacts.len(), 1);
     assert_eq!(search_result.misses.len(), 4);
     let pads = contacts::pads(&model);
     for miss in &search_result.misses {
-        assert_ne!(miss.finger, Finger::Index);
+        assert_ne!(miss.finger, Some(Finger::Index));
         let pad = pads.iter().find(|p| p.finger == miss.finger).unwrap();
         let brute = grasp
             .samples
@@ -192,7 +198,8 @@ fn the_index_pad_touches_a_sphere_placed_where_it_will_be() {
         );
         assert!((0.0..=2.0).contains(&miss.time_s));
     }
-    let far_result = contacts::search_contacts(&model, &far, &object, &params).unwrap();
+    let far_result =
+        contacts::search_contacts(&model, &far, &object, &params, &contacts::pads(&model)).unwrap();
     assert!(far_result.contacts.is_empty());
     assert_eq!(far_result.misses.len(), 5);
 }
@@ -216,11 +223,13 @@ fn first_contact_is_found_between_samples() {
             Sample {
                 time_s: 0.0,
                 actuators: index_at(&map, -0.05),
+                joints: Vec::new(),
                 measured: Default::default(),
             },
             Sample {
                 time_s: 1.0,
                 actuators: index_at(&map, 1.57),
+                joints: Vec::new(),
                 measured: Default::default(),
             },
         ],
@@ -336,6 +345,7 @@ fn localization_error_against_measured_fingertips() {
         samples: vec![Sample {
             time_s: 0.0,
             actuators: acts,
+            joints: Vec::new(),
             measured,
         }],
     };
@@ -448,4 +458,119 @@ fn a_readout_over_a_cropped_cloud_uses_the_features_of_the_points_that_took_part
     );
     assert_eq!(none.texture_fraction, None);
     assert_eq!(none.mean_abs_ny, None);
+}
+
+fn parallel_gripper() -> RobotModel {
+    let urdf = common::parallel_gripper_urdf();
+    RobotModel::parse(&urdf, "gripper.urdf", None, &SearchPath::default()).unwrap()
+}
+
+#[test]
+fn a_gripper_recorded_by_joint_touches_with_both_pads_found_automatically() {
+    let model = parallel_gripper();
+    let pads = contacts::pads(&model);
+    let labels: Vec<&str> = pads.iter().map(|p| p.label.as_str()).collect();
+    assert_eq!(labels, ["left_pad", "right_pad"]);
+    assert!(
+        pads.iter()
+            .all(|p| p.finger.is_none() && p.radius_m == 0.005)
+    );
+    let text = "# tactile-recording: 1\n# units: rad\ntime_s,left_joint\n0,0\n1,0.04\n";
+    let recording = Recording::parse_csv(text, "close.csv", None).unwrap();
+    // A ball 20 mm in radius between the pads: each touches once the gap closes to 1 mm, at
+    // q = 0.05 − 0.02 − 0.005 − 0.001 = 0.024 m, t = 0.6 s.
+    let cloud = sphere([0.0, 0.0, 0.05], 0.02, 0.0005);
+    let search = Neighbourhoods::build(cloud.positions(), 32).unwrap();
+    let object = Object::geometric(&cloud, &search);
+    let params = ContactParams::default();
+    let found = contacts::find_contacts(&model, &recording, &object, &params).unwrap();
+    assert_eq!(found.len(), 2, "{found:?}");
+    for (c, side) in found.iter().zip([1.0, -1.0]) {
+        assert!(c.finger.is_none());
+        assert!(
+            (c.time_s - 0.6).abs() < 0.03,
+            "{}: first contact at {} s",
+            c.tip,
+            c.time_s
+        );
+        assert!(
+            c.distance_m <= params.tolerance_m + 1e-9,
+            "{}",
+            c.distance_m
+        );
+        assert!(
+            (c.point_cloud[0] - side * 0.02).abs() < 0.002,
+            "{:?}",
+            c.point_cloud
+        );
+    }
+    // Naming one pad as the only tip leaves the other out.
+    let left = tactile_core::hand::tips(&model, &["left_pad".to_owned()]).unwrap();
+    let only = contacts::search_contacts(
+        &model,
+        &recording,
+        &object,
+        &params,
+        &contacts::pads_for(&model, &left),
+    )
+    .unwrap();
+    assert_eq!(only.contacts.len(), 1);
+    assert_eq!(only.contacts[0].tip, "left_pad");
+}
+
+#[test]
+fn the_joint_grasp_closes_a_gripper_until_both_pads_touch_without_sinking_in() {
+    let model = parallel_gripper();
+    let pads = contacts::pads(&model);
+    let cloud = sphere([0.0, 0.0, 0.05], 0.02, 0.0005);
+    let search = Neighbourhoods::build(cloud.positions(), 32).unwrap();
+    let object = Object::geometric(&cloud, &search);
+    let params = ContactParams::default();
+    let recording = tactile_core::hand::joint_grasp::joint_grasp(
+        &model,
+        &object,
+        Metadata {
+            joints: Vec::new(),
+            ..metadata(2)
+        },
+        &[0.0],
+        &pads,
+        &params,
+        20,
+        1.0,
+    )
+    .unwrap();
+    assert_eq!(recording.metadata.joints, ["left_joint"]);
+    assert_eq!(recording.samples.len(), 20);
+    let drive = tactile_core::hand::Drive::for_recording(&model, &recording).unwrap();
+    let gap_at = |sample: &Sample, pad: &contacts::Pad| {
+        let v = drive
+            .joint_values(&model, &sample.joints, recording.metadata.units)
+            .unwrap();
+        let c = forward(&model, &v)[pad.link].transform_point(pad.centre_link);
+        let (i, _) = search.nearest(c.map(|x| x as f32), 1)[0];
+        let p = cloud.positions()[i];
+        (0..3)
+            .map(|k| (f64::from(p[k]) - c[k]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+            - pad.radius_m
+    };
+    for sample in &recording.samples {
+        for pad in &pads {
+            assert!(
+                gap_at(sample, pad) >= -params.tolerance_m,
+                "{} sinks in at {} s",
+                pad.label,
+                sample.time_s
+            );
+        }
+    }
+    let last = recording.samples.last().unwrap();
+    for pad in &pads {
+        let g = gap_at(last, pad);
+        assert!(g <= params.tolerance_m, "{} ends {g} m away", pad.label);
+    }
+    // 50 mm − 20 mm ball − 5 mm pad − 1 mm tolerance: the finger closes about 24 mm.
+    assert!((last.joints[0] - 0.024).abs() < 0.001, "{}", last.joints[0]);
 }

@@ -485,3 +485,131 @@ fn the_nicol_description_binds_the_actuators_with_the_makers_couplings() {
     a[0] = 0.5;
     assert_eq!(tips_at(&a), base);
 }
+
+/// The maker's URDF with every link and joint renamed (joints after their child links, as
+/// another lab names them) and, for `mirror`, reflected through the XZ plane into a left hand:
+/// origins (x, −y, z) with roll and yaw negated, joint axes (−x, y, −z).
+fn renamed_and_mirrored(text: &str, mirror: bool) -> String {
+    let names = |tag: &str| -> Vec<String> {
+        text.split(&format!("<{tag} name=\""))
+            .skip(1)
+            .filter_map(|rest| rest.split('"').next().map(str::to_owned))
+            .collect()
+    };
+    let links = names("link");
+    let joints = names("joint");
+    let mut out = text.to_owned();
+    for (k, link) in links.iter().enumerate() {
+        out = out.replace(&format!("\"{link}\""), &format!("\"part{k}\""));
+    }
+    for joint in &joints {
+        // A joint is named after its child link.
+        let block = &text[text.find(&format!("<joint name=\"{joint}\"")).unwrap()..];
+        let child = block.split("<child link=\"").nth(1).unwrap();
+        let child = child.split('"').next().unwrap();
+        let k = links.iter().position(|l| l == child).unwrap();
+        out = out.replace(&format!("\"{joint}\""), &format!("\"part{k}_motion\""));
+    }
+    if !mirror {
+        return out;
+    }
+    let triple = |s: &str| -> [f64; 3] {
+        let v: Vec<f64> = s.split_whitespace().map(|w| w.parse().unwrap()).collect();
+        [v[0], v[1], v[2]]
+    };
+    let map_attr = |tag: &str, attr: &str, f: &dyn Fn([f64; 3]) -> [f64; 3]| -> String {
+        match tag.split_once(&format!("{attr}=\"")) {
+            Some((before, rest)) => {
+                let (value, after) = rest.split_once('"').unwrap();
+                let [a, b, c] = f(triple(value));
+                format!("{before}{attr}=\"{a} {b} {c}\"{after}")
+            }
+            None => tag.to_owned(),
+        }
+    };
+    let tags: Vec<String> = out
+        .split('<')
+        .map(|tag| {
+            if tag.starts_with("origin") {
+                let t = map_attr(tag, "xyz", &|[x, y, z]| [x, -y, z]);
+                map_attr(&t, "rpy", &|[r, p, y]| [-r, p, -y])
+            } else if tag.starts_with("axis") {
+                map_attr(tag, "xyz", &|[x, y, z]| [-x, y, -z])
+            } else {
+                tag.to_owned()
+            }
+        })
+        .collect();
+    tags.join("<")
+}
+
+#[test]
+fn an_rh8d_with_other_names_binds_the_actuators_by_its_structure_either_hand() {
+    let Some(path) = shared("rh8d-official/rh8d_right.urdf") else {
+        return;
+    };
+    let text = std::fs::read_to_string(&path).unwrap();
+    let official = load(&path);
+    let om = ActuatorMap::for_model(&official).unwrap();
+    let parse = |t: &str| RobotModel::parse(t, "other.urdf", None, &SearchPath::default()).unwrap();
+    let mut rng = Rng(0x5eed_cafe);
+    for mirror in [false, true] {
+        let other = parse(&renamed_and_mirrored(&text, mirror));
+        assert!(other.joints.iter().all(|j| j.name.starts_with("part")));
+        assert_eq!(
+            other.joints.iter().filter(|j| j.mimic.is_some()).count(),
+            11
+        );
+        let map = ActuatorMap::for_model(&other).unwrap();
+        assert_eq!(map.fingertips.len(), 5);
+        for (a, b) in map.actuators.iter().zip(&om.actuators) {
+            assert_eq!((a.bus_id, a.name, a.limits), (b.bus_id, b.name, b.limits));
+        }
+        // Every finger's tip goes where the maker's goes (reflected for the left hand), over
+        // random actuator values.
+        for _ in 0..50 {
+            let acts: Vec<f64> = om
+                .actuators
+                .iter()
+                .map(|a| rng.uniform(a.limits.0, a.limits.1))
+                .collect();
+            let po = forward(
+                &official,
+                &om.joint_values(&official, &acts, ActuatorUnits::Rad)
+                    .unwrap(),
+            );
+            let pm = forward(
+                &other,
+                &map.joint_values(&other, &acts, ActuatorUnits::Rad).unwrap(),
+            );
+            for f in FINGERS {
+                let want = po[om.fingertip(f).unwrap()].translation;
+                let want = if mirror {
+                    [want[0], -want[1], want[2]]
+                } else {
+                    want
+                };
+                let got = pm[map.fingertip(f).unwrap()].translation;
+                for k in 0..3 {
+                    assert!(
+                        (got[k] - want[k]).abs() < 1e-9,
+                        "mirror {mirror}, {f:?}: {got:?} vs {want:?}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_model_that_is_not_an_rh8d_says_what_each_binding_found() {
+    let urdf = r#"<robot name="arm"><link name="a"/><link name="b"/>
+        <joint name="j" type="revolute"><parent link="a"/><child link="b"/>
+        <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>"#;
+    let model = RobotModel::parse(urdf, "arm.urdf", None, &SearchPath::default()).unwrap();
+    let e = ActuatorMap::for_model(&model).unwrap_err().to_string();
+    assert!(
+        e.contains("19 revolute joints expected, the model has 1"),
+        "{e}"
+    );
+}

@@ -77,7 +77,7 @@ fn every_validation_error_names_the_place() {
         (csv(&format!("1,{z}\n0.5,{z}\n")), "does not increase"),
         (
             format!("{HEADER}{COLUMNS},pinky_x\n0,{z},1\n"),
-            "line 7, column 10: unknown column 'pinky_x'",
+            "mixes the RH8D's actuator columns with columns that are not actuators (pinky_x)",
         ),
         (
             csv(&format!("0,{z}\n1,0,0,,0,0,0,0,0\n")),
@@ -152,4 +152,88 @@ fn out_of_range_values_are_errors_or_clamped_with_a_warning() {
     assert_eq!(warnings.len(), 1);
     assert!(warnings[0].contains("clamped to 1.57"), "{}", warnings[0]);
     assert_eq!(r.samples[1].actuators[5], 1.57);
+}
+
+/// A gripper: one driven finger (revolute, ±1 rad), one mimicking it, one prismatic slide.
+fn gripper() -> RobotModel {
+    let urdf = r#"<robot name="gripper"><link name="base"/><link name="left"/><link name="right"/>
+        <link name="slide"/>
+        <joint name="finger_joint" type="revolute"><parent link="base"/><child link="left"/>
+          <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+        <joint name="right_joint" type="revolute"><parent link="base"/><child link="right"/>
+          <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>
+          <mimic joint="finger_joint" multiplier="-1"/></joint>
+        <joint name="slide_joint" type="prismatic"><parent link="base"/><child link="slide"/>
+          <axis xyz="1 0 0"/><limit lower="0" upper="0.05" effort="1" velocity="1"/></joint>
+        </robot>"#;
+    RobotModel::parse(urdf, "gripper.urdf", None, &SearchPath::default()).unwrap()
+}
+
+#[test]
+fn a_robot_is_recorded_by_joint_name_and_checked_against_its_model() {
+    let text = "# tactile-recording: 1\n# units: deg\n# cloud: bench\n\
+                time_s,finger_joint,slide_joint\n0,0,0\n1,45,0.04\n";
+    let mut r = parse(text).unwrap();
+    assert!(r.is_joint_recording());
+    assert_eq!(r.metadata.joints, ["finger_joint", "slide_joint"]);
+    assert_eq!(r.metadata.hand, HandSide::Right, "hand is optional here");
+    assert_eq!(r.samples[1].joints, [45.0, 0.04]);
+    assert_eq!(r.channels_at(0.5), [22.5, 0.02]);
+    let model = gripper();
+    assert!(
+        r.check_limits(&model, OutOfRange::Error, "g.csv")
+            .unwrap()
+            .is_empty()
+    );
+    // Degrees turn revolute joints into radians; the prismatic joint stays in metres.
+    let drive = tactile_core::hand::Drive::for_recording(&model, &r).unwrap();
+    let v = drive
+        .joint_values(&model, &r.samples[1].joints, r.metadata.units)
+        .unwrap();
+    assert!((v.get(model.joint_index("finger_joint").unwrap()) - 45f64.to_radians()).abs() < 1e-15);
+    assert_eq!(v.get(model.joint_index("slide_joint").unwrap()), 0.04);
+    // The CSV form round-trips, JSON too.
+    assert_eq!(parse(&r.to_csv()).unwrap(), r);
+    let json = serde_json::to_string(&r).unwrap();
+    assert_eq!(serde_json::from_str::<Recording>(&json).unwrap(), r);
+
+    // 70° is past the finger's 1 rad: an error naming the joint, or a clamp with a warning.
+    let past = parse(&text.replace("1,45,", "1,70,")).unwrap();
+    let err = past
+        .clone()
+        .check_limits(&model, OutOfRange::Error, "g.csv")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("sample 2") && err.contains("finger_joint"),
+        "{err}"
+    );
+    let mut clamped = past;
+    let w = clamped
+        .check_limits(&model, OutOfRange::Clamp, "g.csv")
+        .unwrap();
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!((clamped.samples[1].joints[0] - 1f64.to_degrees()).abs() < 1e-9);
+}
+
+#[test]
+fn joint_recordings_name_what_does_not_fit() {
+    let model = gripper();
+    let check = |columns: &str, units: &str| -> String {
+        let text =
+            format!("# tactile-recording: 1\n# units: {units}\ntime_s,{columns}\n0,0\n1,0.1\n");
+        match parse(&text) {
+            Err(e) => e,
+            Ok(mut r) => r
+                .check_limits(&model, OutOfRange::Error, "g.csv")
+                .unwrap_err()
+                .to_string(),
+        }
+    };
+    assert!(check("elbow", "rad").contains("no joint 'elbow'"));
+    assert!(check("right_joint", "rad").contains("mimics 'finger_joint'"));
+    assert!(check("finger_joint", "ticks").contains("ticks belong to the RH8D"));
+    // An RH8D recording still needs every actuator and says which is missing.
+    let r = parse(&format!("{HEADER}time_s,31\n0,0\n")).unwrap_err();
+    assert!(r.contains("no column for actuator wrist_adduction"), "{r}");
 }

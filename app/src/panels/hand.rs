@@ -54,6 +54,7 @@ struct Edited {
     speed: f64,
     looping: bool,
     actuators_rad: [f64; 8],
+    joints: Vec<f64>,
     wrist: WristPose,
     key_interval_s: f64,
 }
@@ -67,6 +68,7 @@ impl Edited {
             speed: hand.playback.speed,
             looping: hand.playback.looping,
             actuators_rad: hand.posing.actuators_rad,
+            joints: hand.posing.joints.clone(),
             wrist: hand.posing.wrist,
             key_interval_s: hand.posing.key_interval_s,
         }
@@ -94,6 +96,9 @@ impl Edited {
         }
         if self.actuators_rad != before.actuators_rad {
             send(HandCommand::Actuators(self.actuators_rad));
+        }
+        if self.joints != before.joints {
+            send(HandCommand::Joints(self.joints.clone()));
         }
         if self.wrist != before.wrist {
             send(HandCommand::Wrist(self.wrist));
@@ -159,19 +164,21 @@ pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>, panel: &mut HandPanel) {
                     cx.send(Command::Hand(HandCommand::OpenRecording(path)));
                 }
                 if let Some((path, r)) = &hand.playback.recording {
-                    ui.weak(format!(
-                        "{} · {} hand · {} fingers · {} samples",
-                        path.file_name()
-                            .map(|n| n.to_string_lossy().into_owned())
-                            .unwrap_or_default(),
-                        if r.metadata.hand == tactile_core::hand::recording::HandSide::Right {
-                            "right"
-                        } else {
-                            "left"
-                        },
-                        r.metadata.fingers,
-                        r.samples.len()
-                    ));
+                    let name = path
+                        .file_name()
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_default();
+                    let what = if r.is_joint_recording() {
+                        let n = r.metadata.joints.len();
+                        format!("{n} joint{}", if n == 1 { "" } else { "s" })
+                    } else {
+                        let side = match r.metadata.hand {
+                            tactile_core::hand::recording::HandSide::Right => "right",
+                            tactile_core::hand::recording::HandSide::Left => "left",
+                        };
+                        format!("{side} hand · {} fingers", r.metadata.fingers)
+                    };
+                    ui.weak(format!("{name} · {what} · {} samples", r.samples.len()));
                     let recorded = std::path::Path::new(&r.metadata.cloud)
                         .file_name()
                         .map(|n| n.to_string_lossy().into_owned())
@@ -270,6 +277,14 @@ pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>, panel: &mut HandPanel) {
                 curves(ui, hand);
             } else {
                 manual(ui, hand, &mut edited);
+                if let Some(reason) = &hand.model.not_rh8d {
+                    let n = hand.model.joints.len();
+                    ui.weak(format!(
+                        "Not an RH8D: posed, keyed and recorded by its {n} independent joint{}",
+                        if n == 1 { "" } else { "s" }
+                    ))
+                    .on_hover_text(reason);
+                }
                 ui.horizontal(|ui| {
                     if ui
                         .button("Key pose")
@@ -339,14 +354,16 @@ fn curves(ui: &mut egui::Ui, hand: &crate::hand_view::HandState) {
     };
     // The legend sits above the curves, never over them; drag the panel's top edge to give
     // the plot more height.
+    let names = r.channel_names();
+    let colour = |k: usize| theme::ACTUATORS[k % theme::ACTUATORS.len()];
     ui.horizontal_wrapped(|ui| {
-        for (k, name) in ACTUATOR_NAMES.iter().enumerate() {
+        for (k, name) in names.iter().enumerate() {
             let (rect, _) = ui.allocate_exact_size(egui::vec2(16.0, 10.0), egui::Sense::hover());
             ui.painter().line_segment(
                 [rect.left_center(), rect.right_center()],
-                egui::Stroke::new(3.0, theme::ACTUATORS[k]),
+                egui::Stroke::new(3.0, colour(k)),
             );
-            ui.label(*name);
+            ui.label(name);
         }
     });
     Plot::new("actuator curves")
@@ -357,27 +374,93 @@ fn curves(ui: &mut egui::Ui, hand: &crate::hand_view::HandState) {
         .y_axis_label(units)
         .x_axis_label("s")
         .show(ui, |plot_ui| {
-            for (k, name) in ACTUATOR_NAMES.iter().enumerate() {
+            for (k, name) in names.iter().enumerate() {
                 let points: PlotPoints = r
                     .samples
                     .iter()
-                    .map(|s| [s.time_s, s.actuators[k]])
+                    .map(|s| [s.time_s, r.channels(s)[k]])
                     .collect();
-                plot_ui.line(Line::new(*name, points).color(theme::ACTUATORS[k]));
+                plot_ui.line(Line::new(name.as_str(), points).color(colour(k)));
             }
             plot_ui.vline(VLine::new("now", hand.playback.time_s).color(theme::THRESHOLD_LINE));
         });
 }
 
+/// Joint sliders per row of the manual grid.
+const JOINTS_PER_ROW: usize = 4;
+
+/// A slider and an entry per independent joint, for a robot without the RH8D's actuators.
+fn joint_sliders(ui: &mut egui::Ui, hand: &HandState, edited: &mut Edited) {
+    use tactile_core::hand::JointKind;
+    egui::ScrollArea::vertical()
+        .id_salt("joint sliders")
+        .max_height(160.0)
+        .show(ui, |ui| {
+            egui::Grid::new("manual joints")
+                .num_columns(2 * JOINTS_PER_ROW)
+                .show(ui, |ui| {
+                    for (k, &j) in hand.model.joints.iter().enumerate() {
+                        let joint = &hand.model.robot.joints[j];
+                        let unit = if joint.kind == JointKind::Prismatic {
+                            "m"
+                        } else {
+                            "rad"
+                        };
+                        let (lo, hi) = hand.model.joint_limits(j);
+                        let label = ui.label(format!("{} ({unit})", joint.name));
+                        let Some(value) = edited.joints.get_mut(k) else {
+                            continue;
+                        };
+                        ui.horizontal(|ui| {
+                            let (response, _) = super::numeric::slider(ui, value, |v| {
+                                egui::Slider::new(v, lo..=hi)
+                                    .max_decimals(4)
+                                    .show_value(false)
+                            });
+                            response.labelled_by(label.id);
+                            super::numeric::entry(
+                                ui,
+                                &format!("joint {}", joint.name),
+                                label.id,
+                                value,
+                                72.0,
+                                |v| {
+                                    if (lo..=hi).contains(&v) {
+                                        Ok(())
+                                    } else {
+                                        Err(format!(
+                                            "outside the joint's limits {lo:.4}..{hi:.4} {unit}"
+                                        ))
+                                    }
+                                },
+                            );
+                        });
+                        if k % JOINTS_PER_ROW == JOINTS_PER_ROW - 1 {
+                            ui.end_row();
+                        }
+                    }
+                });
+        });
+}
+
 fn manual(ui: &mut egui::Ui, hand: &HandState, edited: &mut Edited) {
+    match &hand.model.map {
+        Some(map) => actuator_sliders(ui, map, edited),
+        None => joint_sliders(ui, hand, edited),
+    }
+    wrist_row(ui, edited);
+}
+
+/// The RH8D's eight actuators, by name and bus ID.
+fn actuator_sliders(ui: &mut egui::Ui, map: &tactile_core::hand::ActuatorMap, edited: &mut Edited) {
     egui::Grid::new("manual actuators")
         .num_columns(8)
         .show(ui, |ui| {
             for k in 0..8 {
-                let (lo, hi) = hand.model.map.actuators[k].limits;
+                let (lo, hi) = map.actuators[k].limits;
                 let label = ui.label(format!(
                     "{} ({})",
-                    ACTUATOR_NAMES[k], hand.model.map.actuators[k].bus_id
+                    ACTUATOR_NAMES[k], map.actuators[k].bus_id
                 ));
                 ui.horizontal(|ui| {
                     let (response, _) =
@@ -408,6 +491,10 @@ fn manual(ui: &mut egui::Ui, hand: &HandState, edited: &mut Edited) {
                 }
             }
         });
+}
+
+/// The manual wrist pose, in the cloud frame.
+fn wrist_row(ui: &mut egui::Ui, edited: &mut Edited) {
     ui.horizontal(|ui| {
         let w = &mut edited.wrist;
         let label = ui.label("Wrist in the cloud frame (m)");
@@ -515,15 +602,15 @@ pub fn readouts(ui: &mut egui::Ui, bench: &Workbench, cache: &mut ReadoutCache) 
         let shown = hand
             .readouts(&doc.cloud, measured)
             .into_iter()
-            .map(|(finger, time_s, r)| {
+            .map(|(tip, time_s, r)| {
                 let (rgb, side) = r.image.to_rgb(1);
                 let image = egui::ColorImage::from_rgb([side, side], &rgb);
                 let texture = ui.ctx().load_texture(
-                    format!("tactile {}", finger.name()),
+                    format!("tactile {tip}"),
                     image,
                     egui::TextureOptions::NEAREST,
                 );
-                (finger, time_s, r, texture)
+                (tip, time_s, r, texture)
             })
             .collect();
         *cache = Some((key, shown));
@@ -531,17 +618,18 @@ pub fn readouts(ui: &mut egui::Ui, bench: &Workbench, cache: &mut ReadoutCache) 
     let Some((_, shown)) = cache.as_ref() else {
         return;
     };
-    // Every finger, in the hand's order: its readout when it touches, else its closest gap.
-    for finger in tactile_core::hand::FINGERS {
-        let [cr, cg, cb, _] = theme::FINGERS[finger_index(finger)];
+    // Every tip, in the hand's order: its readout when it touches, else its closest gap.
+    for tip in &hand.model.tips {
+        let label = tip.label(&hand.model.robot);
+        let [cr, cg, cb, _] = hand.tip_colour(&label);
         let colour = egui::Color32::from_rgb(cr, cg, cb);
-        if let Some((_, time_s, r, texture)) = shown.iter().find(|s| s.0 == finger) {
+        if let Some((_, time_s, r, texture)) = shown.iter().find(|s| s.0 == label) {
             let when = if *time_s <= hand.playback.time_s + 1e-9 {
                 format!("touching since {time_s:.2} s")
             } else {
                 format!("touches at {time_s:.2} s")
             };
-            ui.colored_label(colour, format!("{}: {when}", finger.name()));
+            ui.colored_label(colour, format!("{label}: {when}"));
             ui.horizontal(|ui| {
                 ui.image((texture.id(), egui::vec2(64.0, 64.0)));
                 ui.vertical(|ui| {
@@ -561,12 +649,11 @@ pub fn readouts(ui: &mut egui::Ui, bench: &Workbench, cache: &mut ReadoutCache) 
                     ));
                 });
             });
-        } else if let Some(miss) = hand.contacts.misses.iter().find(|m| m.finger == finger) {
+        } else if let Some(miss) = hand.contacts.misses.iter().find(|m| m.tip == label) {
             ui.colored_label(
                 colour,
                 format!(
-                    "{}: no contact, closest gap {:.1} mm at {:.2} s",
-                    finger.name(),
+                    "{label}: no contact, closest gap {:.1} mm at {:.2} s",
                     miss.closest_gap_m * 1e3,
                     miss.time_s
                 ),

@@ -4,7 +4,6 @@ use std::sync::{Arc, Mutex};
 
 use eframe::egui_wgpu;
 use glam::{Vec2, Vec3};
-use tactile_core::hand::Finger;
 
 use super::Context;
 use super::annotate::AnnotateState;
@@ -133,7 +132,11 @@ pub fn show(
             .iter()
             .filter(|c| c.contact.time_s <= hand.playback.time_s + 1e-9)
         {
-            markers.push((c.contact.finger, c.contact.point_cloud.map(|v| v as f32)));
+            markers.push((
+                c.contact.tip.clone(),
+                hand.tip_colour(&c.contact.tip),
+                c.contact.point_cloud.map(|v| v as f32),
+            ));
         }
     }
     let lines = overlay_lines(view, doc, &bench.settings, &markers);
@@ -173,16 +176,16 @@ pub fn show(
     if let Some(hand) = bench.hand.as_ref() {
         super::gizmo::paint_over(ui, &response, rect, &camera, hand, view.gizmo_drag);
     }
-    for (finger, p) in &markers {
+    for (tip, colour, p) in &markers {
         if let Some(px) =
             camera.project(Vec3::from(*p), glam::Vec2::new(rect.width(), rect.height()))
         {
             let at = rect.min + egui::vec2(px.x, px.y) + egui::vec2(8.0, -8.0);
-            let [r, g, b, _] = theme::FINGERS[super::hand::finger_index(*finger)];
+            let [r, g, b, _] = *colour;
             ui.painter_at(rect).text(
                 at,
                 egui::Align2::LEFT_BOTTOM,
-                finger.name(),
+                tip,
                 egui::FontId::proportional(13.0),
                 egui::Color32::from_rgb(r, g, b),
             );
@@ -390,7 +393,7 @@ fn overlay_lines(
     view: &mut ViewState,
     doc: &Document,
     settings: &Settings,
-    markers: &[(Finger, [f32; 3])],
+    markers: &[(String, [u8; 4], [f32; 3])],
 ) -> LineSet {
     let shown = view.shown_point();
     let key = {
@@ -401,8 +404,8 @@ fn overlay_lines(
         settings.show_grid.hash(&mut h);
         settings.show_normals.hash(&mut h);
         shown.hash(&mut h);
-        for (finger, p) in markers {
-            finger.hash(&mut h);
+        for (tip, colour, p) in markers {
+            (tip, colour).hash(&mut h);
             p.map(f32::to_bits).hash(&mut h);
         }
         h.finish()
@@ -444,8 +447,8 @@ fn overlay_lines(
             lines::push_sphere(&mut out, *p, computed.key.radius_m as f32, theme::SPHERE);
         }
     }
-    for (finger, p) in markers {
-        let colour = theme::FINGERS[super::hand::finger_index(*finger)];
+    for (_, colour, p) in markers {
+        let colour = *colour;
         lines::push_sphere(&mut out, *p, 0.004, colour);
     }
     view.lines_generation += 1;

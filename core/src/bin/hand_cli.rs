@@ -15,9 +15,7 @@ fn load_model(urdf: Option<&Path>, hand: HandSide) -> Result<(RobotModel, String
         return Ok((model, format!("bundled {:?} RH8D", hand).to_lowercase()));
     };
     let model = RobotModel::load(path, &SearchPath::default())?;
-    if let Some(w) = model.mesh_warning() {
-        eprintln!("tactile: {}: {w}", path.display());
-    }
+    crate::report_meshes(&model, path);
     Ok((model, path.display().to_string()))
 }
 
@@ -34,6 +32,8 @@ pub struct ContactsArgs<'a> {
     pub thresholds: Thresholds,
     pub clamp: bool,
     pub tactile_dir: Option<&'a Path>,
+    /// Tip links named by the user; empty to find them automatically.
+    pub tips: &'a [String],
 }
 
 fn check_length(name: &str, v: f64) -> Result<()> {
@@ -75,16 +75,35 @@ pub fn contacts(a: ContactsArgs<'_>) -> Result<()> {
         patch_radius_m: a.patch_radius,
         ..ContactParams::default()
     };
-    let found = contacts::find_contacts(&model, &recording, &object, &cp)
-        .map_err(|m| anyhow::anyhow!("{}: {m}", a.recording.display()))?;
+    let tips =
+        tactile_core::hand::tips(&model, a.tips).map_err(|problem| tactile_core::Error::Hand {
+            source_name: urdf.clone(),
+            problem,
+        })?;
+    let pads = contacts::pads_for(&model, &tips);
+    let found = contacts::search_contacts(&model, &recording, &object, &cp, &pads)
+        .map_err(|m| anyhow::anyhow!("{}: {m}", a.recording.display()))?
+        .contacts;
     if let Some(dir) = a.tactile_dir {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         for c in &found {
-            let stem = dir.join(c.finger.name());
+            // Tip labels are link names: keep them to one safe file name.
+            let name: String = c
+                .tip
+                .chars()
+                .map(|ch| {
+                    if ch.is_ascii_alphanumeric() || "-_.".contains(ch) {
+                        ch
+                    } else {
+                        '_'
+                    }
+                })
+                .collect();
+            let stem = dir.join(name);
             let png = c.readout.image.to_png(8)?;
             tactile_core::io::atomic::write(&stem.with_extension("png"), &png)?;
             let json = serde_json::to_vec_pretty(
-                &serde_json::json!({ "finger": c.finger, "time_s": c.time_s, "readout": c.readout }),
+                &serde_json::json!({ "finger": c.finger, "tip": c.tip, "time_s": c.time_s, "readout": c.readout }),
             )?;
             tactile_core::io::atomic::write(&stem.with_extension("json"), &json)?;
         }
@@ -95,6 +114,7 @@ pub fn contacts(a: ContactsArgs<'_>) -> Result<()> {
         .map(|c| {
             serde_json::json!({
                 "finger": c.finger,
+                "tip": c.tip,
                 "first_contact_s": c.time_s,
                 "point_index": c.point_index,
                 "point_cloud": c.point_cloud,
@@ -107,10 +127,10 @@ pub fn contacts(a: ContactsArgs<'_>) -> Result<()> {
             })
         })
         .collect();
-    let untouched: Vec<&str> = FINGERS
+    let untouched: Vec<&str> = pads
         .iter()
-        .filter(|f| f.fingertip_link(&model).is_some() && !found.iter().any(|c| c.finger == **f))
-        .map(|f| f.name())
+        .filter(|p| !found.iter().any(|c| c.tip == p.label))
+        .map(|p| p.label.as_str())
         .collect();
     let json = serde_json::json!({
         "cloud": a.cloud.display().to_string(),
@@ -207,6 +227,8 @@ pub struct GraspArgs<'a> {
     pub urdf: Option<&'a Path>,
     pub wrist: &'a [f64],
     pub fingers: &'a [String],
+    /// Tip links of a robot that is not an RH8D; empty to close its tips found automatically.
+    pub tips: &'a [String],
     pub start: Option<&'a [f64]>,
     pub tolerance: f64,
     pub samples: usize,
@@ -238,6 +260,30 @@ pub fn grasp(a: GraspArgs<'_>) -> Result<()> {
             other.len()
         ),
     };
+    let (model, urdf) = load_model(a.urdf, hand)?;
+    let cp = ContactParams {
+        tolerance_m: a.tolerance,
+        ..ContactParams::default()
+    };
+    let metadata = Metadata {
+        version: tactile_core::hand::recording::FORMAT_VERSION,
+        units: tactile_core::hand::ActuatorUnits::Rad,
+        hand,
+        cloud: a
+            .cloud
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        fingers: 0,
+        t_cloud_wrist: wrist,
+        joints: Vec::new(),
+    };
+    let Ok(map) = ActuatorMap::for_model(&model) else {
+        return joint_grasp(&a, &model, &urdf, metadata, &cp);
+    };
+    if !a.tips.is_empty() {
+        bail!("{urdf} is an RH8D: choose the fingers it closes with --fingers, not --tip");
+    }
     let fingers: Vec<Finger> = a
         .fingers
         .iter()
@@ -252,8 +298,6 @@ pub fn grasp(a: GraspArgs<'_>) -> Result<()> {
     if !(2..=5).contains(&fingers.len()) {
         bail!("a grasp closes 2 to 5 fingers, got {}", fingers.len());
     }
-    let (model, _) = load_model(a.urdf, hand)?;
-    let map = ActuatorMap::for_model(&model)?;
     let start: [f64; 8] = match a.start {
         Some(s) if s.len() == 8 => std::array::from_fn(|k| s[k]),
         Some(s) => bail!("--start needs 8 values, got {}", s.len()),
@@ -272,20 +316,8 @@ pub fn grasp(a: GraspArgs<'_>) -> Result<()> {
     let search = Neighbourhoods::build(cloud.positions(), 32)?;
     let object = Object::geometric(&cloud, &search);
     let metadata = Metadata {
-        version: tactile_core::hand::recording::FORMAT_VERSION,
-        units: tactile_core::hand::ActuatorUnits::Rad,
-        hand,
-        cloud: a
-            .cloud
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default(),
         fingers: fingers.len() as u8,
-        t_cloud_wrist: wrist,
-    };
-    let cp = ContactParams {
-        tolerance_m: a.tolerance,
-        ..ContactParams::default()
+        ..metadata
     };
     let recording = contacts::auto_grasp(
         &model, &object, metadata, start, &fingers, &cp, a.samples, a.duration,
@@ -294,6 +326,61 @@ pub fn grasp(a: GraspArgs<'_>) -> Result<()> {
     println!(
         "wrote {} samples to {}",
         recording.samples.len(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+/// `tactile grasp` for a robot that is not an RH8D: closes its tips by their joints.
+fn joint_grasp(
+    a: &GraspArgs<'_>,
+    model: &RobotModel,
+    urdf: &str,
+    metadata: Metadata,
+    cp: &ContactParams,
+) -> Result<()> {
+    let bad = |problem| tactile_core::Error::Hand {
+        source_name: urdf.to_owned(),
+        problem,
+    };
+    let tips = tactile_core::hand::tips(model, a.tips).map_err(bad)?;
+    if tips.is_empty() {
+        bail!("{urdf}: no tip to close (name the links with --tip)");
+    }
+    let joints = model.independent_joints();
+    let start: Vec<f64> = match a.start {
+        Some(s) if s.len() == joints.len() => s.to_vec(),
+        Some(s) => bail!(
+            "--start needs {} values for the independent joints of {urdf}, got {}",
+            joints.len(),
+            s.len()
+        ),
+        None => joints
+            .iter()
+            .map(|&j| {
+                let (lo, hi) = model.joints[j].limits.unwrap_or((0.0, 0.0));
+                0.0f64.clamp(lo.min(hi), hi.max(lo))
+            })
+            .collect(),
+    };
+    let mut check = tactile_core::hand::JointValues::zero();
+    for (&j, &v) in joints.iter().zip(&start) {
+        check.set(model, &model.joints[j].name, v).map_err(bad)?;
+    }
+    let (cloud, _) = crate::load(a.cloud, a.scale)?;
+    let search = Neighbourhoods::build(cloud.positions(), 32)?;
+    let object = Object::geometric(&cloud, &search);
+    let pads = contacts::pads_for(model, &tips);
+    let recording = tactile_core::hand::joint_grasp::joint_grasp(
+        model, &object, metadata, &start, &pads, cp, a.samples, a.duration,
+    )
+    .map_err(bad)?;
+    recording.save(a.out)?;
+    let n = joints.len();
+    println!(
+        "wrote {} samples of {n} joint{} to {}",
+        recording.samples.len(),
+        if n == 1 { "" } else { "s" },
         a.out.display()
     );
     Ok(())

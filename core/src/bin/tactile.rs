@@ -255,12 +255,15 @@ enum Command {
         patch_radius: Option<f64>,
         #[command(flatten)]
         texture: TextureFlags,
-        /// Clamp out-of-range actuator values (with a warning) instead of refusing the recording
+        /// Clamp out-of-range actuator or joint values (with a warning) instead of refusing the recording
         #[arg(long)]
         clamp: bool,
         /// Write each contact's tactile image here (PNG and JSON)
         #[arg(long)]
         tactile_dir: Option<PathBuf>,
+        /// A tip link, repeatable; replaces the tips found automatically
+        #[arg(long = "tip", value_name = "LINK")]
+        tips: Vec<String>,
         /// Print JSON (the only output format)
         #[arg(long)]
         json: bool,
@@ -281,10 +284,16 @@ enum Command {
         /// T_cloud_wrist: x,y,z,qx,qy,qz,qw
         #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
         wrist: Vec<f64>,
-        /// Fingers to close, e.g. thumb,index,middle
+        /// RH8D fingers to close, e.g. thumb,index,middle
         #[arg(long, value_delimiter = ',', default_value = "thumb,index")]
         fingers: Vec<String>,
-        /// Starting actuator values in radians (bus 31..38); default all at their lower limit except the wrist at 0
+        /// A tip link to close, repeatable, for a robot that is not an RH8D (default: its tips
+        /// found automatically)
+        #[arg(long = "tip", value_name = "LINK")]
+        tips: Vec<String>,
+        /// Starting values: an RH8D's eight actuators in radians (bus 31..38; default all at their
+        /// lower limit except the wrist at 0), or another robot's independent joints in `fk`'s
+        /// order (default 0, within the limits)
         #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
         start: Option<Vec<f64>>,
         /// Contact tolerance, metres [default: 0.001]
@@ -314,6 +323,9 @@ enum Command {
         /// Units of --actuators: rad, deg or ticks
         #[arg(long, default_value = "rad")]
         units: tactile_core::hand::ActuatorUnits,
+        /// A tip link, repeatable; replaces the tips found automatically
+        #[arg(long = "tip", value_name = "LINK")]
+        tips: Vec<String>,
         /// Print JSON (the only output format)
         #[arg(long)]
         json: bool,
@@ -362,17 +374,27 @@ fn parse_outliers(s: &str) -> Result<OutlierParams, String> {
     Ok(OutlierParams { k, std_ratio })
 }
 
+/// Prints, once per file, every mesh of `model` that is missing or cannot be read.
+pub(crate) fn report_meshes(model: &tactile_core::hand::RobotModel, urdf: &Path) {
+    if let Some(warning) = model.mesh_warning() {
+        eprintln!("tactile: {}: {warning}", urdf.display());
+    }
+    let library = tactile_core::hand::MeshLibrary::load(model);
+    if let Some(warning) = library.warning() {
+        eprintln!("tactile: {}: {warning}", urdf.display());
+    }
+}
+
 fn fk(
     urdf: &Path,
     joints: &[(String, f64)],
     actuators: Option<&[f64]>,
     units: tactile_core::hand::ActuatorUnits,
+    tip_names: &[String],
 ) -> Result<()> {
-    use tactile_core::hand::{ActuatorMap, FINGERS, JointValues, RobotModel, SearchPath};
+    use tactile_core::hand::{ActuatorMap, JointValues, RobotModel, SearchPath};
     let model = RobotModel::load(urdf, &SearchPath::default())?;
-    if let Some(warning) = model.mesh_warning() {
-        eprintln!("tactile: {}: {warning}", urdf.display());
-    }
+    report_meshes(&model, urdf);
     let bad = |problem| tactile_core::Error::Hand {
         source_name: urdf.display().to_string(),
         problem,
@@ -387,6 +409,7 @@ fn fk(
     for (name, value) in joints {
         values.set(&model, name, *value).map_err(bad)?;
     }
+    let tips = tactile_core::hand::tips(&model, tip_names).map_err(bad)?;
     let poses = tactile_core::hand::forward(&model, &values);
     let mut links = serde_json::Map::new();
     for (link, pose) in model.links.iter().zip(&poses) {
@@ -395,20 +418,38 @@ fn fk(
             serde_json::json!({ "xyz": pose.translation, "quat_xyzw": pose.quat_xyzw() }),
         );
     }
-    let mut tips = serde_json::Map::new();
-    for finger in FINGERS {
-        if let Some(l) = finger.fingertip_link(&model) {
-            tips.insert(
-                finger.name().to_owned(),
-                serde_json::json!(poses[l].translation),
-            );
-        }
-    }
+    let tip_list: Vec<serde_json::Value> = tips
+        .iter()
+        .map(|t| {
+            serde_json::json!({
+                "link": model.links[t.link].name,
+                "finger": t.finger.map(|f| f.name()),
+                "xyz": poses[t.link].translation,
+            })
+        })
+        .collect();
+    let fingertips: serde_json::Map<String, serde_json::Value> = tips
+        .iter()
+        .filter_map(|t| {
+            let f = t.finger?;
+            Some((
+                f.name().to_owned(),
+                serde_json::json!(poses[t.link].translation),
+            ))
+        })
+        .collect();
+    let independent: Vec<&str> = model
+        .independent_joints()
+        .into_iter()
+        .map(|k| model.joints[k].name.as_str())
+        .collect();
     print_json(&serde_json::json!({
         "robot": model.name,
         "base_link": model.links[model.root].name,
+        "independent_joints": independent,
         "links": links,
-        "fingertips": tips,
+        "tips": tip_list,
+        "fingertips": fingertips,
     }))
 }
 
@@ -706,8 +747,9 @@ fn run(cli: Cli) -> Result<()> {
             joints,
             actuators,
             units,
+            tips,
             json: _,
-        } => fk(&urdf, &joints, actuators.as_deref(), units),
+        } => fk(&urdf, &joints, actuators.as_deref(), units, &tips),
         Command::Contacts {
             cloud,
             units,
@@ -718,6 +760,7 @@ fn run(cli: Cli) -> Result<()> {
             texture,
             clamp,
             tactile_dir,
+            tips,
             json: _,
         } => hand_cli::contacts(hand_cli::ContactsArgs {
             cloud: &cloud,
@@ -730,6 +773,7 @@ fn run(cli: Cli) -> Result<()> {
             thresholds: texture.thresholds(Thresholds::default()),
             clamp,
             tactile_dir: tactile_dir.as_deref(),
+            tips: &tips,
         }),
         Command::Batch {
             dir,
@@ -774,6 +818,7 @@ fn run(cli: Cli) -> Result<()> {
             urdf,
             wrist,
             fingers,
+            tips,
             start,
             tolerance,
             samples,
@@ -786,6 +831,7 @@ fn run(cli: Cli) -> Result<()> {
             urdf: urdf.as_deref(),
             wrist: &wrist,
             fingers: &fingers,
+            tips: &tips,
             start: start.as_deref(),
             tolerance: tolerance.unwrap_or(ContactParams::default().tolerance_m),
             samples,

@@ -12,12 +12,18 @@
 //! | 37 | middle_flexion | `middle_proximal_joint` |
 //! | 38 | ring_little_flexion | `ring_proximal_joint` (the little finger mimics it) |
 //!
+//! The joints are found by name (the maker's suffixes, either hand, or the NICOL description's
+//! `jointN` names) or, for any other naming, by structure: 19 revolute joints, a serial wrist
+//! chain of three from the base, then a palm with a thumb of four joints and four fingers of
+//! three, ordered index to little by their distance from the thumb's base. Couplings the
+//! description leaves independent follow the maker's ratios.
+//!
 //! Ticks (0–4095 by default, configurable per actuator) map linearly onto the joint's limits:
 //! the low tick is the lower limit, the high tick the upper one.
 
 use super::error::{BindProblem, HandError};
-use super::kinematics::JointValues;
-use super::model::RobotModel;
+use super::kinematics::{JointValues, forward};
+use super::model::{JointKind, RobotModel};
 
 /// Units of actuator values.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -236,20 +242,176 @@ pub struct Actuator {
 pub struct ActuatorMap {
     /// In bus-ID order.
     pub actuators: Vec<Actuator>,
+    /// Each finger's fingertip link, thumb first, for the fingers the model has.
+    pub fingertips: Vec<(Finger, usize)>,
 }
 
+/// Shown in errors for the structural binding.
+const BY_STRUCTURE: &str = "by structure (wrist chain of 3, thumb of 4, four fingers of 3)";
+
 impl ActuatorMap {
-    /// Binds the eight actuators to `model`'s joints (by name suffix, either hand), in the
-    /// maker's naming or the NICOL description's.
+    /// Binds the eight actuators to `model`'s joints: by name suffix (either hand) in the
+    /// maker's naming or the NICOL description's, else by the hand's structure.
     pub fn for_model(model: &RobotModel) -> Result<ActuatorMap, HandError> {
         let mut attempts = Vec::new();
         for scheme in &SCHEMES {
             match ActuatorMap::bind(model, scheme) {
-                Ok(map) => return Ok(map),
+                Ok(mut map) => {
+                    map.fingertips = FINGERS
+                        .iter()
+                        .filter_map(|&f| Some((f, f.fingertip_link(model)?)))
+                        .collect();
+                    return Ok(map);
+                }
                 Err(e) => attempts.push((scheme.name, e)),
             }
         }
-        Err(HandError::NotRh8d { attempts })
+        match ActuatorMap::bind_by_structure(model) {
+            Ok(map) => Ok(map),
+            Err(e) => {
+                attempts.push((BY_STRUCTURE, e));
+                Err(HandError::NotRh8d { attempts })
+            }
+        }
+    }
+
+    /// Binds by the kinematic tree alone, whatever the joints are called (see the module
+    /// documentation).
+    fn bind_by_structure(model: &RobotModel) -> Result<ActuatorMap, BindProblem> {
+        let structure = |m: String| BindProblem::Structure(m);
+        let revolute = model
+            .joints
+            .iter()
+            .filter(|j| matches!(j.kind, JointKind::Revolute | JointKind::Continuous))
+            .count();
+        let prismatic = model
+            .joints
+            .iter()
+            .filter(|j| j.kind == JointKind::Prismatic)
+            .count();
+        if revolute != 19 || prismatic != 0 {
+            return Err(structure(format!(
+                "19 revolute joints expected, the model has {revolute} (and {prismatic} prismatic)"
+            )));
+        }
+        let tree = Tree::new(model);
+        // The wrist: the serial chain from the base up to the first link where motion branches.
+        let mut wrist = Vec::new();
+        let mut link = model.root;
+        let palm = loop {
+            match tree.moving_children(link).as_slice() {
+                [j] => {
+                    if tree.moves(*j) {
+                        wrist.push(*j);
+                    }
+                    link = model.joints[*j].child;
+                }
+                [] => return Err(structure("nothing moves beyond the wrist".to_owned())),
+                _ => break link,
+            }
+        };
+        if wrist.len() != 3 {
+            return Err(structure(format!(
+                "the wrist chain up to link '{}' has {} joints, 3 expected",
+                model.links[palm].name,
+                wrist.len()
+            )));
+        }
+        let branches = tree
+            .moving_children(palm)
+            .into_iter()
+            .map(|j| tree.serial_branch(j))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(structure)?;
+        let lengths: Vec<usize> = branches.iter().map(|b| b.joints.len()).collect();
+        let mut sorted = lengths.clone();
+        sorted.sort_unstable();
+        if sorted != [3, 3, 3, 3, 4] {
+            return Err(structure(format!(
+                "link '{}' carries branches of {lengths:?} joints; a thumb of 4 and four fingers of 3 expected",
+                model.links[palm].name
+            )));
+        }
+        let (thumb, mut fingers): (Vec<Branch>, Vec<Branch>) =
+            branches.into_iter().partition(|b| b.joints.len() == 4);
+        // Index to little: ordered by the distance of each finger's base from the thumb's.
+        let poses = forward(model, &JointValues::zero());
+        let base = |b: &Branch| poses[model.joints[b.joints[0]].child].translation;
+        let thumb_base = base(&thumb[0]);
+        let distance = |b: &Branch| {
+            let p = base(b);
+            (0..3).map(|k| (p[k] - thumb_base[k]).powi(2)).sum::<f64>()
+        };
+        fingers.sort_by(|a, b| distance(a).total_cmp(&distance(b)));
+        let thumb = &thumb[0];
+        let (index, middle, ring, little) = (&fingers[0], &fingers[1], &fingers[2], &fingers[3]);
+
+        let primary = [
+            wrist[0],
+            wrist[1],
+            wrist[2],
+            thumb.joints[0],
+            thumb.joints[1],
+            index.joints[0],
+            middle.joints[0],
+            ring.joints[0],
+        ];
+        // Couplings spelled out as independent joints follow their actuator at the maker's ratio.
+        let coupled = |pairs: &[(usize, f64)]| -> Vec<(usize, f64)> {
+            pairs
+                .iter()
+                .copied()
+                .filter(|&(j, _)| model.joints[j].is_independent())
+                .collect()
+        };
+        let finger_followers =
+            |b: &Branch| coupled(&[(b.joints[1], 1.0), (b.joints[2], FINGER_DISTAL)]);
+        let mut ring_followers = finger_followers(ring);
+        ring_followers.extend(coupled(&[
+            (little.joints[0], 1.0),
+            (little.joints[1], 1.0),
+            (little.joints[2], FINGER_DISTAL),
+        ]));
+        let followers = [
+            Vec::new(),
+            Vec::new(),
+            Vec::new(),
+            Vec::new(),
+            coupled(&[
+                (thumb.joints[2], THUMB_MEDIAL),
+                (thumb.joints[3], THUMB_DISTAL),
+            ]),
+            finger_followers(index),
+            finger_followers(middle),
+            ring_followers,
+        ];
+        let mut actuators = Vec::with_capacity(8);
+        for (k, (&joint, followers)) in primary.iter().zip(followers).enumerate() {
+            if !model.joints[joint].is_independent() {
+                return Err(BindProblem::NotIndependent {
+                    joint: model.joints[joint].name.clone(),
+                });
+            }
+            actuators.push(Actuator {
+                bus_id: FIRST_BUS_ID + k as u8,
+                name: ACTUATOR_NAMES[k],
+                joint: Some(joint),
+                followers,
+                limits: model.joints[joint]
+                    .limits
+                    .unwrap_or((-std::f64::consts::PI, std::f64::consts::PI)),
+                ticks: (0.0, 4095.0),
+            });
+        }
+        let fingertips = [thumb, index, middle, ring, little]
+            .iter()
+            .zip(FINGERS)
+            .map(|(b, f)| (f, b.end_link))
+            .collect();
+        Ok(ActuatorMap {
+            actuators,
+            fingertips,
+        })
     }
 
     fn bind(model: &RobotModel, scheme: &Scheme) -> Result<ActuatorMap, BindProblem> {
@@ -277,7 +439,18 @@ impl ActuatorMap {
                 ticks: (0.0, 4095.0),
             });
         }
-        Ok(ActuatorMap { actuators })
+        Ok(ActuatorMap {
+            actuators,
+            fingertips: Vec::new(),
+        })
+    }
+
+    /// The fingertip link of `finger`, if the model has that finger.
+    pub fn fingertip(&self, finger: Finger) -> Option<usize> {
+        self.fingertips
+            .iter()
+            .find(|(f, _)| *f == finger)
+            .map(|&(_, l)| l)
     }
 
     /// The actuator with this name or bus ID (`"index_flexion"` or `"36"`).
@@ -384,5 +557,99 @@ impl ActuatorMap {
             }
         }
         Ok(out)
+    }
+}
+
+/// A serial branch of the tree: its moving joints from the base outwards and the link it ends in.
+struct Branch {
+    joints: Vec<usize>,
+    end_link: usize,
+}
+
+/// The kinematic tree seen from its links: child joints and how much moves below each link.
+struct Tree<'a> {
+    model: &'a RobotModel,
+    children: Vec<Vec<usize>>,
+    moving_below: Vec<usize>,
+}
+
+impl<'a> Tree<'a> {
+    fn new(model: &'a RobotModel) -> Self {
+        let mut children = vec![Vec::new(); model.links.len()];
+        let mut moving_below = vec![0; model.links.len()];
+        // Joints are ordered root outwards: walking them backwards sees children first.
+        for (k, j) in model.joints.iter().enumerate().rev() {
+            children[j.parent].push(k);
+            moving_below[j.parent] +=
+                moving_below[j.child] + usize::from(j.kind != JointKind::Fixed);
+        }
+        for c in &mut children {
+            c.reverse();
+        }
+        Tree {
+            model,
+            children,
+            moving_below,
+        }
+    }
+
+    fn moves(&self, joint: usize) -> bool {
+        self.model.joints[joint].kind != JointKind::Fixed
+    }
+
+    /// Child joints of `link` that move or have motion beyond them.
+    fn moving_children(&self, link: usize) -> Vec<usize> {
+        self.children[link]
+            .iter()
+            .copied()
+            .filter(|&j| self.moves(j) || self.moving_below[self.model.joints[j].child] > 0)
+            .collect()
+    }
+
+    /// Follows a branch from `first` to its end; the end link is the last moving link, or a
+    /// link fixed beyond it (the one named like a tip when there are several).
+    fn serial_branch(&self, first: usize) -> Result<Branch, String> {
+        let mut joints = Vec::new();
+        let mut joint = first;
+        loop {
+            if self.moves(joint) {
+                joints.push(joint);
+            }
+            let link = self.model.joints[joint].child;
+            match self.moving_children(link).as_slice() {
+                [] => {
+                    return Ok(Branch {
+                        joints,
+                        end_link: self.fixed_end(link),
+                    });
+                }
+                [next] => joint = *next,
+                _ => {
+                    return Err(format!(
+                        "the branch splits again at link '{}'",
+                        self.model.links[link].name
+                    ));
+                }
+            }
+        }
+    }
+
+    /// The link a fixed sub-tree under `link` ends in: its only child, or the child named like
+    /// a tip, followed down; `link` itself when neither exists.
+    fn fixed_end(&self, mut link: usize) -> usize {
+        loop {
+            let kids = &self.children[link];
+            let next = match kids.as_slice() {
+                [] => return link,
+                [only] => *only,
+                many => match many.iter().find(|&&j| {
+                    super::tips::is_tip_name(&self.model.links[self.model.joints[j].child].name)
+                }) {
+                    Some(&j) => j,
+                    None => return link,
+                },
+            };
+            link = self.model.joints[next].child;
+        }
     }
 }

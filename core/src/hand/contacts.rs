@@ -1,27 +1,32 @@
-//! Fingertip contacts against a measured cloud, auto-grasp, and the pseudo-tactile readout.
+//! Tip contacts against a measured cloud, auto-grasp, and the pseudo-tactile readout.
 //!
-//! A fingertip's pad is the first sphere among its fingertip link's collision elements (a
-//! [`DEFAULT_PAD_RADIUS_M`] sphere at the link origin when there is none). A finger touches the
-//! object when the gap between the pad's surface and the nearest cloud point is at most the
-//! tolerance; the contact point is that nearest point.
+//! A tip (an RH8D fingertip, or any robot's tip link, see [`mod@super::tips`]) touches through its
+//! pad: the first sphere among the link's collision elements (a [`DEFAULT_PAD_RADIUS_M`] sphere
+//! at the link origin when there is none). A tip touches the object when the gap between the
+//! pad's surface and the nearest cloud point is at most the tolerance; the contact point is that
+//! nearest point.
 
 use super::actuators::{ActuatorMap, ActuatorUnits, FINGERS, Finger};
+use super::drive::Drive;
 use super::error::HandError;
 use super::kinematics::forward;
 use super::model::{RobotModel, Shape};
 use super::recording::{Metadata, Recording, Sample};
+use super::tips::Tip;
 use crate::PointCloud;
 use crate::texture::{Classification, Features, Neighbourhoods};
 
 /// Radius of the pad sphere used when a fingertip link has no collision sphere.
 pub const DEFAULT_PAD_RADIUS_M: f64 = 0.008;
 
-/// A fingertip pad: a sphere fixed in a link.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// A tip's pad: a sphere fixed in a link.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Pad {
-    /// Which finger.
-    pub finger: Finger,
-    /// The fingertip link.
+    /// The RH8D finger, when the tip is one of its fingertips.
+    pub finger: Option<Finger>,
+    /// What the tip is called: the finger's name, else the link's.
+    pub label: String,
+    /// The tip link.
     pub link: usize,
     /// Centre in the link frame.
     pub centre_link: [f64; 3],
@@ -29,13 +34,16 @@ pub struct Pad {
     pub radius_m: f64,
 }
 
-/// The pads of every finger the model has.
+/// The pads of the tips found automatically: an RH8D's fingertips, any other robot's tips.
 pub fn pads(model: &RobotModel) -> Vec<Pad> {
-    FINGERS
-        .iter()
-        .filter_map(|&finger| {
-            let link = finger.fingertip_link(model)?;
-            let sphere = model.links[link]
+    pads_for(model, &super::tips::find_tips(model))
+}
+
+/// The pads of these tips.
+pub fn pads_for(model: &RobotModel, tips: &[Tip]) -> Vec<Pad> {
+    tips.iter()
+        .map(|tip| {
+            let sphere = model.links[tip.link]
                 .collisions
                 .iter()
                 .find_map(|g| match g.shape {
@@ -43,12 +51,13 @@ pub fn pads(model: &RobotModel) -> Vec<Pad> {
                     _ => None,
                 });
             let (centre_link, radius_m) = sphere.unwrap_or(([0.0; 3], DEFAULT_PAD_RADIUS_M));
-            Some(Pad {
-                finger,
-                link,
+            Pad {
+                finger: tip.finger,
+                label: tip.label(model),
+                link: tip.link,
                 centre_link,
                 radius_m,
-            })
+            }
         })
         .collect()
 }
@@ -102,7 +111,7 @@ impl<'a> Object<'a> {
     }
 
     /// Nearest cloud point to `p` (cloud frame) and its distance.
-    fn nearest(&self, p: [f64; 3]) -> Option<(usize, f64)> {
+    pub(crate) fn nearest(&self, p: [f64; 3]) -> Option<(usize, f64)> {
         let q = p.map(|c| c as f32);
         self.search.nearest(q, 1).first().map(|&(i, _)| {
             let c = self.cloud.positions()[i];
@@ -160,11 +169,13 @@ pub struct Readout {
     pub image: TactileImage,
 }
 
-/// One finger's first contact.
+/// One tip's first contact.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Contact {
-    /// Which finger.
-    pub finger: Finger,
+    /// The RH8D finger, when the tip is one of its fingertips.
+    pub finger: Option<Finger>,
+    /// The tip: the finger's name, else its link's.
+    pub tip: String,
     /// Time of first contact, seconds.
     pub time_s: f64,
     /// Index of the contact point in the cloud.
@@ -179,15 +190,15 @@ pub struct Contact {
     pub readout: Readout,
 }
 
-/// Pad centres of every pad in the wrist frame for these actuator values.
+/// Pad centres of every pad in the wrist frame for one sample's values.
 fn pad_centres(
     model: &RobotModel,
-    map: &ActuatorMap,
+    drive: &Drive,
     pads: &[Pad],
-    actuators: &[f64; 8],
+    values: &[f64],
     units: ActuatorUnits,
 ) -> Result<Vec<[f64; 3]>, HandError> {
-    let values = map.joint_values(model, actuators, units)?;
+    let values = drive.joint_values(model, values, units)?;
     let poses = forward(model, &values);
     Ok(pads
         .iter()
@@ -195,17 +206,17 @@ fn pad_centres(
         .collect())
 }
 
-/// Finds each finger's first contact along a recording, and for the others their closest
-/// approach. Between samples the actuators are interpolated in steps small enough that no pad
-/// moves more than the tolerance.
+/// Finds each pad's first contact along a recording (of the RH8D's actuators or of the robot's
+/// joints), and for the others their closest approach. Between samples the values are
+/// interpolated in steps small enough that no pad moves more than the tolerance.
 pub fn search_contacts(
     model: &RobotModel,
     recording: &Recording,
     object: &Object<'_>,
     params: &ContactParams,
+    pads: &[Pad],
 ) -> Result<ContactSearch, HandError> {
-    let map = ActuatorMap::for_model(model)?;
-    let pads = pads(model);
+    let drive = Drive::for_recording(model, recording)?;
     let units = recording.metadata.units;
     let t_cloud_wrist = recording.metadata.t_cloud_wrist.pose();
     let mut found: Vec<Option<Contact>> = vec![None; pads.len()];
@@ -213,7 +224,7 @@ pub fn search_contacts(
     let mut previous: Option<Vec<[f64; 3]>> = None;
     let samples = &recording.samples;
     for (i, sample) in samples.iter().enumerate() {
-        let centres = pad_centres(model, &map, &pads, &sample.actuators, units)?;
+        let centres = pad_centres(model, &drive, pads, recording.channels(sample), units)?;
         // Sub-steps from the previous sample so that pads move at most the tolerance per step.
         let steps = match (&previous, i) {
             (Some(prev), i) if i > 0 => {
@@ -232,12 +243,15 @@ pub fn search_contacts(
             } else {
                 let f = s as f64 / steps as f64;
                 let a = &samples[i - 1];
-                let acts: [f64; 8] = std::array::from_fn(|k| {
-                    a.actuators[k] + (sample.actuators[k] - a.actuators[k]) * f
-                });
+                let values: Vec<f64> = recording
+                    .channels(a)
+                    .iter()
+                    .zip(recording.channels(sample))
+                    .map(|(a, b)| a + (b - a) * f)
+                    .collect();
                 (
                     a.time_s + (sample.time_s - a.time_s) * f,
-                    pad_centres(model, &map, &pads, &acts, units)?,
+                    pad_centres(model, &drive, pads, &values, units)?,
                 )
             };
             for (k, pad) in pads.iter().enumerate() {
@@ -252,6 +266,7 @@ pub fn search_contacts(
                 if closest[k].as_ref().is_none_or(|m| gap < m.closest_gap_m) {
                     closest[k] = Some(Miss {
                         finger: pad.finger,
+                        tip: pad.label.clone(),
                         closest_gap_m: gap,
                         time_s,
                     });
@@ -260,6 +275,7 @@ pub fn search_contacts(
                     let p = object.cloud.positions()[index].map(f64::from);
                     found[k] = Some(Contact {
                         finger: pad.finger,
+                        tip: pad.label.clone(),
                         time_s,
                         point_index: index,
                         point_cloud: p,
@@ -284,21 +300,24 @@ pub fn search_contacts(
     })
 }
 
-/// Finds each finger's first contact along a recording (see [`search_contacts`]).
+/// Finds the first contact of each tip found automatically along a recording (see
+/// [`search_contacts`]).
 pub fn find_contacts(
     model: &RobotModel,
     recording: &Recording,
     object: &Object<'_>,
     params: &ContactParams,
 ) -> Result<Vec<Contact>, HandError> {
-    search_contacts(model, recording, object, params).map(|s| s.contacts)
+    search_contacts(model, recording, object, params, &pads(model)).map(|s| s.contacts)
 }
 
-/// A finger that never touches along a recording, and how close it came.
+/// A tip that never touches along a recording, and how close it came.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Miss {
-    /// Which finger.
-    pub finger: Finger,
+    /// The RH8D finger, when the tip is one of its fingertips.
+    pub finger: Option<Finger>,
+    /// The tip: the finger's name, else its link's.
+    pub tip: String,
     /// Smallest gap between its pad's surface and the cloud over the recording.
     pub closest_gap_m: f64,
     /// When that gap was reached, seconds.
@@ -540,7 +559,10 @@ pub fn auto_grasp(
         let (lo, hi) = map.actuators[k].limits;
         let driven: Vec<&Pad> = all_pads
             .iter()
-            .filter(|p| fingers.contains(&p.finger) && actuator_of(p.finger) == k)
+            .filter(|p| {
+                p.finger
+                    .is_some_and(|f| fingers.contains(&f) && actuator_of(f) == k)
+            })
             .collect();
         // The smallest gap of the fingers this actuator drives, at actuator value q.
         let gap = |q: f64| -> Result<f64, HandError> {
@@ -601,6 +623,7 @@ pub fn auto_grasp(
             Sample {
                 time_s: duration_s * f,
                 actuators,
+                joints: Vec::new(),
                 measured: Default::default(),
             }
         })
@@ -696,7 +719,7 @@ pub fn localization(
     let poses = forward(model, &values);
     let mut errors_m = Vec::new();
     for (&finger, measured) in &sample.measured {
-        let Some(link) = finger.fingertip_link(model) else {
+        let Some(link) = map.fingertip(finger) else {
             continue;
         };
         let d = sub(poses[link].translation, *measured);

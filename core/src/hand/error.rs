@@ -14,6 +14,20 @@ pub enum HandError {
         /// The name asked for.
         joint: String,
     },
+    /// A joint recording's sample holds the wrong number of values.
+    #[error("{given} joint values given, the recording names {expected} joints")]
+    JointCount {
+        /// Values given.
+        given: usize,
+        /// Joints named.
+        expected: usize,
+    },
+    /// No link has this name.
+    #[error("the model has no link '{link}'")]
+    UnknownLink {
+        /// The name asked for.
+        link: String,
+    },
     /// The joint is fixed: it has no value to set.
     #[error("joint '{joint}' is fixed")]
     FixedJoint {
@@ -147,6 +161,10 @@ pub enum BindProblem {
         /// The joint found.
         joint: String,
     },
+    /// The kinematic tree is not the RH8D's (a wrist chain of three joints, then a thumb of four
+    /// and four fingers of three).
+    #[error("{0}")]
+    Structure(String),
 }
 
 /// What is wrong with a URDF description.

@@ -1,5 +1,5 @@
 //! Triangle meshes referenced by URDF visuals and collisions: STL (binary and ASCII), Wavefront
-//! OBJ and COLLADA (DAE).
+//! OBJ, COLLADA (DAE) and glTF 2.0 (`.gltf`, `.glb`; see [`super::mesh_gltf`]).
 //!
 //! Meshes are read into one indexed triangle list in the mesh file's own frame, in metres:
 //! STL and OBJ carry no unit and are taken as metres (the URDF convention; the `<mesh scale>`
@@ -38,7 +38,8 @@ fn problem(source: &str, message: impl Into<String>) -> Error {
 }
 
 impl TriangleMesh {
-    /// Reads a mesh file, choosing the reader by extension (`.stl`, `.obj`, `.dae`, any case).
+    /// Reads a mesh file, choosing the reader by extension (`.stl`, `.obj`, `.dae`, `.gltf`,
+    /// `.glb`, any case).
     pub fn load(path: &Path) -> Result<TriangleMesh, Error> {
         let source = path.display().to_string();
         let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
@@ -66,9 +67,12 @@ impl TriangleMesh {
             "stl" => TriangleMesh::parse_stl(&bytes, &source),
             "obj" => TriangleMesh::parse_obj(text()?, &source),
             "dae" => TriangleMesh::parse_dae(text()?, &source),
+            "gltf" | "glb" => super::mesh_gltf::parse_gltf(&bytes, &source, path.parent()),
             other => Err(problem(
                 &source,
-                format!("unsupported mesh type '.{other}' (expected .stl, .obj or .dae)"),
+                format!(
+                    "unsupported mesh type '.{other}' (expected .stl, .obj, .dae, .gltf or .glb)"
+                ),
             )),
         }
     }

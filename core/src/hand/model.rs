@@ -506,11 +506,14 @@ impl RobotModel {
         self.joints.iter().position(|j| j.name == name)
     }
 
-    /// Indices of the independent joints, in model order.
+    /// Indices of the independent joints, in the order the description lists the links they
+    /// move (the order a user reads them in the file).
     pub fn independent_joints(&self) -> Vec<usize> {
-        (0..self.joints.len())
+        let mut joints: Vec<usize> = (0..self.joints.len())
             .filter(|&k| self.joints[k].is_independent())
-            .collect()
+            .collect();
+        joints.sort_by_key(|&k| self.joints[k].child);
+        joints
     }
 
     /// One warning listing the meshes that were not found, if any.

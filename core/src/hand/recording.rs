@@ -16,6 +16,17 @@
 //! fingertip columns (`<finger>_x/_y/_z`, wrist frame, metres) are optional, per finger, all three
 //! or none. The JSON form holds the same fields (see [`Recording`]); a CSV may instead have its
 //! metadata in a JSON sidecar `<name>.json` with the same keys.
+//!
+//! A robot that is not an RH8D is recorded by its joints instead: every column after `time_s` is
+//! an independent joint's name (radians, or metres for a prismatic joint; `units: deg` turns the
+//! revolute ones into degrees), `hand` and `fingers` are optional, and the joints are checked
+//! against the model when the recording is played on it:
+//! ```text
+//! # tactile-recording: 1
+//! # units: rad
+//! time_s,finger_joint,wrist_joint
+//! 0.0,0.0,0.1
+//! ```
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -79,6 +90,10 @@ pub struct Metadata {
     /// `T_cloud_wrist`.
     #[serde(rename = "T_cloud_wrist")]
     pub t_cloud_wrist: WristPose,
+    /// The joints a joint recording drives, by name, in the order of [`Sample::joints`];
+    /// empty for an RH8D recording, which drives the eight actuators.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub joints: Vec<String>,
 }
 
 /// One sample.
@@ -86,8 +101,13 @@ pub struct Metadata {
 pub struct Sample {
     /// Seconds since the start.
     pub time_s: f64,
-    /// The eight actuator values, bus IDs 31..38, in the recording's units.
+    /// The eight actuator values, bus IDs 31..38, in the recording's units (zeros in a joint
+    /// recording).
+    #[serde(default)]
     pub actuators: [f64; 8],
+    /// A joint recording's joint values, in the order of [`Metadata::joints`].
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub joints: Vec<f64>,
     /// Measured fingertip positions (wrist frame, metres), where recorded.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub measured: BTreeMap<Finger, [f64; 3]>,
@@ -125,7 +145,12 @@ fn parse_meta_line(meta: &mut BTreeMap<String, String>, line: &str) {
     }
 }
 
-fn metadata_from(map: &BTreeMap<String, String>, source: &str) -> Result<Metadata, Error> {
+fn metadata_from(
+    map: &BTreeMap<String, String>,
+    source: &str,
+    joints: Vec<String>,
+) -> Result<Metadata, Error> {
+    let by_joints = !joints.is_empty();
     let get = |k: &str| {
         map.get(k)
             .ok_or_else(|| model_err(source, format!("metadata: '{k}' is missing")))
@@ -147,26 +172,38 @@ fn metadata_from(map: &BTreeMap<String, String>, source: &str) -> Result<Metadat
     let units = get("units")?
         .parse::<ActuatorUnits>()
         .map_err(|e| model_err(source, format!("metadata: {e}")))?;
-    let hand = match get("hand")?.as_str() {
-        "right" => HandSide::Right,
-        "left" => HandSide::Left,
-        other => {
+    if by_joints && units == ActuatorUnits::Ticks {
+        return Err(model_err(
+            source,
+            "metadata: a joint recording is in rad or deg; ticks belong to the RH8D's actuators"
+                .to_owned(),
+        ));
+    }
+    let hand = match map.get("hand").map(String::as_str) {
+        None if by_joints => HandSide::Right,
+        None => return Err(model_err(source, "metadata: 'hand' is missing".to_owned())),
+        Some("right") => HandSide::Right,
+        Some("left") => HandSide::Left,
+        Some(other) => {
             return Err(model_err(
                 source,
                 format!("metadata: hand '{other}' is not right or left"),
             ));
         }
     };
-    let fingers: u8 = get("fingers")?
-        .parse()
-        .ok()
-        .filter(|f| (2..=5).contains(f))
-        .ok_or_else(|| {
-            model_err(
-                source,
-                "metadata: 'fingers' must be 2, 3, 4 or 5".to_owned(),
-            )
-        })?;
+    let fingers: u8 = match map.get("fingers") {
+        None if by_joints => 0,
+        _ => get("fingers")?
+            .parse()
+            .ok()
+            .filter(|f| (2..=5).contains(f))
+            .ok_or_else(|| {
+                model_err(
+                    source,
+                    "metadata: 'fingers' must be 2, 3, 4 or 5".to_owned(),
+                )
+            })?,
+    };
     let t = match map.get("T_cloud_wrist") {
         None => WristPose::default(),
         Some(text) => {
@@ -208,13 +245,42 @@ fn metadata_from(map: &BTreeMap<String, String>, source: &str) -> Result<Metadat
         cloud: map.get("cloud").cloned().unwrap_or_default(),
         fingers,
         t_cloud_wrist: t,
+        joints,
     })
+}
+
+/// What `policy` makes of an out-of-range value of sample `index` (0-based): an error, or a
+/// warning saying it becomes `clamped` (which the caller then stores).
+fn out_of_range(
+    policy: OutOfRange,
+    index: usize,
+    time_s: f64,
+    problem: HandError,
+    clamped: f64,
+    warnings: &mut Vec<String>,
+) -> Result<(), HandError> {
+    match policy {
+        OutOfRange::Error => Err(HandError::AtSample {
+            sample: index + 1,
+            time_s,
+            problem: Box::new(problem),
+        }),
+        OutOfRange::Clamp => {
+            warnings.push(format!(
+                "sample {} (t = {time_s} s): {problem}; clamped to {clamped}",
+                index + 1
+            ));
+            Ok(())
+        }
+    }
 }
 
 enum Column {
     Time,
     Actuator(usize),
     Measured(Finger, usize),
+    /// A joint recording's joint, by position among the joint columns.
+    Joint(usize),
 }
 
 fn column_of(name: &str) -> Option<Column> {
@@ -290,33 +356,42 @@ impl Recording {
                 break;
             }
         }
-        let metadata = match metadata {
-            Some(m) if meta.is_empty() => m,
-            _ => metadata_from(&meta, source)?,
-        };
         let (header_line, header) = header
             .ok_or_else(|| model_err(source, "no header row (time_s, actuators…)".to_owned()))?;
         let mut columns = Vec::new();
         let mut seen_actuator = [false; 8];
         let mut seen_time = false;
         let mut measured_axes: BTreeMap<Finger, [bool; 3]> = BTreeMap::new();
+        let mut joint_names: Vec<String> = Vec::new();
         for (c, name) in header.split(',').map(str::trim).enumerate() {
-            let col = column_of(name).ok_or_else(|| {
-                model_err(
+            if name.is_empty() {
+                return Err(model_err(
                     source,
                     format!(
-                        "line {}, column {}: unknown column '{name}'",
+                        "line {}, column {}: empty column name",
                         header_line + 1,
                         c + 1
                     ),
-                )
-            })?;
+                ));
+            }
+            // Any other name is a joint of a joint recording, checked against the model later.
+            let col = column_of(name).unwrap_or_else(|| {
+                if let Some(k) = joint_names.iter().position(|j| j == name) {
+                    Column::Joint(k)
+                } else {
+                    joint_names.push(name.to_owned());
+                    Column::Joint(joint_names.len() - 1)
+                }
+            });
             let duplicate = match &col {
                 Column::Time => std::mem::replace(&mut seen_time, true),
                 Column::Actuator(k) => std::mem::replace(&mut seen_actuator[*k], true),
                 Column::Measured(f, a) => {
                     std::mem::replace(&mut measured_axes.entry(*f).or_default()[*a], true)
                 }
+                Column::Joint(k) => columns
+                    .iter()
+                    .any(|c| matches!(c, Column::Joint(j) if j == k)),
             };
             if duplicate {
                 return Err(model_err(
@@ -336,7 +411,22 @@ impl Recording {
                 "the header has no time_s column".to_owned(),
             ));
         }
-        if let Some(k) = seen_actuator.iter().position(|s| !s) {
+        let any_actuator = seen_actuator.iter().any(|s| *s);
+        if !joint_names.is_empty() && (any_actuator || !measured_axes.is_empty()) {
+            return Err(model_err(
+                source,
+                format!(
+                    "the header mixes the RH8D's actuator columns with columns that are not \
+                     actuators ({}); a recording drives either the eight actuators or a robot's \
+                     joints by name",
+                    joint_names.join(", ")
+                ),
+            ));
+        }
+        let by_joints = !joint_names.is_empty();
+        if let Some(k) = seen_actuator.iter().position(|s| !s)
+            && !by_joints
+        {
             return Err(model_err(
                 source,
                 format!(
@@ -354,6 +444,13 @@ impl Recording {
                 ));
             }
         }
+        let metadata = match metadata {
+            Some(m) if meta.is_empty() => Metadata {
+                joints: joint_names.clone(),
+                ..m
+            },
+            _ => metadata_from(&meta, source, joint_names.clone())?,
+        };
         let mut samples = Vec::new();
         for (n, line) in lines {
             let fields: Vec<&str> = line.split(',').map(str::trim).collect();
@@ -371,6 +468,7 @@ impl Recording {
             let mut sample = Sample {
                 time_s: 0.0,
                 actuators: [0.0; 8],
+                joints: vec![0.0; joint_names.len()],
                 measured: BTreeMap::new(),
             };
             for (c, (col, text)) in columns.iter().zip(&fields).enumerate() {
@@ -391,6 +489,7 @@ impl Recording {
                     Column::Time => sample.time_s = v,
                     Column::Actuator(k) => sample.actuators[*k] = v,
                     Column::Measured(f, a) => sample.measured.entry(*f).or_insert([0.0; 3])[*a] = v,
+                    Column::Joint(k) => sample.joints[*k] = v,
                 }
             }
             samples.push(sample);
@@ -417,8 +516,19 @@ impl Recording {
         }
         let mut previous = f64::NEG_INFINITY;
         for (i, s) in self.samples.iter().enumerate() {
+            if s.joints.len() != self.metadata.joints.len() {
+                return Err(model_err(
+                    source,
+                    format!(
+                        "sample {}: {} joint values for the {} joints named",
+                        i + 1,
+                        s.joints.len(),
+                        self.metadata.joints.len()
+                    ),
+                ));
+            }
             if !s.time_s.is_finite()
-                || s.actuators.iter().any(|v| !v.is_finite())
+                || s.actuators.iter().chain(&s.joints).any(|v| !v.is_finite())
                 || s.measured.values().flatten().any(|v| !v.is_finite())
             {
                 return Err(model_err(
@@ -454,6 +564,9 @@ impl Recording {
             source_name: source.to_owned(),
             problem,
         };
+        if self.is_joint_recording() {
+            return self.check_joint_limits(model, policy, source);
+        }
         let map = ActuatorMap::for_model(model).map_err(hand_err)?;
         let units = self.metadata.units;
         let mut warnings = Vec::new();
@@ -461,27 +574,95 @@ impl Recording {
             for k in 0..8 {
                 if let Err(problem) = map.to_joint(k, s.actuators[k], units) {
                     let new = map.clamp(k, s.actuators[k], units);
-                    match policy {
-                        OutOfRange::Error => {
-                            return Err(hand_err(HandError::AtSample {
-                                sample: i + 1,
-                                time_s: s.time_s,
-                                problem: Box::new(problem),
-                            }));
-                        }
-                        OutOfRange::Clamp => {
-                            warnings.push(format!(
-                                "sample {} (t = {} s): {problem}; clamped to {new}",
-                                i + 1,
-                                s.time_s
-                            ));
-                            s.actuators[k] = new;
-                        }
-                    }
+                    out_of_range(policy, i, s.time_s, problem, new, &mut warnings)
+                        .map_err(hand_err)?;
+                    s.actuators[k] = new;
                 }
             }
         }
         Ok(warnings)
+    }
+
+    /// [`Recording::check_limits`] for a joint recording: every joint named is an independent
+    /// joint of `model`, every value within its limits (degrees converted for revolute joints).
+    fn check_joint_limits(
+        &mut self,
+        model: &RobotModel,
+        policy: OutOfRange,
+        source: &str,
+    ) -> Result<Vec<String>, Error> {
+        let hand_err = |problem| Error::Hand {
+            source_name: source.to_owned(),
+            problem,
+        };
+        let joints =
+            super::drive::Drive::joints_named(model, &self.metadata.joints).map_err(hand_err)?;
+        let units = self.metadata.units;
+        let mut warnings = Vec::new();
+        for (i, s) in self.samples.iter_mut().enumerate() {
+            for (c, &j) in joints.iter().enumerate() {
+                let joint = &model.joints[j];
+                let q = super::drive::joint_value(joint, s.joints[c], units);
+                let Some((lo, hi)) = joint.limits else {
+                    continue;
+                };
+                if (lo - 1e-9..=hi + 1e-9).contains(&q) {
+                    continue;
+                }
+                let problem = HandError::JointOutOfLimits {
+                    joint: joint.name.clone(),
+                    value: q,
+                    lower: lo,
+                    upper: hi,
+                };
+                let new = super::drive::joint_value_in(joint, q.clamp(lo, hi), units);
+                out_of_range(policy, i, s.time_s, problem, new, &mut warnings).map_err(hand_err)?;
+                s.joints[c] = new;
+            }
+        }
+        Ok(warnings)
+    }
+
+    /// True when the recording drives a robot's joints by name, not the RH8D's actuators.
+    pub fn is_joint_recording(&self) -> bool {
+        !self.metadata.joints.is_empty()
+    }
+
+    /// The names of the recorded channels: the actuators, or the joints of a joint recording.
+    pub fn channel_names(&self) -> Vec<String> {
+        if self.is_joint_recording() {
+            self.metadata.joints.clone()
+        } else {
+            ACTUATOR_NAMES.iter().map(|s| (*s).to_owned()).collect()
+        }
+    }
+
+    /// A sample's recorded values: its actuators, or its joints in a joint recording.
+    pub fn channels<'a>(&self, sample: &'a Sample) -> &'a [f64] {
+        if self.is_joint_recording() {
+            &sample.joints
+        } else {
+            &sample.actuators
+        }
+    }
+
+    /// The recorded values at `time_s`, interpolated between samples (see
+    /// [`Recording::channels`]).
+    pub fn channels_at(&self, time_s: f64) -> Vec<f64> {
+        let s = &self.samples;
+        let Some(first) = s.first() else {
+            return Vec::new();
+        };
+        if time_s <= first.time_s {
+            return self.channels(first).to_vec();
+        }
+        let i = s.partition_point(|x| x.time_s <= time_s);
+        if i >= s.len() {
+            return self.channels(&s[s.len() - 1]).to_vec();
+        }
+        let (a, b) = (self.channels(&s[i - 1]), self.channels(&s[i]));
+        let t = (time_s - s[i - 1].time_s) / (s[i].time_s - s[i - 1].time_s);
+        a.iter().zip(b).map(|(a, b)| a + (b - a) * t).collect()
     }
 
     /// The CSV form, metadata in header comments.
@@ -497,11 +678,15 @@ impl Recording {
             HandSide::Left => "left",
         };
         let t = &m.t_cloud_wrist;
+        let fingers = if self.is_joint_recording() && m.fingers == 0 {
+            String::new()
+        } else {
+            format!("# fingers: {}\n", m.fingers)
+        };
         let mut out = format!(
-            "# tactile-recording: {}\n# units: {units}\n# hand: {hand}\n# cloud: {}\n# fingers: {}\n# T_cloud_wrist: {} {} {} {} {} {} {}\n",
+            "# tactile-recording: {}\n# units: {units}\n# hand: {hand}\n# cloud: {}\n{fingers}# T_cloud_wrist: {} {} {} {} {} {} {}\n",
             m.version,
             m.cloud,
-            m.fingers,
             t.xyz[0],
             t.xyz[1],
             t.xyz[2],
@@ -516,7 +701,7 @@ impl Recording {
             .filter(|f| self.samples.iter().all(|s| s.measured.contains_key(f)))
             .collect();
         let mut header = vec!["time_s".to_owned()];
-        header.extend(ACTUATOR_NAMES.iter().map(|s| (*s).to_owned()));
+        header.extend(self.channel_names());
         for f in &measured {
             header.extend(["x", "y", "z"].iter().map(|a| format!("{}_{a}", f.name())));
         }
@@ -524,7 +709,7 @@ impl Recording {
         out.push('\n');
         for s in &self.samples {
             let mut row = vec![format!("{}", s.time_s)];
-            row.extend(s.actuators.iter().map(|v| format!("{v}")));
+            row.extend(self.channels(s).iter().map(|v| format!("{v}")));
             for f in &measured {
                 row.extend(s.measured[f].iter().map(|v| format!("{v}")));
             }
