@@ -492,4 +492,11 @@ fn the_sample_gripper_plays_its_joint_recording_on_the_ball_and_both_pads_touch(
             c.contact.time_s
         );
     }
+    // Each readout shows the contact's normal and the deepest the pad goes.
+    h.run_steps(2);
+    for tip in ["left_inner_finger_pad", "right_inner_finger_pad"] {
+        h.get_by_label_contains(&format!("{tip}: touches at"));
+    }
+    assert_eq!(h.query_all_by_label_contains("normal (").count(), 2);
+    assert_eq!(h.query_all_by_label_contains("deepest ").count(), 2);
 }

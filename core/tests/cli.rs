@@ -1414,6 +1414,10 @@ fn contacts_of_a_gripper_recorded_by_joint_name_with_tips_found_or_chosen() {
     assert_eq!(tips, ["left_pad", "right_pad"], "{both}");
     for c in both["contacts"].as_array().unwrap() {
         assert!(c["finger"].is_null());
+        // The recording closes the pads' centres 10 mm into the ball: the overlap with the
+        // nearest surface point peaks at the 5 mm pad radius (the centre on the surface).
+        let deepest = c["max_penetration_m"].as_f64().unwrap();
+        assert!((0.004..=0.005).contains(&deepest), "{deepest}");
         let t = c["first_contact_s"].as_f64().unwrap();
         assert!((t - 0.6).abs() < 0.05, "first contact at {t} s");
         assert!(c["patch_points"].as_u64().unwrap() > 10);
@@ -1462,6 +1466,26 @@ fn grasp_closes_a_robot_that_is_not_an_rh8d_by_its_joints() {
     for c in found {
         let d = c["distance_m"].as_f64().unwrap();
         assert!((-0.001..=0.001).contains(&d), "{d}");
+        // The auto-grasp never sinks a pad in past the tolerance.
+        let deepest = c["max_penetration_m"].as_f64().unwrap();
+        assert!((0.0..=0.001).contains(&deepest), "{deepest}");
+        // The normal points out of the ball towards the pad: +x for the left pad, −x for the right.
+        let n: Vec<f64> = c["normal"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let side = if c["tip"] == "left_inner_finger_pad" {
+            1.0
+        } else {
+            -1.0
+        };
+        assert!(
+            (n.iter().map(|v| v * v).sum::<f64>() - 1.0).abs() < 1e-9,
+            "{n:?}"
+        );
+        assert!(n[0] * side > 0.9, "{}: normal {n:?}", c["tip"]);
     }
     let err = fails(&[
         "grasp",

@@ -647,6 +647,20 @@ pub fn readouts(ui: &mut egui::Ui, bench: &Workbench, cache: &mut ReadoutCache) 
                         r.mean_variance
                             .map_or("—".to_owned(), |v| format!("{v:.2e}"))
                     ));
+                    let [nx, ny, nz] = r.normal;
+                    ui.label(format!("normal ({nx:.2}, {ny:.2}, {nz:.2})"))
+                        .on_hover_text(
+                            "Surface normal at the contact, cloud frame, towards the finger",
+                        );
+                    if let Some(c) = hand.contacts.found.iter().find(|c| c.contact.tip == label) {
+                        ui.label(format!(
+                            "deepest {:.2} mm",
+                            c.contact.max_penetration_m * 1e3
+                        ))
+                        .on_hover_text(
+                            "The deepest the pad reaches past the cloud over the whole recording",
+                        );
+                    }
                 });
             });
         } else if let Some(miss) = hand.contacts.misses.iter().find(|m| m.tip == label) {

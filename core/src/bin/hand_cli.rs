@@ -120,6 +120,8 @@ pub fn contacts(a: ContactsArgs<'_>) -> Result<()> {
                 "point_cloud": c.point_cloud,
                 "point_wrist": c.point_wrist,
                 "distance_m": c.distance_m,
+                "normal": c.readout.normal,
+                "max_penetration_m": c.max_penetration_m,
                 "patch_points": c.readout.patch_points,
                 "texture_fraction": c.readout.texture_fraction,
                 "mean_abs_ny": c.readout.mean_abs_ny,

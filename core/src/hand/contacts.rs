@@ -186,6 +186,10 @@ pub struct Contact {
     pub point_wrist: [f64; 3],
     /// Gap between the pad's surface and the point (negative: the pad penetrates).
     pub distance_m: f64,
+    /// The deepest the pad's sphere overlaps the nearest cloud point at any moment of the
+    /// recording, first contact or after (0 when it never does). A cloud has no inside, so the
+    /// overlap is at most the pad's radius, reached when the pad's centre is on the surface.
+    pub max_penetration_m: f64,
     /// Pseudo-tactile readout.
     pub readout: Readout,
 }
@@ -221,6 +225,8 @@ pub fn search_contacts(
     let t_cloud_wrist = recording.metadata.t_cloud_wrist.pose();
     let mut found: Vec<Option<Contact>> = vec![None; pads.len()];
     let mut closest: Vec<Option<Miss>> = vec![None; pads.len()];
+    // Per pad, the deepest its sphere reaches past the nearest cloud point, at any step.
+    let mut deepest = vec![0.0f64; pads.len()];
     let mut previous: Option<Vec<[f64; 3]>> = None;
     let samples = &recording.samples;
     for (i, sample) in samples.iter().enumerate() {
@@ -255,14 +261,15 @@ pub fn search_contacts(
                 )
             };
             for (k, pad) in pads.iter().enumerate() {
-                if found[k].is_some() {
-                    continue;
-                }
                 let c_cloud = t_cloud_wrist.transform_point(centres_now[k]);
                 let Some((index, d)) = object.nearest(c_cloud) else {
                     return Err(HandError::EmptyCloud);
                 };
                 let gap = d - pad.radius_m;
+                deepest[k] = deepest[k].max(-gap);
+                if found[k].is_some() {
+                    continue;
+                }
                 if closest[k].as_ref().is_none_or(|m| gap < m.closest_gap_m) {
                     closest[k] = Some(Miss {
                         finger: pad.finger,
@@ -281,12 +288,18 @@ pub fn search_contacts(
                         point_cloud: p,
                         point_wrist: t_cloud_wrist.inverse().transform_point(p),
                         distance_m: gap,
+                        max_penetration_m: 0.0,
                         readout: readout(object, index, c_cloud, params),
                     });
                 }
             }
         }
         previous = Some(centres);
+    }
+    for (contact, depth) in found.iter_mut().zip(&deepest) {
+        if let Some(c) = contact {
+            c.max_penetration_m = *depth;
+        }
     }
     let misses = found
         .iter()
