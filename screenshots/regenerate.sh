@@ -18,6 +18,8 @@ out=screenshots
 "$bin" --screenshot "$out/demo-paper.png"
 # abs_ny colormap with normal glyphs and a pinned point: the inspector and its r-sphere.
 "$bin" --screenshot "$out/demo-abs-ny-picked.png" --colour-mode abs-ny --show-normals --select-point 2627
+# The hand-sized cup in metres with its own parameters: the knurled band on its wall.
+"$bin" --screenshot "$out/demo-hand-cup.png" --demo hand-cup
 # Grey variance on a log colormap.
 "$bin" --screenshot "$out/demo-variance.png" --colour-mode variance
 

@@ -13,6 +13,15 @@ use crate::jobs::{Job, JobKind, JobOutcome, JobQueue};
 use crate::panels;
 use crate::settings::Settings;
 use crate::viewport::ColoursHandle;
+use tactile_core::demo::DemoKind;
+
+/// The tab name of a demo scene.
+fn demo_title(kind: DemoKind) -> &'static str {
+    match kind {
+        DemoKind::LidCup => "demo scene",
+        DemoKind::HandCup => "hand-sized cup",
+    }
+}
 
 /// A load or compute failure shown to the user until dismissed.
 #[derive(Debug, Clone, PartialEq)]
@@ -434,12 +443,33 @@ impl Workbench {
 
     /// Starts loading the embedded demo scene.
     pub fn open_demo(&mut self) {
+        self.queue_demo(DemoKind::LidCup);
+    }
+
+    /// Opens a demo scene from the menu, with the parameters that find its band.
+    pub fn open_demo_scene(&mut self, kind: DemoKind) {
+        let (params, thresholds) = kind.preset();
+        self.settings.apply_preset(&tactile_core::dataset::Preset {
+            leaf_size: params.leaf_size,
+            radius_m: params.radius_m,
+            normal_threshold: thresholds.normal,
+            variance_threshold: thresholds.variance,
+            ..Default::default()
+        });
+        self.queue_demo(kind);
+    }
+
+    /// Starts generating a demo scene into a new tab.
+    fn queue_demo(&mut self, kind: DemoKind) {
         let job = Job::spawn(
-            "generating the demo scene",
-            |_| {
+            format!("generating the {} scene", kind.name()),
+            move |_| {
                 let started = Instant::now();
-                let cloud = tactile_core::demo::demo_cloud();
-                Ok(LoadedCloud::new(cloud, started.elapsed().as_secs_f64()))
+                let cloud = kind.cloud();
+                Ok(LoadedCloud {
+                    demo: Some(kind),
+                    ..LoadedCloud::new(cloud, started.elapsed().as_secs_f64())
+                })
             },
             self.waker(),
         );
@@ -665,7 +695,7 @@ impl Workbench {
     pub fn apply(&mut self, command: Command) {
         match command {
             Command::Open(path) => self.open_any(&path),
-            Command::OpenDemo => self.open_demo(),
+            Command::OpenDemo(kind) => self.open_demo_scene(kind),
             Command::Dialog(purpose) => self.start_dialog(purpose),
             Command::Save(kind, path) => self.save_results(kind, &path),
             Command::SaveDataset => self.save_dataset(),
@@ -897,14 +927,20 @@ impl Workbench {
         outcome: JobOutcome<LoadedCloud>,
     ) {
         let newer_requested = self.latest_request > requested;
+        let demo = match &outcome {
+            JobOutcome::Done(loaded) => loaded.demo,
+            _ => None,
+        };
+        let demo_name = demo.map_or("demo scene", demo_title);
         let source = path
             .as_ref()
-            .map_or("demo scene".to_owned(), |p| p.display().to_string());
+            .map_or(demo_name.to_owned(), |p| p.display().to_string());
         match outcome {
             JobOutcome::Done(LoadedCloud {
                 cloud,
                 load_s,
                 units_warning,
+                ..
             }) => {
                 if let Some(warning) = units_warning {
                     self.notes.push(format!("{source}: {warning}"));
@@ -916,15 +952,14 @@ impl Workbench {
                 let name = path
                     .as_ref()
                     .and_then(|p| p.file_name())
-                    .map_or("demo scene".to_owned(), |n| {
-                        n.to_string_lossy().into_owned()
-                    });
+                    .map_or(demo_name.to_owned(), |n| n.to_string_lossy().into_owned());
                 if let Some(p) = &path {
                     self.settings.remember(p);
                 }
                 let id = self.generation();
                 let generation = self.generation();
-                let doc = Document::new(id, name, path, cloud, load_s, generation);
+                let mut doc = Document::new(id, name, path, cloud, load_s, generation);
+                doc.demo = demo;
                 let at = match replaces.and_then(|r| self.documents.iter().position(|d| d.id == r))
                 {
                     Some(i) => {

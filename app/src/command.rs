@@ -18,7 +18,7 @@ pub enum Command {
     /// Open a file of any kind the workbench knows, or a dataset folder.
     Open(PathBuf),
     /// Open the embedded demo scene in a new tab.
-    OpenDemo,
+    OpenDemo(tactile_core::demo::DemoKind),
     /// Open a file dialog for this purpose.
     Dialog(Purpose),
     /// Save the active result (or the parameters) to this file.
@@ -172,6 +172,8 @@ pub struct LoadedCloud {
     pub load_s: f64,
     /// [`PointCloud::units_warning`]'s finding, if any.
     pub units_warning: Option<String>,
+    /// The demo scene it is, if it is one.
+    pub demo: Option<tactile_core::demo::DemoKind>,
 }
 
 impl LoadedCloud {
@@ -182,6 +184,7 @@ impl LoadedCloud {
             cloud,
             load_s,
             units_warning,
+            demo: None,
         }
     }
 }

@@ -207,8 +207,10 @@ pub struct Document {
     pub id: u64,
     /// Short name for tabs and the status bar.
     pub name: String,
-    /// Where it came from (`None` for the demo scene).
+    /// Where it came from (`None` for a demo scene).
     pub path: Option<PathBuf>,
+    /// The demo scene it is, if it is one.
+    pub demo: Option<tactile_core::demo::DemoKind>,
     /// The cloud as loaded.
     pub cloud: Arc<PointCloud>,
     /// Positions for the viewport (uploaded once).
@@ -262,6 +264,7 @@ impl Document {
             id,
             name,
             path,
+            demo: None,
             cloud: Arc::new(cloud),
             positions: PositionsHandle {
                 generation,

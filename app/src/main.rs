@@ -19,6 +19,10 @@ struct Args {
     /// Files to open: clouds (PCD or PLY; the demo scene when none is given), a robot model
     /// (.urdf, instead of the bundled RH8D) and grasp recordings (.csv, .json).
     files: Vec<PathBuf>,
+    /// Open this demo scene with its parameters instead of the default one: lid-cup or hand-cup
+    /// (when no cloud is given).
+    #[arg(long, value_name = "SCENE")]
+    demo: Option<tactile_core::demo::DemoKind>,
     /// Neighbourhood radius in metres.
     #[arg(long)]
     radius: Option<f64>,
@@ -203,7 +207,15 @@ impl Args {
                 .is_some_and(|e| ["urdf", "csv", "json"].contains(&e.to_ascii_lowercase().as_str()))
         };
         if !self.files.iter().any(is_cloud) {
-            bench.open_demo();
+            match self.demo {
+                Some(kind) => {
+                    bench.open_demo_scene(kind);
+                    // Parameters given on the command line win over the scene's; they were
+                    // checked when the settings were made.
+                    let _ = self.apply(&mut bench.settings);
+                }
+                None => bench.open_demo(),
+            }
         }
         if let Some(hand) = bench.hand.as_mut() {
             hand.model.tip_names = self.tips.clone();

@@ -721,3 +721,31 @@ fn a_millimetre_cloud_is_read_again_in_the_units_chosen() {
         "and processed at the paper's radius"
     );
 }
+
+#[test]
+fn file_demo_scenes_opens_the_hand_sized_cup_with_its_parameters() {
+    let mut h = common::harness(Workbench::open_demo, false).0;
+    settle(&mut h);
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label("Demo scenes").click();
+    h.run_steps(3);
+    h.get_by_label("Hand-sized cup, knurled wall (metres)")
+        .click();
+    h.step();
+    settle(&mut h);
+    let bench = h.state();
+    assert!(bench.errors.is_empty(), "{:?}", bench.errors);
+    assert_eq!(bench.documents.len(), 2, "in a tab of its own");
+    let doc = bench.active_document().unwrap();
+    assert_eq!(doc.name, "hand-sized cup");
+    assert_eq!(doc.demo, Some(tactile_core::demo::DemoKind::HandCup));
+    assert_eq!(bench.settings.radius_m, 0.004);
+    assert_eq!(bench.settings.normal_threshold, 0.0);
+    assert_eq!(bench.settings.variance_threshold, 0.003);
+    let labels = doc
+        .labels
+        .as_ref()
+        .expect("processed with the scene's parameters");
+    assert!(labels.texture_count > 3000, "{}", labels.texture_count);
+}

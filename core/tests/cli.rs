@@ -1513,3 +1513,46 @@ fn grasp_closes_a_robot_that_is_not_an_rh8d_by_its_joints() {
         "{err}"
     );
 }
+
+#[test]
+fn the_hand_sized_demo_cup_comes_with_the_parameters_that_find_its_band() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("hand-cup.ply");
+    let said = ok(&["demo", "--scene", "hand-cup", "--out", s(&out)]);
+    assert!(
+        said.contains("--radius 0.004 --normal-threshold 0 --variance-threshold 0.003"),
+        "{said}"
+    );
+    let extracted: serde_json::Value = serde_json::from_str(&ok(&[
+        "extract",
+        s(&out),
+        "--radius",
+        "0.004",
+        "--normal-threshold",
+        "0",
+        "--variance-threshold",
+        "0.003",
+        "--json",
+    ]))
+    .unwrap();
+    let points = extracted["points"].as_u64().unwrap();
+    let texture = extracted["texture_points"].as_u64().unwrap();
+    assert!(points > 50_000, "{points}");
+    // The band is a few percent of a frame that is mostly table.
+    assert!(
+        (1000..points / 10).contains(&texture),
+        "{texture} of {points}"
+    );
+    // The default scene is still the lid cup in the paper's units.
+    let said = ok(&["demo", "--out", s(&dir.path().join("demo.ply"))]);
+    assert!(
+        said.contains("lid-cup") && said.contains("--radius 0.05"),
+        "{said}"
+    );
+    let out = tactile(&["demo", "--scene", "mug", "--out", s(&out)]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr)
+            .contains("unknown scene 'mug': use lid-cup or hand-cup")
+    );
+}

@@ -117,7 +117,10 @@ pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>, panel: &mut HandPanel) {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default(),
-        None => tactile_core::demo::DEMO_FILE_NAME.to_owned(),
+        None => d
+            .demo
+            .map_or(tactile_core::demo::DEMO_FILE_NAME, |k| k.file_name())
+            .to_owned(),
     });
     egui::Panel::bottom("hand")
         .resizable(true)

@@ -191,10 +191,22 @@ fn file_menu(ui: &mut egui::Ui, cx: &mut Context<'_>, state: &mut MenuState) {
         cx.send(Command::ShowImport);
         ui.close();
     }
-    if ui.button("Open demo scene").clicked() {
-        cx.send(Command::OpenDemo);
-        ui.close();
-    }
+    ui.menu_button("Demo scenes", |ui| {
+        for kind in tactile_core::demo::DemoKind::ALL {
+            let (params, thresholds) = kind.preset();
+            if ui
+                .button(kind.title())
+                .on_hover_text(format!(
+                    "Opens with its parameters: radius {} m, normal threshold {}, variance threshold {}",
+                    params.radius_m, thresholds.normal, thresholds.variance
+                ))
+                .clicked()
+            {
+                cx.send(Command::OpenDemo(kind));
+                ui.close();
+            }
+        }
+    });
     ui.menu_button("Cloud units", |ui| {
         use tactile_core::io::Units;
         ui.label("The coordinates of the clouds opened are in");

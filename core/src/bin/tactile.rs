@@ -217,6 +217,10 @@ enum Command {
     },
     /// Write the embedded demo scene (a lidded cup on a table)
     Demo {
+        /// The scene: lid-cup (the paper's units and parameters) or hand-cup (a hand-sized cup in
+        /// metres, with its own parameters)
+        #[arg(long, default_value = "lid-cup")]
+        scene: tactile_core::demo::DemoKind,
         /// Output file (.pcd or .ply)
         #[arg(long)]
         out: PathBuf,
@@ -838,13 +842,18 @@ fn run(cli: Cli) -> Result<()> {
             duration,
             out: &out,
         }),
-        Command::Demo { out } => {
-            let cloud = tactile_core::demo::demo_cloud();
+        Command::Demo { scene, out } => {
+            let cloud = scene.cloud();
             io::save(&cloud, &out)?;
+            let (params, thresholds) = scene.preset();
             println!(
-                "wrote the demo scene ({} points) to {}",
+                "wrote the {} scene ({} points) to {}; its parameters: --radius {} --normal-threshold {} --variance-threshold {}",
+                scene.name(),
                 cloud.len(),
-                out.display()
+                out.display(),
+                params.radius_m,
+                thresholds.normal,
+                thresholds.variance
             );
             Ok(())
         }

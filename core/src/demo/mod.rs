@@ -10,7 +10,77 @@
 //! about 0.3 × 0.6: that way the paper's radius (0.05) means the same thing on the demo as on
 //! the real clouds.
 
+pub mod hand_cup;
+
 use crate::cloud::{CloudOrigin, PointCloud};
+use crate::texture::{FeatureParams, Thresholds};
+
+/// The demo scenes `tactile demo --scene` and the app's File ▸ Demo scenes offer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum DemoKind {
+    /// A lidded cup in the paper's nominal units, a ridge band on its lid (the default).
+    LidCup,
+    /// A hand-sized lidded cup in metres, a knurled band around its wall.
+    HandCup,
+}
+
+impl DemoKind {
+    /// Every scene, the default first.
+    pub const ALL: [DemoKind; 2] = [DemoKind::LidCup, DemoKind::HandCup];
+
+    /// The name `--scene` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            DemoKind::LidCup => "lid-cup",
+            DemoKind::HandCup => "hand-cup",
+        }
+    }
+
+    /// What the scene is, for menus.
+    pub fn title(self) -> &'static str {
+        match self {
+            DemoKind::LidCup => "Lidded cup, ridges on the lid (paper's units)",
+            DemoKind::HandCup => "Hand-sized cup, knurled wall (metres)",
+        }
+    }
+
+    /// The file name recordings made over the scene give as their cloud.
+    pub fn file_name(self) -> &'static str {
+        match self {
+            DemoKind::LidCup => DEMO_FILE_NAME,
+            DemoKind::HandCup => "hand-cup.ply",
+        }
+    }
+
+    /// The scene as a cloud.
+    pub fn cloud(self) -> PointCloud {
+        match self {
+            DemoKind::LidCup => demo_cloud(),
+            DemoKind::HandCup => hand_cup::HandCupScene::default().generate(),
+        }
+    }
+
+    /// The parameters that find the scene's band: the paper's for the lid cup.
+    pub fn preset(self) -> (FeatureParams, Thresholds) {
+        match self {
+            DemoKind::LidCup => (FeatureParams::default(), Thresholds::default()),
+            DemoKind::HandCup => hand_cup::HandCupScene::preset(),
+        }
+    }
+}
+
+impl std::str::FromStr for DemoKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        DemoKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = DemoKind::ALL.iter().map(|k| k.name()).collect();
+                format!("unknown scene '{s}': use {}", names.join(" or "))
+            })
+    }
+}
 
 /// Geometry and camera of the demo scene. `Default` is the scene the app opens with.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -213,14 +283,43 @@ impl DemoScene {
 
     /// Renders the scene into a cloud (deterministic for a given scene).
     pub fn generate(&self) -> PointCloud {
-        let cam = self.camera_position();
-        let target = [0.0, 0.2, 0.0];
-        let forward = norm(sub(target, cam));
+        Capture {
+            camera: self.camera_position(),
+            target: [0.0, 0.2, 0.0],
+            width_px: self.width_px,
+            height_px: self.height_px,
+            depth_noise_m: self.depth_noise_m,
+            depth_step_m: self.depth_step_m,
+            seed: self.seed,
+        }
+        .render(|o, d| self.cast(o, d).map(|(t, _, g)| (t, g)), "demo scene")
+    }
+}
+
+/// A RealSense-like depth camera over a synthetic scene: a 58° horizontal field of view, one ray
+/// per pixel, depth along the optical axis with Gaussian noise, quantised, and grey with a little
+/// noise of its own.
+struct Capture {
+    camera: V3,
+    target: V3,
+    width_px: u32,
+    height_px: u32,
+    depth_noise_m: f64,
+    depth_step_m: f64,
+    seed: u64,
+}
+
+impl Capture {
+    /// The cloud seen through the camera; `cast` gives the distance along a ray from a point in
+    /// a direction, and the grey value it meets, or `None` for a miss.
+    fn render(&self, cast: impl Fn(V3, V3) -> Option<(f64, f64)>, format: &str) -> PointCloud {
+        let cam = self.camera;
+        let forward = norm(sub(self.target, cam));
         let right = norm(cross(forward, [0.0, 1.0, 0.0]));
         let down = cross(forward, right);
-        let (w, hgt) = (f64::from(self.width_px), f64::from(self.height_px));
+        let (w, h) = (f64::from(self.width_px), f64::from(self.height_px));
         let fx = 0.5 * w / (0.5 * 58f64.to_radians()).tan();
-        let (cx, cy) = (0.5 * w, 0.5 * hgt);
+        let (cx, cy) = (0.5 * w, 0.5 * h);
         let mut rng = Rng(self.seed);
         let mut positions = Vec::new();
         let mut rgb = Vec::new();
@@ -229,10 +328,10 @@ impl DemoScene {
                 let dx = (f64::from(u) + 0.5 - cx) / fx;
                 let dy = (f64::from(v) + 0.5 - cy) / fx;
                 let d = norm(add(forward, add(mul(right, dx), mul(down, dy))));
-                let Some((t, _surface, grey)) = self.cast(cam, d) else {
+                let Some((t, grey)) = cast(cam, d) else {
                     continue;
                 };
-                // Depth along the optical axis, with sensor noise and 1 mm quantisation.
+                // Depth along the optical axis, with sensor noise and quantisation.
                 let cos = dot(d, forward);
                 let z = t * cos + self.depth_noise_m * rng.normal();
                 let zq = (z / self.depth_step_m).round() * self.depth_step_m;
@@ -243,7 +342,7 @@ impl DemoScene {
                 rgb.push([g8, g8, g8]);
             }
         }
-        generated(positions, rgb, "demo scene")
+        generated(positions, rgb, format)
     }
 }
 
