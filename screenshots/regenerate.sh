@@ -20,6 +20,8 @@ out=screenshots
 "$bin" --screenshot "$out/demo-abs-ny-picked.png" --colour-mode abs-ny --show-normals --select-point 2627
 # The hand-sized cup in metres with its own parameters: the knurled band on its wall.
 "$bin" --screenshot "$out/demo-hand-cup.png" --demo hand-cup
+# Eye-dome lighting (View ▸ Eye-dome lighting) over the paper's colours: the points read as surfaces.
+"$bin" --screenshot "$out/demo-eye-dome.png" --eye-dome
 # Grey variance on a log colormap.
 "$bin" --screenshot "$out/demo-variance.png" --colour-mode variance
 

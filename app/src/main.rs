@@ -51,6 +51,9 @@ struct Args {
     /// Draw normal glyphs.
     #[arg(long)]
     show_normals: bool,
+    /// Shade the view by eye-dome lighting.
+    #[arg(long)]
+    eye_dome: bool,
     /// Pin this point (index in the cloud) in the inspector, with its neighbourhood sphere.
     #[arg(long, value_name = "INDEX")]
     select_point: Option<u32>,
@@ -184,6 +187,9 @@ impl Args {
         }
         if self.show_normals {
             settings.show_normals = true;
+        }
+        if self.eye_dome {
+            settings.eye_dome_lighting = true;
         }
         if self.units.is_some() || self.cloud_scale.is_some() {
             settings.open_scale = tactile_core::io::scale_to_metres(self.units, self.cloud_scale)?;

@@ -67,6 +67,8 @@ pub struct Settings {
     pub show_normals: bool,
     /// Draw the ground grid and axes.
     pub show_grid: bool,
+    /// Shade the view by eye-dome lighting, so that the points read as surfaces.
+    pub eye_dome_lighting: bool,
     /// Show points outside the crop box, dimmed.
     pub show_excluded: bool,
     /// Recently opened files, newest first.
@@ -91,6 +93,7 @@ impl Default for Settings {
             point_size_px: 3.0,
             show_normals: false,
             show_grid: true,
+            eye_dome_lighting: false,
             show_excluded: true,
             recent_files: Vec::new(),
             open_scale: 1.0,

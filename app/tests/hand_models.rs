@@ -500,3 +500,39 @@ fn the_sample_gripper_plays_its_joint_recording_on_the_ball_and_both_pads_touch(
     assert_eq!(h.query_all_by_label_contains("normal (").count(), 2);
     assert_eq!(h.query_all_by_label_contains("deepest ").count(), 2);
 }
+
+#[test]
+fn eye_dome_lighting_darkens_depth_edges_and_leaves_the_background() {
+    let mut h = harness(Workbench::open_demo);
+    settle(&mut h);
+    h.state_mut().chrome = false;
+    h.state_mut().settings.show_grid = false;
+    h.run_steps(3);
+    let flat = h.render().unwrap();
+    // Switched on from the View menu, as a user would.
+    h.state_mut().chrome = true;
+    h.run_steps(2);
+    h.get_by_label("View").click();
+    h.run_steps(2);
+    h.get_by_label("Eye-dome lighting").click();
+    h.run_steps(2);
+    assert!(h.state().settings.eye_dome_lighting);
+    h.state_mut().chrome = false;
+    h.run_steps(3);
+    let shaded = h.render().unwrap();
+    let luma = |p: &image::Rgba<u8>| p[0] as i32 + p[1] as i32 + p[2] as i32;
+    let (mut darker, mut brighter, mut same) = (0, 0, 0);
+    for (a, b) in flat.pixels().zip(shaded.pixels()) {
+        match luma(b) - luma(a) {
+            d if d < -30 => darker += 1,
+            d if d > 3 => brighter += 1,
+            _ => same += 1,
+        }
+    }
+    assert!(darker > 2000, "{darker} pixels shaded darker");
+    assert_eq!(brighter, 0, "eye-dome lighting only darkens");
+    assert!(
+        same > darker,
+        "the background and flat areas stay: {same} unchanged"
+    );
+}

@@ -51,6 +51,10 @@ pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>, state: &mut MenuState) {
                 ui.separator();
                 ui.checkbox(&mut settings.show_grid, "Ground grid and axes");
                 ui.checkbox(&mut settings.show_normals, "Normal glyphs (subsample)");
+                ui.checkbox(&mut settings.eye_dome_lighting, "Eye-dome lighting")
+                    .on_hover_text(
+                        "Shade by depth so that the points read as surfaces (with any colour mode)",
+                    );
                 ui.checkbox(&mut settings.show_excluded, "Points outside the crop box");
             });
             ui.separator();

@@ -167,6 +167,15 @@ pub fn show(
         meshes,
         pick,
         pick_slot: view.pick_slot.clone(),
+        eye_dome: bench.settings.eye_dome_lighting.then(|| {
+            let (near_m, far_m) = camera.clip_planes_m();
+            crate::viewport::EyeDome {
+                near_m,
+                far_m,
+                radius_px: 1.5 * ppp,
+                strength: 1.0,
+            }
+        }),
     };
     ui.painter().add(egui_wgpu::Callback::new_paint_callback(
         rect,

@@ -60,10 +60,16 @@ impl OrbitCamera {
         glam::camera::rh::view::look_at_mat4(self.eye(), Vec3::from(self.target), Vec3::Y)
     }
 
-    /// View → clip matrix for wgpu's 0..1 depth range; near and far follow the distance.
-    pub fn projection(&self, aspect: f32) -> Mat4 {
+    /// Near and far clip distances, metres: they follow the distance to the target.
+    pub fn clip_planes_m(&self) -> (f32, f32) {
         let near = (self.distance_m * 1e-3).max(1e-5);
         let far = self.distance_m * 1e3 + 10.0;
+        (near, far)
+    }
+
+    /// View → clip matrix for wgpu's 0..1 depth range.
+    pub fn projection(&self, aspect: f32) -> Mat4 {
+        let (near, far) = self.clip_planes_m();
         glam::camera::rh::proj::directx::perspective(FOV_Y_RAD, aspect.max(1e-3), near, far)
     }
 

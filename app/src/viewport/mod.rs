@@ -62,8 +62,25 @@ pub struct FrameRequest {
     pub meshes: Option<MeshSet>,
     /// Pick the point under this pixel.
     pub pick: Option<PickRequest>,
+    /// Shade by eye-dome lighting, when set.
+    pub eye_dome: Option<EyeDome>,
     /// Where pick results are delivered.
     pub pick_slot: Arc<Mutex<PickSlot>>,
+}
+
+/// Eye-dome lighting (Boucheny's, as CloudCompare and Potree shade points): each pixel is
+/// darkened by how much nearer than it its neighbours at `radius_px` are, in log depth, so that
+/// depth edges and the shape of a surface read without normals.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EyeDome {
+    /// The camera's near clip distance, metres (to make the depth linear again).
+    pub near_m: f32,
+    /// The camera's far clip distance, metres.
+    pub far_m: f32,
+    /// Distance of the neighbours looked at, physical pixels.
+    pub radius_px: f32,
+    /// How dark a given depth step shades (1 is the usual strength).
+    pub strength: f32,
 }
 
 /// The paint callback that carries a [`FrameRequest`] to the [`ViewportRenderer`].

@@ -24,6 +24,17 @@ struct FrameUniform {
     _pad: f32,
 }
 
+/// The composite's parameters: eye-dome lighting on or off and its constants.
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct CompositeUniform {
+    near_far_m: [f32; 2],
+    radius_px: f32,
+    strength: f32,
+    enabled: u32,
+    _pad: [u32; 3],
+}
+
 struct Targets {
     size: [u32; 2],
     colour: wgpu::TextureView,
@@ -41,6 +52,7 @@ pub struct ViewportRenderer {
     translucent_meshes_pipeline: wgpu::RenderPipeline,
     composite_pipeline: wgpu::RenderPipeline,
     composite_layout: wgpu::BindGroupLayout,
+    composite_uniform: wgpu::Buffer,
     uniform: wgpu::Buffer,
     uniform_bind_group: wgpu::BindGroup,
     positions: GpuBuffer,
@@ -218,16 +230,44 @@ impl ViewportRenderer {
         );
         let composite_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("viewport composite"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
                 },
-                count: None,
-            }],
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Depth,
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+            ],
+        });
+        let composite_uniform = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("viewport composite"),
+            size: std::mem::size_of::<CompositeUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
         });
         let composite_pipeline_layout =
             device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -272,6 +312,7 @@ impl ViewportRenderer {
             translucent_meshes_pipeline,
             composite_pipeline,
             composite_layout,
+            composite_uniform,
             uniform,
             uniform_bind_group,
             positions: GpuBuffer::new("viewport positions", vertex),
@@ -319,15 +360,30 @@ impl ViewportRenderer {
             attach | wgpu::TextureUsages::COPY_SRC,
         );
         let id_view = id.create_view(&wgpu::TextureViewDescriptor::default());
-        let depth = make("viewport depth", DEPTH_FORMAT, attach)
-            .create_view(&wgpu::TextureViewDescriptor::default());
+        // The depth is kept for the composite's eye-dome lighting.
+        let depth = make(
+            "viewport depth",
+            DEPTH_FORMAT,
+            attach | wgpu::TextureUsages::TEXTURE_BINDING,
+        )
+        .create_view(&wgpu::TextureViewDescriptor::default());
         let composite_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("viewport composite"),
             layout: &self.composite_layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::TextureView(&colour),
-            }],
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&colour),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&depth),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: self.composite_uniform.as_entire_binding(),
+                },
+            ],
         });
         self.targets = Some(Targets {
             size,
@@ -415,6 +471,23 @@ impl ViewportRenderer {
             _pad: 0.0,
         };
         queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&uniform));
+        let composite = match frame.eye_dome {
+            Some(e) => CompositeUniform {
+                near_far_m: [e.near_m, e.far_m],
+                radius_px: e.radius_px,
+                strength: e.strength,
+                enabled: 1,
+                _pad: [0; 3],
+            },
+            None => CompositeUniform {
+                near_far_m: [1.0, 2.0],
+                radius_px: 1.0,
+                strength: 0.0,
+                enabled: 0,
+                _pad: [0; 3],
+            },
+        };
+        queue.write_buffer(&self.composite_uniform, 0, bytemuck::bytes_of(&composite));
 
         let Some(targets) = &self.targets else { return };
         let [r, g, b, a] = frame.background.map(f64::from);
@@ -445,7 +518,7 @@ impl ViewportRenderer {
                     view: &targets.depth,
                     depth_ops: Some(wgpu::Operations {
                         load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Discard,
+                        store: wgpu::StoreOp::Store,
                     }),
                     stencil_ops: None,
                 }),

@@ -83,8 +83,18 @@ fn fs_lines(in: LineOut) -> Targets {
     return out;
 }
 
-// Composite: a full-viewport triangle that copies the offscreen image pixel for pixel.
+// Composite: a full-viewport triangle that copies the offscreen image pixel for pixel, shaded by
+// eye-dome lighting when it is on.
 @group(0) @binding(0) var image: texture_2d<f32>;
+@group(0) @binding(1) var depth_image: texture_depth_2d;
+
+struct Composite {
+    near_far_m: vec2<f32>,
+    radius_px: f32,
+    strength: f32,
+    enabled: u32,
+};
+@group(0) @binding(2) var<uniform> composite: Composite;
 
 struct CompositeOut {
     @builtin(position) clip: vec4<f32>,
@@ -100,10 +110,50 @@ fn vs_composite(@builtin(vertex_index) vertex: u32) -> CompositeOut {
     return out;
 }
 
+// log2 of the linear depth at a pixel (metres), or 0 for the background and outside the image.
+fn log_depth(px: vec2<i32>) -> f32 {
+    let size = vec2<i32>(textureDimensions(depth_image));
+    if (any(px < vec2<i32>(0)) || any(px >= size)) {
+        return 0.0;
+    }
+    let d = textureLoad(depth_image, px, 0);
+    if (d >= 1.0) {
+        return 0.0;
+    }
+    let near = composite.near_far_m.x;
+    let far = composite.near_far_m.y;
+    let z = near * far / (far - d * (far - near));
+    // Offset so that every real depth is positive and 0 can mean "nothing there".
+    return log2(z) + 64.0;
+}
+
+// Eye-dome shading factor at a pixel: 1 where no neighbour is nearer.
+fn eye_dome(px: vec2<i32>) -> f32 {
+    let centre = log_depth(px);
+    if (centre == 0.0) {
+        return 1.0;
+    }
+    var response = 0.0;
+    let r = composite.radius_px;
+    for (var k = 0; k < 8; k = k + 1) {
+        let a = f32(k) * 0.78539816;
+        let offset = vec2<i32>(round(vec2<f32>(cos(a), sin(a)) * r));
+        let n = log_depth(px + offset);
+        if (n != 0.0) {
+            response = response + max(0.0, centre - n);
+        }
+    }
+    return exp(-response / 8.0 * 300.0 * composite.strength);
+}
+
 fn load_pixel(uv: vec2<f32>) -> vec4<f32> {
     let size = vec2<f32>(textureDimensions(image));
     let px = vec2<i32>(clamp(uv * size, vec2<f32>(0.0), size - vec2<f32>(1.0)));
-    return textureLoad(image, px, 0);
+    let c = textureLoad(image, px, 0);
+    if (composite.enabled == 0u) {
+        return c;
+    }
+    return vec4<f32>(c.rgb * eye_dome(px), c.a);
 }
 
 @fragment
