@@ -499,6 +499,15 @@ fn the_sample_gripper_plays_its_joint_recording_on_the_ball_and_both_pads_touch(
     }
     assert_eq!(h.query_all_by_label_contains("normal (").count(), 2);
     assert_eq!(h.query_all_by_label_contains("deepest ").count(), 2);
+    // A click on a tactile image enlarges it, with its colour bar in millimetres.
+    h.get_all(by().role(Role::Image)).next().unwrap().click();
+    h.run_steps(3);
+    h.get_by_label_contains("Tactile image: ");
+    assert!(
+        h.query_all_by_label_contains(" mm").count() >= 2,
+        "the colour bar's ends"
+    );
+    assert!(h.state().panels.readouts.enlarged.is_some());
 }
 
 #[test]

@@ -574,3 +574,48 @@ fn the_joint_grasp_closes_a_gripper_until_both_pads_touch_without_sinking_in() {
     // 50 mm − 20 mm ball − 5 mm pad − 1 mm tolerance: the finger closes about 24 mm.
     assert!((last.joints[0] - 0.024).abs() < 0.001, "{}", last.joints[0]);
 }
+
+#[test]
+fn the_tactile_image_of_a_sparse_cloud_is_a_height_field_not_empty_cells() {
+    // A plane 5 mm between points, as the sparse demo cloud: about 16 points under the 20 mm
+    // image of 32 × 32 cells, tilted so that its height rises along x.
+    let mut points = Vec::new();
+    for i in -8..=8 {
+        for j in -8..=8 {
+            let (x, z) = (f64::from(i) * 0.005, f64::from(j) * 0.005);
+            points.push([x as f32, (0.1 * x) as f32, z as f32]);
+        }
+    }
+    let cloud = PointCloud::from_positions(points, Default::default()).unwrap();
+    let search = Neighbourhoods::build(cloud.positions(), 32).unwrap();
+    let object = Object::geometric(&cloud, &search);
+    let centre = cloud
+        .positions()
+        .iter()
+        .position(|p| p[0] == 0.0 && p[2] == 0.0)
+        .unwrap();
+    let r = contacts::readout(&object, centre, [0.0, 0.01, 0.0], &ContactParams::default());
+    let img = &r.image;
+    let filled = img.height_m.iter().filter(|h| h.is_finite()).count();
+    assert!(filled >= 1000, "{filled} of 1024 cells have a height");
+    // Between the points the heights are interpolated: they span the patch's tilt smoothly,
+    // within what the points under the image span.
+    let finite: Vec<f64> = img
+        .height_m
+        .iter()
+        .copied()
+        .filter(|h| h.is_finite())
+        .collect();
+    let (lo, hi) = finite
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &h| {
+            (a.min(h), b.max(h))
+        });
+    assert!(
+        hi - lo > 0.0005 && hi - lo < 0.003,
+        "heights span {lo}..{hi}"
+    );
+    let distinct: std::collections::BTreeSet<i64> =
+        finite.iter().map(|h| (h * 1e7).round() as i64).collect();
+    assert!(distinct.len() > 50, "{} distinct heights", distinct.len());
+}

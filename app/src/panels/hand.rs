@@ -527,7 +527,13 @@ fn wrist_row(ui: &mut egui::Ui, edited: &mut Edited) {
 /// The contacts' readouts, for the right panel.
 /// The readouts shown, with their tactile-image textures, and what they were made from: the
 /// inspector's own state.
-pub type ReadoutCache = Option<(u64, Vec<crate::hand_view::ShownReadout>)>;
+#[derive(Default)]
+pub struct ReadoutCache {
+    /// The readouts shown and the key they were made for.
+    shown: Option<(u64, Vec<crate::hand_view::ShownReadout>)>,
+    /// The tip whose tactile image is shown enlarged, if any.
+    pub enlarged: Option<String>,
+}
 
 /// Every finger's contact and tactile readout (or its closest gap), and the localization
 /// error when the recording carries measurements.
@@ -592,7 +598,7 @@ pub fn readouts(ui: &mut egui::Ui, bench: &Workbench, cache: &mut ReadoutCache) 
             .hash(&mut h);
         h.finish()
     };
-    if cache.as_ref().is_none_or(|(k, _)| *k != key) {
+    if cache.shown.as_ref().is_none_or(|(k, _)| *k != key) {
         // With a crop box or exclusions the features cover part of the cloud: mapped.
         let measured = match &doc.computed {
             Some(c) => tactile_core::hand::contacts::Measured {
@@ -616,11 +622,12 @@ pub fn readouts(ui: &mut egui::Ui, bench: &Workbench, cache: &mut ReadoutCache) 
                 (tip, time_s, r, texture)
             })
             .collect();
-        *cache = Some((key, shown));
+        cache.shown = Some((key, shown));
     }
-    let Some((_, shown)) = cache.as_ref() else {
+    let Some((_, shown)) = cache.shown.as_ref() else {
         return;
     };
+    let mut enlarged = cache.enlarged.clone();
     // Every tip, in the hand's order: its readout when it touches, else its closest gap.
     for tip in &hand.model.tips {
         let label = tip.label(&hand.model.robot);
@@ -634,7 +641,15 @@ pub fn readouts(ui: &mut egui::Ui, bench: &Workbench, cache: &mut ReadoutCache) 
             };
             ui.colored_label(colour, format!("{label}: {when}"));
             ui.horizontal(|ui| {
-                ui.image((texture.id(), egui::vec2(64.0, 64.0)));
+                let image = ui
+                    .add(
+                        egui::Image::new((texture.id(), egui::vec2(64.0, 64.0)))
+                            .sense(egui::Sense::click()),
+                    )
+                    .on_hover_text("Click to enlarge");
+                if image.clicked() {
+                    enlarged = Some(label.clone());
+                }
                 ui.vertical(|ui| {
                     let fmt = |v: Option<f64>, digits: usize| {
                         v.map_or("—".to_owned(), |x| format!("{x:.digits$}"))
@@ -677,6 +692,73 @@ pub fn readouts(ui: &mut egui::Ui, bench: &Workbench, cache: &mut ReadoutCache) 
             );
         }
     }
+    if let Some(label) = &enlarged {
+        let readout = shown.iter().find(|s| s.0 == *label);
+        let mut open = readout.is_some();
+        if let Some((_, _, r, texture)) = readout {
+            egui::Window::new(format!("Tactile image: {label}"))
+                .open(&mut open)
+                .resizable(false)
+                .collapsible(false)
+                .show(ui.ctx(), |ui| enlarged_image(ui, r, texture));
+        }
+        if !open {
+            enlarged = None;
+        }
+    }
+    cache.enlarged = enlarged;
+}
+
+/// Side of the enlarged tactile image, points.
+const ENLARGED_SIDE: f32 = 320.0;
+
+/// The tactile image large, with its colour bar in millimetres and what the colours mean.
+fn enlarged_image(
+    ui: &mut egui::Ui,
+    r: &tactile_core::hand::contacts::Readout,
+    texture: &egui::TextureHandle,
+) {
+    let img = &r.image;
+    ui.horizontal(|ui| {
+        ui.image((texture.id(), egui::vec2(ENLARGED_SIDE, ENLARGED_SIDE)));
+        // The colour bar: the image's grey ramp, highest at the top, labelled in mm.
+        let Some((lo, hi)) = img.height_range_m() else {
+            ui.label("no points under the image");
+            return;
+        };
+        ui.vertical(|ui| {
+            let end = |ui: &mut egui::Ui, h_m: f64| {
+                ui.add(
+                    egui::Label::new(format!("{:.2} mm", h_m * 1e3))
+                        .wrap_mode(egui::TextWrapMode::Extend),
+                );
+            };
+            end(ui, hi);
+            let (rect, _) = ui
+                .allocate_exact_size(egui::vec2(18.0, ENLARGED_SIDE - 40.0), egui::Sense::hover());
+            let steps = 48;
+            for k in 0..steps {
+                let f = k as f64 / (steps - 1) as f64;
+                let g = img.grey_of(hi - f * (hi - lo));
+                let y0 = rect.top() + rect.height() * k as f32 / steps as f32;
+                let y1 = rect.top() + rect.height() * (k + 1) as f32 / steps as f32;
+                ui.painter().rect_filled(
+                    egui::Rect::from_x_y_ranges(rect.x_range(), y0..=y1),
+                    0.0,
+                    egui::Color32::from_gray(g),
+                );
+            }
+            end(ui, lo);
+        });
+    });
+    ui.label(format!(
+        "{:.0} × {:.0} mm seen from the finger, {} × {} cells; height along the normal, \
+         bright high; blue cells are texture points; black, no points.",
+        img.side_m * 1e3,
+        img.side_m * 1e3,
+        img.cells,
+        img.cells
+    ));
 }
 
 /// Index of a finger in [`theme::FINGERS`].

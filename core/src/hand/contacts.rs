@@ -131,11 +131,11 @@ pub struct TactileImage {
     pub cells: usize,
     /// Side length, metres.
     pub side_m: f64,
-    /// Height along the surface normal (towards the finger) per cell, row major, metres; NaN where
-    /// no point falls.
+    /// Height along the surface normal (towards the finger) per cell, row major, metres: the
+    /// cloud resampled between its points; NaN beyond them.
     #[serde(serialize_with = "nan_as_null")]
     pub height_m: Vec<f64>,
-    /// Whether any texture point falls in the cell.
+    /// Whether the cell is texture: at least half its weight comes from texture points.
     pub texture: Vec<bool>,
 }
 
@@ -488,9 +488,8 @@ pub fn readout_mapped(
     let v = cross(normal, u);
     let cells = params.image_cells.max(1);
     let half = params.image_side_m / 2.0;
-    let cell = params.image_side_m / cells as f64;
-    let mut height_m = vec![f64::NAN; cells * cells];
-    let mut tex = vec![false; cells * cells];
+    // Points on the tangent plane (a, b), their height along the normal and texture flag.
+    let mut seen: Vec<ImageSample> = Vec::new();
     let (mut patch, mut texture, mut abs_ny, mut variance) = (0usize, 0usize, 0.0, 0.0);
     // Points of the patch that took part in the extraction: the texture figures' denominator.
     let mut measured_points = 0usize;
@@ -511,18 +510,17 @@ pub fn readout_mapped(
             }
         }
         let (a, b, h) = (dot(d, u), dot(d, v), dot(d, normal));
-        let (ca, cb) = (((a + half) / cell).floor(), ((b + half) / cell).floor());
-        if ca < 0.0 || cb < 0.0 || ca >= cells as f64 || cb >= cells as f64 {
-            continue;
-        }
-        let at = cb as usize * cells + ca as usize;
-        if height_m[at].is_nan() || h > height_m[at] {
-            height_m[at] = h;
-        }
-        if k.is_some_and(|k| labels.is_some_and(|l| l.texture[k])) {
-            tex[at] = true;
+        // A margin beyond the image, so that the edge cells interpolate from both sides.
+        if a.abs() <= half * 1.25 && b.abs() <= half * 1.25 {
+            seen.push(ImageSample {
+                a,
+                b,
+                h,
+                texture: k.is_some_and(|k| labels.is_some_and(|l| l.texture[k])),
+            });
         }
     }
+    let (height_m, tex) = height_field(&seen, cells, params.image_side_m);
     let n = measured_points.max(1) as f64;
     // A patch wholly outside the measured points has no texture figures.
     let any = measured.feature_of.is_none() || measured_points > 0;
@@ -539,6 +537,59 @@ pub fn readout_mapped(
             texture: tex,
         },
     }
+}
+
+/// A cloud point seen on a contact's tangent plane.
+struct ImageSample {
+    /// Coordinates on the plane, metres.
+    a: f64,
+    b: f64,
+    /// Height along the normal, metres.
+    h: f64,
+    /// A texture point.
+    texture: bool,
+}
+
+/// Resamples the points onto `cells × cells` cells over `side_m`: each cell's height is the
+/// Gaussian-weighted mean of the points within two point spacings of its centre (the spacing
+/// estimated from how many points fall in the image), NaN beyond the points; it is texture
+/// when the weighted share of texture points there is at least half.
+fn height_field(samples: &[ImageSample], cells: usize, side_m: f64) -> (Vec<f64>, Vec<bool>) {
+    let half = side_m / 2.0;
+    let cell = side_m / cells as f64;
+    let inside = samples
+        .iter()
+        .filter(|s| s.a.abs() <= half && s.b.abs() <= half)
+        .count()
+        .max(1);
+    let spacing = (side_m / (inside as f64).sqrt()).max(cell);
+    let sigma = 0.5 * spacing;
+    let reach = 2.0 * spacing;
+    let mut height_m = vec![f64::NAN; cells * cells];
+    let mut texture = vec![false; cells * cells];
+    for row in 0..cells {
+        for col in 0..cells {
+            let ca = -half + (col as f64 + 0.5) * cell;
+            let cb = -half + (row as f64 + 0.5) * cell;
+            let (mut w_sum, mut h_sum, mut t_sum) = (0.0, 0.0, 0.0);
+            for s in samples {
+                let d2 = (s.a - ca).powi(2) + (s.b - cb).powi(2);
+                if d2 > reach * reach {
+                    continue;
+                }
+                let w = (-d2 / (2.0 * sigma * sigma)).exp();
+                w_sum += w;
+                h_sum += w * s.h;
+                t_sum += if s.texture { w } else { 0.0 };
+            }
+            if w_sum > 0.0 {
+                let at = row * cells + col;
+                height_m[at] = h_sum / w_sum;
+                texture[at] = t_sum >= 0.5 * w_sum;
+            }
+        }
+    }
+    (height_m, texture)
 }
 
 /// Closes the chosen fingers from `start` (actuator values in radians) until each touches the
@@ -654,9 +705,7 @@ impl TactileImage {
     /// An RGB picture, `scale` pixels per cell: grey by height (dark low, bright high), texture
     /// cells tinted blue, empty cells black.
     pub fn to_rgb(&self, scale: usize) -> (Vec<u8>, usize) {
-        let finite = self.height_m.iter().copied().filter(|h| h.is_finite());
-        let lo = finite.clone().fold(f64::INFINITY, f64::min);
-        let hi = finite.fold(f64::NEG_INFINITY, f64::max);
+        let (lo, hi) = self.height_range_m().unwrap_or((0.0, 0.0));
         let span = (hi - lo).max(1e-6);
         let side = self.cells * scale;
         let mut rgb = vec![0u8; side * side * 3];
@@ -681,6 +730,22 @@ impl TactileImage {
             }
         }
         (rgb, side)
+    }
+
+    /// The lowest and highest height in the image, metres (`None` when it is empty): the
+    /// range its grey ramp spans, dark to bright.
+    pub fn height_range_m(&self) -> Option<(f64, f64)> {
+        let finite = self.height_m.iter().copied().filter(|h| h.is_finite());
+        let lo = finite.clone().fold(f64::INFINITY, f64::min);
+        let hi = finite.fold(f64::NEG_INFINITY, f64::max);
+        (lo <= hi).then_some((lo, hi))
+    }
+
+    /// The grey of height `h_m` in [`TactileImage::to_rgb`]'s ramp, 40 (lowest) to 255.
+    pub fn grey_of(&self, h_m: f64) -> u8 {
+        let (lo, hi) = self.height_range_m().unwrap_or((0.0, 0.0));
+        let span = (hi - lo).max(1e-6);
+        (40.0 + 215.0 * ((h_m - lo) / span).clamp(0.0, 1.0)).round() as u8
     }
 
     /// Encodes [`TactileImage::to_rgb`] as PNG.
