@@ -657,6 +657,8 @@ impl HandState {
         for (index, (link, pose)) in self.model.robot.links.iter().zip(&poses).enumerate() {
             let [r, g, b, _] = if self.model.tips.iter().any(|t| t.link == index) {
                 theme::HAND_PAD
+            } else if self.display.translucent {
+                theme::HAND_GHOST
             } else {
                 theme::HAND
             };

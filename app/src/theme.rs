@@ -85,12 +85,15 @@ pub fn colormap(t: f32) -> [u8; 3] {
     mix(COLORMAP[i], COLORMAP[i + 1], x - i as f32)
 }
 
-/// The hand's links.
-pub const HAND: [u8; 4] = [196, 190, 182, 255];
+/// The hand's links: the dark shell of the RH8D.
+pub const HAND: [u8; 4] = [84, 87, 94, 255];
+/// The hand drawn see-through: light, so that it stays visible over the cloud and the dark
+/// background.
+pub const HAND_GHOST: [u8; 4] = [196, 190, 182, 255];
 /// Opacity of the hand drawn see-through.
 pub const HAND_TRANSLUCENT_ALPHA: u8 = 110;
-/// The fingertip pads.
-pub const HAND_PAD: [u8; 4] = [232, 150, 80, 255];
+/// The fingertip pads, lighter than the shell.
+pub const HAND_PAD: [u8; 4] = [222, 214, 198, 255];
 /// Links whose meshes are missing.
 pub const HAND_PLACEHOLDER: [u8; 4] = [200, 80, 200, 255];
 /// Contact markers per finger: thumb, index, middle, ring, little.

@@ -437,11 +437,9 @@ fn main_view_snapshot_matches_and_fails_when_the_points_vanish() {
         egui::pos2(0.0, SIZE.y - 30.0),
         egui::pos2(SIZE.x, SIZE.y),
     ));
-    // Lavapipe's output moves with the CPU it runs on: which of two splats of equal depth
-    // wins a pixel, and the grid's anti-aliased edges. Against the committed snapshot, the
-    // Intel Sapphire Rapids and AMD Zen 3 machines this ran on stayed under 400 failing
-    // pixels, an AMD Zen 5 gave 822 (826 with lavapipe's SSE turned off); points that vanish
-    // give some 100,000 (102,392 there), which the second half checks.
+    // Lavapipe's output moves with the CPU it runs on (which of two splats of equal depth wins
+    // a pixel, the grid's anti-aliased edges): the tolerance covers that, and is far below the
+    // some 100,000 pixels that change when the points vanish, which the second half checks.
     let max_failed_pixels = 2_500;
     let options = SnapshotOptions::new()
         .threshold(1.0)

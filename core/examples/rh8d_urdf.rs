@@ -1,6 +1,11 @@
 //! Writes `assets/rh8d/rh8d_right.urdf` and `rh8d_left.urdf`: the RH8D's kinematics (joint
 //! origins, axes, limits, mimic couplings, fingertip frames) read from the maker's URDF, with our
-//! own primitive geometry, and the left hand as the mirror image (x → −x in every frame).
+//! own geometry, and the left hand as the mirror image (x → −x in every frame).
+//!
+//! Two sets of geometry: the collisions are simple primitives (the fingertip spheres are the pads
+//! the contact search uses); the visuals are shaped after the hand, from the maker's link lengths
+//! and joint origins: capsule phalanges with rounded knuckles, a palm slab with rounded sides and
+//! knuckle line, the thumb's base, a wrist and a forearm that tapers towards it.
 //!
 //! `cargo run -p tactile-core --example rh8d_urdf -- ../shared/data/rh8d-official/rh8d_right.urdf assets/rh8d`
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -10,8 +15,8 @@ use std::path::Path;
 
 use tactile_core::hand::Pose;
 
-/// Our geometry per link suffix, in the link frame: (shape, xyz, rpy). Used for both visual and
-/// collision; the fingertip pads are the spheres the contact search uses.
+/// Our collision geometry per link suffix, in the link frame: (shape, xyz, rpy); the fingertip
+/// pads are the spheres the contact search uses.
 fn geometry(link: &str) -> Vec<(String, [f64; 3], [f64; 3])> {
     let h = std::f64::consts::FRAC_PI_2;
     let cyl = |r: f64, l: f64| format!("<cylinder radius=\"{r}\" length=\"{l}\"/>");
@@ -34,6 +39,58 @@ fn geometry(link: &str) -> Vec<(String, [f64; 3], [f64; 3])> {
         s if s.ends_with("_distal") => vec![
             (cyl(0.0075, 0.012), [0.002, -0.007, 0.0], [h, 0.0, 0.0]),
             (sph(0.0075), [0.0, -0.001, 0.0], [0.0; 3]),
+        ],
+        s if s.ends_with("_fingertip") => vec![(sph(0.0075), [0.0; 3], [0.0; 3])],
+        _ => Vec::new(),
+    }
+}
+
+/// Our visual geometry per link suffix, in the link frame: (shape, xyz, rpy). Phalanges run
+/// along −y in their link frames (the next joint is 25.9 mm down −y for the fingers, 21.6 mm for
+/// the thumb); the palm's frame has the fingers along +y and its thickness along x.
+fn visual(link: &str) -> Vec<(String, [f64; 3], [f64; 3])> {
+    let h = std::f64::consts::FRAC_PI_2;
+    let cap = |r: f64, l: f64| format!("<capsule radius=\"{r}\" length=\"{l}\"/>");
+    let cyl = |r: f64, l: f64| format!("<cylinder radius=\"{r}\" length=\"{l}\"/>");
+    let sph = |r: f64| format!("<sphere radius=\"{r}\"/>");
+    let bx = |x: f64, y: f64, z: f64| format!("<box size=\"{x} {y} {z}\"/>");
+    // Along y: a capsule's axis is its z, turned onto y.
+    let along_y = [h, 0.0, 0.0];
+    let suffix = link.split_once('_').map_or(link, |(_, s)| s);
+    match suffix {
+        // Wider at the elbow end, narrowing towards the wrist.
+        "forearm" => (0..6)
+            .map(|k| {
+                let f = f64::from(k) / 5.0;
+                let length = 0.155 / 6.0;
+                let z = 0.01 + length * (f64::from(k) + 0.5);
+                (cyl(0.033 - 0.007 * f, length), [0.0, 0.0, z], [0.0; 3])
+            })
+            .collect(),
+        "palm_axis" => vec![(sph(0.019), [0.0; 3], [0.0; 3])],
+        // A slab 26 mm thick with rounded sides, a rounded knuckle line and a rounded heel.
+        "palm" => vec![
+            (bx(0.026, 0.07, 0.064), [-0.004, 0.043, 0.0], [0.0; 3]),
+            (cap(0.013, 0.07), [-0.004, 0.043, 0.032], along_y),
+            (cap(0.013, 0.07), [-0.004, 0.043, -0.032], along_y),
+            (cap(0.013, 0.064), [-0.004, 0.078, 0.0], [0.0; 3]),
+            (cap(0.013, 0.064), [-0.004, 0.008, 0.0], [0.0; 3]),
+        ],
+        "thumb_base" => vec![
+            (sph(0.0125), [0.0, -0.004, 0.004], [0.0; 3]),
+            (cap(0.0095, 0.008), [0.0, -0.006, 0.012], [0.0; 3]),
+        ],
+        "thumb_proximal" | "thumb_medial" => vec![
+            (sph(0.0086), [0.0; 3], [0.0; 3]),
+            (cap(0.0078, 0.0075), [0.0, -0.0108, 0.0], along_y),
+        ],
+        s if s.ends_with("_proximal") || s.ends_with("_medial") => vec![
+            (sph(0.0092), [0.0; 3], [0.0; 3]),
+            (cap(0.0084, 0.0095), [0.0, -0.0129, 0.0], along_y),
+        ],
+        s if s.ends_with("_distal") => vec![
+            (sph(0.0086), [0.0; 3], [0.0; 3]),
+            (cap(0.0079, 0.006), [0.002, -0.0085, 0.0], along_y),
         ],
         s if s.ends_with("_fingertip") => vec![(sph(0.0075), [0.0; 3], [0.0; 3])],
         _ => Vec::new(),
@@ -78,7 +135,7 @@ fn write(robot: &urdf_rs::Robot, left: bool) -> String {
     writeln!(out, "     Kinematics (joint origins, axes, limits, mimic couplings, fingertip frames) from the maker's").unwrap();
     writeln!(
         out,
-        "     rh8d_right.urdf (MIT){}; geometry: our own primitives.",
+        "     rh8d_right.urdf (MIT){}; geometry: our own, shaped after the hand.",
         if left { ", mirrored x -> -x" } else { "" }
     )
     .unwrap();
@@ -90,14 +147,14 @@ fn write(robot: &urdf_rs::Robot, left: bool) -> String {
     writeln!(out, "<robot name=\"rh8d_{side}\">").unwrap();
     for link in &robot.links {
         let name = rename(&link.name);
-        let shapes = geometry(&link.name);
-        if shapes.is_empty() {
+        let (visuals, collisions) = (visual(&link.name), geometry(&link.name));
+        if visuals.is_empty() && collisions.is_empty() {
             writeln!(out, "  <link name=\"{name}\"/>").unwrap();
             continue;
         }
         writeln!(out, "  <link name=\"{name}\">").unwrap();
-        for tag in ["visual", "collision"] {
-            for (shape, xyz, rpy) in &shapes {
+        for (tag, shapes) in [("visual", &visuals), ("collision", &collisions)] {
+            for (shape, xyz, rpy) in shapes {
                 let (xyz, rpy) = place(*xyz, *rpy);
                 writeln!(out, "    <{tag}><origin xyz=\"{}\" rpy=\"{}\"/><geometry>{shape}</geometry></{tag}>", v3(xyz), v3(rpy)).unwrap();
             }

@@ -174,7 +174,8 @@ fn fs_composite_linear(in: CompositeOut) -> @location(0) vec4<f32> {
     return vec4<f32>(linear_from_gamma(c.rgb), c.a);
 }
 
-// Meshes: a fixed light plus ambient, both faces lit.
+// Meshes: a key light from above and in front, a dimmer fill from the other side and a little
+// ambient, both faces lit, so that a dark surface still shows its form.
 struct MeshOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) colour: vec4<f32>,
@@ -196,8 +197,10 @@ fn vs_mesh(
 
 @fragment
 fn fs_mesh(in: MeshOut) -> Targets {
-    let light = normalize(vec3<f32>(0.35, 1.0, 0.55));
-    let lit = 0.35 + 0.65 * abs(dot(normalize(in.normal), light));
+    let n = normalize(in.normal);
+    let key = normalize(vec3<f32>(0.35, 1.0, 0.55));
+    let fill = normalize(vec3<f32>(-0.6, 0.25, -0.45));
+    let lit = 0.22 + 0.95 * abs(dot(n, key)) + 0.38 * abs(dot(n, fill));
     var out: Targets;
     out.colour = vec4<f32>(in.colour.rgb * lit, in.colour.a);
     out.id = 0u;
