@@ -15,22 +15,8 @@ use tactile_core::hand::recording::{HandSide, Metadata, Recording, Sample, Wrist
 use tactile_core::hand::{ActuatorMap, ActuatorUnits, forward};
 use tactile_core::texture::Neighbourhoods;
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
-fn time(runs: usize, mut f: impl FnMut()) -> f64 {
-    median(
-        (0..runs)
-            .map(|_| {
-                let t = Instant::now();
-                f();
-                t.elapsed().as_secs_f64()
-            })
-            .collect(),
-    )
-}
+mod common;
+use common::time;
 
 /// Samples in the benchmark's recording.
 const SAMPLES: usize = 1000;

@@ -1556,3 +1556,82 @@ fn the_hand_sized_demo_cup_comes_with_the_parameters_that_find_its_band() {
             .contains("unknown scene 'mug': use lid-cup or hand-cup")
     );
 }
+
+#[test]
+fn the_auto_grasp_wraps_the_hand_sized_cup_with_every_finger_asked_for() {
+    let dir = tempfile::tempdir().unwrap();
+    let cloud = dir.path().join("hand-cup.ply");
+    ok(&["demo", "--scene", "hand-cup", "--out", s(&cloud)]);
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    for fingers in [
+        "thumb,index",
+        "thumb,index,middle",
+        "thumb,index,middle,ring",
+        "thumb,index,middle,ring,little",
+    ] {
+        let out = dir
+            .path()
+            .join(format!("{}.csv", fingers.replace(',', "_")));
+        let said = ok(&[
+            "grasp",
+            "--cloud",
+            s(&cloud),
+            "--auto",
+            "--fingers",
+            fingers,
+            "--out",
+            s(&out),
+        ]);
+        assert!(!said.contains("does not touch"), "{fingers}: {said}");
+        let found: serde_json::Value = serde_json::from_str(&ok(&[
+            "contacts",
+            "--cloud",
+            s(&cloud),
+            "--recording",
+            s(&out),
+            "--radius",
+            "0.004",
+            "--json",
+        ]))
+        .unwrap();
+        let contacts = found["contacts"].as_array().unwrap();
+        let normal_of = |finger: &str| -> Option<Vec<f64>> {
+            contacts.iter().find(|c| c["finger"] == finger).map(|c| {
+                c["normal"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|v| v.as_f64().unwrap())
+                    .collect()
+            })
+        };
+        let asked: Vec<&str> = fingers.split(',').collect();
+        for finger in &asked {
+            let c = contacts
+                .iter()
+                .find(|c| c["finger"] == *finger)
+                .unwrap_or_else(|| panic!("{fingers}: {finger} touches: {found}"));
+            let gap = c["distance_m"].as_f64().unwrap();
+            assert!(gap <= 0.001, "{fingers}: {finger} ends {gap} m away");
+        }
+        // No pad sinks in by more than the tolerance, asked for or carried by a coupling.
+        for c in contacts {
+            let deepest = c["max_penetration_m"].as_f64().unwrap();
+            assert!(
+                deepest <= 0.001,
+                "{fingers}: {} sinks {deepest} m",
+                c["finger"]
+            );
+        }
+        // The thumb pushes against the other fingers.
+        let thumb = normal_of("thumb").unwrap();
+        let others: Vec<Vec<f64>> = asked[1..].iter().filter_map(|f| normal_of(f)).collect();
+        let mean: Vec<f64> = (0..3)
+            .map(|k| others.iter().map(|n| n[k]).sum::<f64>() / others.len() as f64)
+            .collect();
+        assert!(
+            dot(&thumb, &mean) < 0.0,
+            "{fingers}: thumb {thumb:?} against {mean:?}"
+        );
+    }
+}

@@ -228,6 +228,10 @@ pub struct GraspArgs<'a> {
     pub hand: &'a str,
     pub urdf: Option<&'a Path>,
     pub wrist: &'a [f64],
+    /// Choose the wrist pose around the upright object.
+    pub auto: bool,
+    /// Where to grasp with `auto`: X, Y, Z in the cloud frame.
+    pub target: Option<&'a [f64]>,
     pub fingers: &'a [String],
     /// Tip links of a robot that is not an RH8D; empty to close its tips found automatically.
     pub tips: &'a [String],
@@ -321,6 +325,9 @@ pub fn grasp(a: GraspArgs<'_>) -> Result<()> {
         fingers: fingers.len() as u8,
         ..metadata
     };
+    if a.auto {
+        return auto_pose_grasp(&a, &model, &object, metadata, &fingers, &cp);
+    }
     let recording = contacts::auto_grasp(
         &model, &object, metadata, start, &fingers, &cp, a.samples, a.duration,
     )?;
@@ -385,5 +392,91 @@ fn joint_grasp(
         if n == 1 { "" } else { "s" },
         a.out.display()
     );
+    Ok(())
+}
+
+/// `tactile grasp --auto`: chooses the wrist pose, closes the fingers, says how each ended.
+fn auto_pose_grasp(
+    a: &GraspArgs<'_>,
+    model: &RobotModel,
+    object: &Object<'_>,
+    metadata: Metadata,
+    fingers: &[Finger],
+    cp: &ContactParams,
+) -> Result<()> {
+    let target = match a.target {
+        None => None,
+        Some(&[x, y, z]) if [x, y, z].iter().all(|v| v.is_finite()) => Some([x, y, z]),
+        Some(other) => bail!("--target needs 3 finite numbers X,Y,Z, got {other:?}"),
+    };
+    // Contact normals from the cloud's own surface (PCA over a tenth of the object's radius),
+    // so that the thumb's opposition is judged on the object's shape.
+    let upright =
+        tactile_core::hand::auto_pose::find_upright(object.cloud, target).ok_or_else(|| {
+            tactile_core::Error::Hand {
+                source_name: a.cloud.display().to_string(),
+                problem: tactile_core::hand::HandError::NoUprightObject,
+            }
+        })?;
+    let params = FeatureParams {
+        radius_m: (0.1 * upright.radius_m).clamp(0.002, 0.02),
+        ..FeatureParams::default()
+    };
+    let features = texture::compute_features(object.cloud, &params, Control::default())?;
+    let shaped = Object {
+        features: Some(&features),
+        ..Object::geometric(object.cloud, object.search)
+    };
+    let grasp = tactile_core::hand::auto_pose::auto_grasp_pose(
+        model, &shaped, metadata, fingers, target, cp,
+    )
+    .map_err(|problem| tactile_core::Error::Hand {
+        source_name: a.cloud.display().to_string(),
+        problem,
+    })?;
+    let o = &grasp.object;
+    println!(
+        "object: upright, radius {:.1} mm, axis through ({:.3}, {:.3}, {:.3})",
+        o.radius_m * 1e3,
+        o.centre[0],
+        o.centre[1],
+        o.centre[2]
+    );
+    let w = &grasp.recording.metadata.t_cloud_wrist;
+    println!(
+        "wrist: {:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}",
+        w.xyz[0],
+        w.xyz[1],
+        w.xyz[2],
+        w.quat_xyzw[0],
+        w.quat_xyzw[1],
+        w.quat_xyzw[2],
+        w.quat_xyzw[3]
+    );
+    let mut missing = Vec::new();
+    for (f, gap) in &grasp.fingers {
+        match gap {
+            Some(g) => println!("  {}: touches, gap {:.2} mm", f.name(), g * 1e3),
+            None => {
+                println!("  {}: does not touch", f.name());
+                missing.push(f.name());
+            }
+        }
+    }
+    if let Some(o) = grasp.opposition {
+        println!("thumb against the other fingers: normals' dot product {o:.2} (-1 opposite)");
+    }
+    grasp.recording.save(a.out)?;
+    println!(
+        "wrote {} samples to {}",
+        grasp.recording.samples.len(),
+        a.out.display()
+    );
+    if !missing.is_empty() {
+        bail!(
+            "no wrist pose tried lets {} touch the object as well (the ring and little fingers share an actuator; try another --target)",
+            missing.join(", ")
+        );
+    }
     Ok(())
 }

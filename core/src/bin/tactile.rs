@@ -288,6 +288,20 @@ enum Command {
         /// T_cloud_wrist: x,y,z,qx,qy,qz,qw
         #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
         wrist: Vec<f64>,
+        /// Choose the wrist pose: approach the upright object from the side, palm towards it
+        /// (an RH8D; instead of --wrist)
+        #[arg(long, conflicts_with = "wrist")]
+        auto: bool,
+        /// With --auto: the grasp's height and place, X,Y,Z in the cloud frame (default: the
+        /// middle of what stands on the table)
+        #[arg(
+            long,
+            value_name = "X,Y,Z",
+            value_delimiter = ',',
+            allow_negative_numbers = true,
+            requires = "auto"
+        )]
+        target: Option<Vec<f64>>,
         /// RH8D fingers to close, e.g. thumb,index,middle
         #[arg(long, value_delimiter = ',', default_value = "thumb,index")]
         fingers: Vec<String>,
@@ -821,6 +835,8 @@ fn run(cli: Cli) -> Result<()> {
             hand,
             urdf,
             wrist,
+            auto,
+            target,
             fingers,
             tips,
             start,
@@ -834,6 +850,8 @@ fn run(cli: Cli) -> Result<()> {
             hand: &hand,
             urdf: urdf.as_deref(),
             wrist: &wrist,
+            auto,
+            target: target.as_deref(),
             fingers: &fingers,
             tips: &tips,
             start: start.as_deref(),

@@ -22,6 +22,12 @@ pub enum HandError {
         /// Joints named.
         expected: usize,
     },
+    /// The auto-grasp found no upright object in the cloud at the grasp height.
+    #[error("no upright object at the grasp height: give its height and place with --target X,Y,Z")]
+    NoUprightObject,
+    /// Every pose the auto-grasp tried starts with the open hand touching the object.
+    #[error("every wrist pose tried starts with the open hand inside the object")]
+    NoClearPose,
     /// No link has this name.
     #[error("the model has no link '{link}'")]
     UnknownLink {

@@ -1,6 +1,7 @@
 //! The RH8D hand (and any URDF robot): model, forward kinematics, actuators.
 
 pub mod actuators;
+pub mod auto_pose;
 pub mod bundled;
 pub mod contacts;
 pub mod drive;
