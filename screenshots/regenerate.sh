@@ -28,6 +28,11 @@ out=screenshots
 # The right RH8D replaying the 5-finger sample grasp on the lid: contacts and tactile readouts.
 "$bin" --screenshot "$out/demo-hand-grasp.png" --recording assets/recordings/demo_5_fingers.csv --fit-hand
 
+# The hand-sized cup grasped by the auto-grasp (thumb, index, middle): the pose chosen beside the
+# cup, each finger's tactile image of the knurled band; and its replay.
+"$bin" --screenshot "$out/hand-cup-grasp.png" --demo hand-cup --recording assets/recordings/hand_cup_3_fingers.csv --fit-hand
+"$bin" --record "$out/hand-cup-replay.gif" --demo hand-cup --recording assets/recordings/hand_cup_3_fingers.csv --fit-hand --view-only --size 640x400 --record-frames 16
+
 # The same grasp as an animated replay of the 3D view (and no panels).
 "$bin" --record "$out/demo-hand-replay.gif" --recording assets/recordings/demo_5_fingers.csv --fit-hand --view-only --size 640x400 --record-frames 16
 

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Regenerates the sample grasp recordings of the demo scene with our own auto-grasp
-# (`tactile grasp`): the right RH8D above the lid, palm down, fingers closing onto the ridge band.
+# Regenerates the sample grasp recordings with our own auto-grasp (`tactile grasp`): on the demo
+# scene, the right RH8D above the lid, palm down, fingers closing onto the ridge band; on the
+# hand-sized cup, the wrist pose chosen by `grasp --auto`.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 cargo build -q -p tactile-core --features cli
@@ -14,4 +15,14 @@ for fingers in thumb,index thumb,index,middle thumb,index,middle,ring thumb,inde
   n=$(tr ',' '\n' <<<"$fingers" | wc -l)
   "$tactile" grasp --cloud "$demo" --wrist="$wrist" --start="$start" --fingers "$fingers" \
     --out "assets/recordings/demo_${n}_fingers.csv"
+done
+
+# The hand-sized cup, in metres: the auto-grasp chooses the wrist pose beside the cup (palm
+# towards it) and closes thumb+index, + middle, + ring, + little until each touches.
+cup=$(dirname "$demo")/hand-cup.ply
+"$tactile" demo --scene hand-cup --out "$cup"
+for fingers in thumb,index thumb,index,middle thumb,index,middle,ring thumb,index,middle,ring,little; do
+  n=$(tr ',' '\n' <<<"$fingers" | wc -l)
+  "$tactile" grasp --cloud "$cup" --auto --fingers "$fingers" \
+    --out "assets/recordings/hand_cup_${n}_fingers.csv"
 done

@@ -619,3 +619,35 @@ fn the_tactile_image_of_a_sparse_cloud_is_a_height_field_not_empty_cells() {
         finite.iter().map(|h| (h * 1e7).round() as i64).collect();
     assert!(distinct.len() > 50, "{} distinct heights", distinct.len());
 }
+
+#[test]
+fn the_sample_grasps_of_the_hand_sized_cup_touch_with_every_finger_they_close() {
+    let cloud = tactile_core::demo::DemoKind::HandCup.cloud();
+    let search = Neighbourhoods::build(cloud.positions(), 32).unwrap();
+    let object = Object::geometric(&cloud, &search);
+    let model = right_hand();
+    let params = ContactParams::default();
+    for n in 2..=5 {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("../assets/recordings/hand_cup_{n}_fingers.csv"));
+        let recording = Recording::load(&path).unwrap();
+        assert_eq!(recording.metadata.cloud, "hand-cup.ply");
+        let found = contacts::find_contacts(&model, &recording, &object, &params).unwrap();
+        for finger in &tactile_core::hand::FINGERS[..n] {
+            let c = found
+                .iter()
+                .find(|c| c.finger == Some(*finger))
+                .unwrap_or_else(|| panic!("{n} fingers: {finger:?} touches"));
+            assert!(
+                c.distance_m <= params.tolerance_m,
+                "{n}: {finger:?} {}",
+                c.distance_m
+            );
+        }
+        assert!(
+            found
+                .iter()
+                .all(|c| c.max_penetration_m <= params.tolerance_m)
+        );
+    }
+}
