@@ -10,8 +10,8 @@
 //! is not kept off the object by its partner touching first). Each
 //! candidate is closed with [`super::contacts::auto_grasp`] and checked with the contact search:
 //! a pose where any pad sinks in by more than the tolerance at any sample is dropped; of the rest
-//! the one kept is where the most requested fingers touch, then where the thumb best opposes the
-//! other fingers.
+//! the one kept is where the most requested fingers touch, then where no phalanx of the closed
+//! hand comes into the object, then where the thumb best opposes the other fingers.
 
 use rayon::prelude::*;
 
@@ -266,6 +266,8 @@ struct Tried {
     recording: Recording,
     fingers: Vec<(Finger, Option<f64>)>,
     touching: usize,
+    /// No phalanx of the closed hand comes into the cloud either.
+    phalanges_clear: bool,
     opposition: Option<f64>,
 }
 
@@ -363,6 +365,7 @@ pub fn auto_grasp_pose(
             if !hand_clear(model, object, &pose, &closed, clearance_m, &fingers_moved) {
                 return None;
             }
+            let phalanges_clear = hand_clear(model, object, &pose, &closed, clearance_m, &none);
             let search =
                 contacts::search_contacts(model, &recording, object, params, &pads).ok()?;
             // No pad, requested or carried along by a coupling, may sink in at any sample.
@@ -409,16 +412,19 @@ pub fn auto_grasp_pose(
                 recording,
                 fingers: outcome,
                 touching,
+                phalanges_clear,
                 opposition,
             })
         })
         .collect();
-    // Most fingers touching, then the thumb most opposed, then the pose the furthest out.
+    // Most fingers touching, then phalanges clear, then the thumb most opposed, then the pose the
+    // furthest out.
     let best = tried
         .into_iter()
         .max_by(|a, b| {
             a.touching
                 .cmp(&b.touching)
+                .then_with(|| a.phalanges_clear.cmp(&b.phalanges_clear))
                 .then_with(|| {
                     let o = |t: &Tried| -t.opposition.unwrap_or(1.0);
                     o(a).total_cmp(&o(b))
