@@ -381,7 +381,7 @@ impl HandState {
                     .playback
                     .recording
                     .as_ref()
-                    .map(|(_, r)| r.metadata.t_cloud_wrist)
+                    .map(|(_, r)| r.wrist_at(self.playback.time_s))
                     .unwrap_or_default();
                 self.playback.recording = None;
                 self.playback.drive = None;
@@ -426,14 +426,26 @@ impl HandState {
                 actuators,
                 joints,
                 measured: Default::default(),
+                wrist: Some(self.posing.wrist),
             });
     }
 
-    /// The keyed poses as a recording (radians, the manual wrist pose, this hand): of the
-    /// actuators for an RH8D, else of the independent joints by name.
+    /// The keyed poses as a recording (radians, this hand): of the actuators for an RH8D, else
+    /// of the independent joints by name; the wrist pose of each key where the keys moved it,
+    /// else once in the metadata.
     pub fn keyed_recording(&self, cloud: &str) -> Result<Recording, String> {
         if self.posing.keyed.len() < 2 {
             return Err("key at least two poses first".to_owned());
+        }
+        let mut samples = self.posing.keyed.clone();
+        let last_wrist = samples
+            .last()
+            .and_then(|s| s.wrist)
+            .unwrap_or(self.posing.wrist);
+        if samples.iter().all(|s| s.wrist == Some(last_wrist)) {
+            for s in &mut samples {
+                s.wrist = None;
+            }
         }
         let hand = if self.model.robot.name.contains("left") {
             HandSide::Left
@@ -447,7 +459,7 @@ impl HandState {
                 hand,
                 cloud: cloud.to_owned(),
                 fingers: if self.model.map.is_some() { 5 } else { 0 },
-                t_cloud_wrist: self.posing.wrist,
+                t_cloud_wrist: last_wrist,
                 joints: match &self.model.map {
                     Some(_) => Vec::new(),
                     None => self
@@ -458,7 +470,7 @@ impl HandState {
                         .collect(),
                 },
             },
-            samples: self.posing.keyed.clone(),
+            samples,
         };
         recording.check("keyed poses").map_err(|e| e.to_string())?;
         Ok(recording)
@@ -550,7 +562,7 @@ impl HandState {
             .playback
             .recording
             .as_ref()
-            .map_or(self.posing.wrist, |(_, r)| r.metadata.t_cloud_wrist);
+            .map_or(self.posing.wrist, |(_, r)| r.wrist_at(self.playback.time_s));
         w.pose()
     }
 
@@ -750,7 +762,6 @@ impl HandState {
                     contacts::search_contacts(&model, &recording, &object, &params, &pads)
                         .map_err(|e| e.to_string())?;
                 let reach = contacts::readout_reach_m(&params);
-                let wrist = recording.metadata.t_cloud_wrist.pose();
                 let drive = Drive::for_recording(&model, &recording).map_err(|e| e.to_string())?;
                 let found = outcome
                     .contacts
@@ -763,6 +774,7 @@ impl HandState {
                             |j, _| near.push(j),
                         );
                         let values = recording.channels_at(contact.time_s);
+                        let wrist = recording.wrist_at(contact.time_s).pose();
                         let pad_cloud = pads
                             .iter()
                             .find(|p| p.label == contact.tip)

@@ -7,6 +7,7 @@ use egui_kittest::{Harness, SnapshotOptions};
 use tactile_core::texture::{FeatureParams, Thresholds, classify, compute_features};
 use tactile_workbench::Workbench;
 use tactile_workbench::colouring::{self, ColourInputs};
+use tactile_workbench::command::HandCommand;
 use tactile_workbench::document::Recolours;
 use tactile_workbench::viewport::ViewportRenderer;
 
@@ -552,12 +553,30 @@ fn manual_poses_key_into_a_new_recording_that_saves_and_replays() {
     let saved = tactile_core::hand::recording::Recording::load(&out).unwrap();
     assert_eq!(saved.samples.len(), 2);
     assert_eq!(saved.samples[1].actuators[5], 1.2);
+    // The wrist did not move between the keys: it is written once, in the metadata.
+    assert!(!saved.has_moving_wrist());
     // It is now the recording being played.
     let hand = bench.hand.as_ref().unwrap();
     assert_eq!(
         hand.playback.recording.as_ref().map(|(p, _)| p.clone()),
         Some(out)
     );
+
+    // Keys with the wrist moved between them record its motion, an approach.
+    let hand = h.state_mut().hand.as_mut().unwrap();
+    hand.apply(HandCommand::ToManual);
+    hand.apply(HandCommand::ClearKeys);
+    let mut wrist = hand.posing.wrist;
+    hand.key_pose();
+    wrist.xyz[0] += 0.1;
+    hand.apply(HandCommand::Wrist(wrist));
+    hand.key_pose();
+    let moving = hand.keyed_recording("demo").unwrap();
+    assert!(moving.has_moving_wrist());
+    assert_eq!(moving.samples[1].wrist, Some(wrist));
+    assert_eq!(moving.metadata.t_cloud_wrist, wrist);
+    let halfway = moving.wrist_at(moving.samples[1].time_s / 2.0);
+    assert!((halfway.xyz[0] - (wrist.xyz[0] - 0.05)).abs() < 1e-12);
 }
 
 /// A file dropped on the window, as winit would deliver it.

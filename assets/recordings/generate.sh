@@ -18,7 +18,8 @@ for fingers in thumb,index thumb,index,middle thumb,index,middle,ring thumb,inde
 done
 
 # The hand-sized cup, in metres: the auto-grasp chooses the wrist pose beside the cup (palm
-# towards it) and closes thumb+index, + middle, + ring, + little until each touches.
+# towards it), approaches from 12 cm out and closes thumb+index, + middle, + ring, + little
+# until each touches.
 cup=$(dirname "$demo")/hand-cup.ply
 "$tactile" demo --scene hand-cup --out "$cup"
 for fingers in thumb,index thumb,index,middle thumb,index,middle,ring thumb,index,middle,ring,little; do

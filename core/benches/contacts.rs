@@ -46,6 +46,7 @@ fn main() {
                 actuators,
                 joints: Vec::new(),
                 measured: Default::default(),
+                wrist: None,
             }
         })
         .collect();

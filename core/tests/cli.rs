@@ -1583,6 +1583,19 @@ fn the_auto_grasp_wraps_the_hand_sized_cup_with_every_finger_asked_for() {
             s(&out),
         ]);
         assert!(!said.contains("does not touch"), "{fingers}: {said}");
+        // The hand approaches from 12 cm out along its palm's normal, then closes.
+        let recording = tactile_core::hand::recording::Recording::load(&out).unwrap();
+        let first = recording.samples[0].wrist.unwrap();
+        let last = recording.samples.last().unwrap().wrist.unwrap();
+        assert_eq!(last, recording.metadata.t_cloud_wrist);
+        let travel = (0..3)
+            .map(|k| (first.xyz[k] - last.xyz[k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(
+            (travel - 0.12).abs() < 1e-9,
+            "{fingers}: approach of {travel} m"
+        );
         let found: serde_json::Value = serde_json::from_str(&ok(&[
             "contacts",
             "--cloud",
@@ -1613,6 +1626,11 @@ fn the_auto_grasp_wraps_the_hand_sized_cup_with_every_finger_asked_for() {
                 .unwrap_or_else(|| panic!("{fingers}: {finger} touches: {found}"));
             let gap = c["distance_m"].as_f64().unwrap();
             assert!(gap <= 0.001, "{fingers}: {finger} ends {gap} m away");
+            let t = c["first_contact_s"].as_f64().unwrap();
+            assert!(
+                t > 1.5,
+                "{fingers}: {finger} touches during the approach, at {t} s"
+            );
         }
         // No pad sinks in by more than the tolerance, asked for or carried by a coupling.
         for c in contacts {

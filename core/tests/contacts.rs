@@ -225,12 +225,14 @@ fn first_contact_is_found_between_samples() {
                 actuators: index_at(&map, -0.05),
                 joints: Vec::new(),
                 measured: Default::default(),
+                wrist: None,
             },
             Sample {
                 time_s: 1.0,
                 actuators: index_at(&map, 1.57),
                 joints: Vec::new(),
                 measured: Default::default(),
+                wrist: None,
             },
         ],
     };
@@ -347,6 +349,7 @@ fn localization_error_against_measured_fingertips() {
             actuators: acts,
             joints: Vec::new(),
             measured,
+            wrist: None,
         }],
     };
     let l = contacts::localization(&model, &recording).unwrap().unwrap();

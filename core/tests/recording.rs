@@ -237,3 +237,55 @@ fn joint_recordings_name_what_does_not_fit() {
     let r = parse(&format!("{HEADER}time_s,31\n0,0\n")).unwrap_err();
     assert!(r.contains("no column for actuator wrist_adduction"), "{r}");
 }
+
+#[test]
+fn a_moving_wrist_is_recorded_per_sample_and_interpolated() {
+    const WRIST: &str = "wrist_pose_x,wrist_pose_y,wrist_pose_z,wrist_pose_qx,wrist_pose_qy,wrist_pose_qz,wrist_pose_qw";
+    // A quarter turn about y between the samples, and 0.2 m along x.
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    let text = format!(
+        "{HEADER}{COLUMNS},{WRIST}\n0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,1\n1,0,0,0,0,0,0,0,0,0.2,0,0,0,{h},0,{h}\n"
+    );
+    let r = parse(&text).unwrap();
+    assert!(r.has_moving_wrist());
+    assert_eq!(r.samples[1].wrist.unwrap().xyz, [0.2, 0.0, 0.0]);
+    assert_eq!(parse(&r.to_csv()).unwrap(), r);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("moving.json");
+    r.save(&path).unwrap();
+    assert_eq!(Recording::load(&path).unwrap(), r);
+    // Halfway: half the way along x, an eighth of a turn about y (spherical interpolation).
+    let mid = r.wrist_at(0.5);
+    assert!((mid.xyz[0] - 0.1).abs() < 1e-12);
+    let eighth = std::f64::consts::FRAC_PI_8;
+    let want = [0.0, eighth.sin(), 0.0, eighth.cos()];
+    for k in 0..4 {
+        assert!((mid.quat_xyzw[k] - want[k]).abs() < 1e-12, "{mid:?}");
+    }
+    assert_eq!(r.wrist_at(-1.0).xyz, [0.0; 3]);
+    assert_eq!(r.wrist_at(5.0).xyz, [0.2, 0.0, 0.0]);
+    // Without the columns the wrist is the metadata's at every time.
+    let still = parse(&csv("0,0,0,0,0,0,0,0,0\n1,0,0,0,0,0,0,0,0\n")).unwrap();
+    assert!(!still.has_moving_wrist());
+    assert_eq!(still.wrist_at(0.5), still.metadata.t_cloud_wrist);
+    assert!(!still.to_csv().contains("wrist_pose_x"));
+
+    // Some of the seven columns, or a quaternion that is not a unit one, are refused by name.
+    let partial = format!("{HEADER}{COLUMNS},wrist_pose_x,wrist_pose_y\n0,0,0,0,0,0,0,0,0,0,0\n");
+    let e = parse(&partial).unwrap_err();
+    assert!(
+        e.contains("all seven columns") && e.contains("wrist_pose_qw"),
+        "{e}"
+    );
+    let skewed = format!("{HEADER}{COLUMNS},{WRIST}\n0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,2\n");
+    let e = parse(&skewed).unwrap_err();
+    assert!(e.contains("line 8") && e.contains("norm 2.0000"), "{e}");
+    // In JSON every sample has a wrist pose or none does.
+    let mut mixed = r.clone();
+    mixed.samples[1].wrist = None;
+    let e = mixed.check("mixed.json").unwrap_err().to_string();
+    assert!(
+        e.contains("sample 2") && e.contains("some samples and not others"),
+        "{e}"
+    );
+}

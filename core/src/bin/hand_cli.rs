@@ -232,6 +232,8 @@ pub struct GraspArgs<'a> {
     pub auto: bool,
     /// Where to grasp with `auto`: X, Y, Z in the cloud frame.
     pub target: Option<&'a [f64]>,
+    /// With `auto`: how far out the approach starts, metres (0: none).
+    pub approach_m: f64,
     pub fingers: &'a [String],
     /// Tip links of a robot that is not an RH8D; empty to close its tips found automatically.
     pub tips: &'a [String],
@@ -409,6 +411,12 @@ fn auto_pose_grasp(
         Some(&[x, y, z]) if [x, y, z].iter().all(|v| v.is_finite()) => Some([x, y, z]),
         Some(other) => bail!("--target needs 3 finite numbers X,Y,Z, got {other:?}"),
     };
+    if !(a.approach_m.is_finite() && (0.0..=1.0).contains(&a.approach_m)) {
+        bail!(
+            "--approach-m must be between 0 and 1 metre, got {}",
+            a.approach_m
+        );
+    }
     // Contact normals from the cloud's own surface (PCA over a tenth of the object's radius),
     // so that the thumb's opposition is judged on the object's shape.
     let upright =
@@ -428,7 +436,13 @@ fn auto_pose_grasp(
         ..Object::geometric(object.cloud, object.search)
     };
     let grasp = tactile_core::hand::auto_pose::auto_grasp_pose(
-        model, &shaped, metadata, fingers, target, cp,
+        model,
+        &shaped,
+        metadata,
+        fingers,
+        target,
+        a.approach_m,
+        cp,
     )
     .map_err(|problem| tactile_core::Error::Hand {
         source_name: a.cloud.display().to_string(),

@@ -302,6 +302,10 @@ enum Command {
             requires = "auto"
         )]
         target: Option<Vec<f64>>,
+        /// With --auto: the hand approaches from this far out along its palm's normal before it
+        /// closes, metres (0: it starts at the grasp pose)
+        #[arg(long, default_value_t = 0.12, requires = "auto")]
+        approach_m: f64,
         /// RH8D fingers to close, e.g. thumb,index,middle
         #[arg(long, value_delimiter = ',', default_value = "thumb,index")]
         fingers: Vec<String>,
@@ -837,6 +841,7 @@ fn run(cli: Cli) -> Result<()> {
             wrist,
             auto,
             target,
+            approach_m,
             fingers,
             tips,
             start,
@@ -852,6 +857,7 @@ fn run(cli: Cli) -> Result<()> {
             wrist: &wrist,
             auto,
             target: target.as_deref(),
+            approach_m,
             fingers: &fingers,
             tips: &tips,
             start: start.as_deref(),

@@ -12,6 +12,10 @@
 //! a pose where any pad sinks in by more than the tolerance at any sample is dropped; of the rest
 //! the one kept is where the most requested fingers touch, then where no phalanx of the closed
 //! hand comes into the object, then where the thumb best opposes the other fingers.
+//!
+//! The recording starts with the approach: the open hand moves in along its palm's normal from
+//! `approach_m` away (the samples carry the moving wrist pose), then the fingers close; the
+//! contact search checks the whole motion.
 
 use rayon::prelude::*;
 
@@ -21,7 +25,7 @@ use super::error::HandError;
 use super::kinematics::forward;
 use super::model::RobotModel;
 use super::pose::Pose;
-use super::recording::{Metadata, Recording, WristPose};
+use super::recording::{Metadata, Recording, Sample, WristPose};
 
 /// Half the height of the slice the object's circle is fitted to, metres.
 const SLICE_HALF_M: f64 = 0.01;
@@ -271,8 +275,50 @@ struct Tried {
     opposition: Option<f64>,
 }
 
-/// Chooses a wrist pose around the upright object and closes `fingers` from it (see the module
-/// documentation). `Err` when the cloud holds no upright object at the height; when no pose
+/// How long the approach takes, seconds.
+const APPROACH_S: f64 = 1.5;
+/// Samples of the approach.
+const APPROACH_SAMPLES: usize = 30;
+
+/// Puts an approach before `grasp`: the wrist starts `approach_m` back along the palm's normal
+/// (the wrist frame's +y) with the hand as at the grasp's first sample, and moves in, easing in
+/// and out, over [`APPROACH_S`]; the grasp follows, its times shifted. The samples carry the
+/// wrist pose; `approach_m` = 0 returns the grasp unchanged.
+pub fn with_approach(grasp: Recording, approach_m: f64) -> Recording {
+    if approach_m <= 0.0 || grasp.samples.is_empty() {
+        return grasp;
+    }
+    let end = grasp.metadata.t_cloud_wrist;
+    let back = end.pose().rotation;
+    let start = WristPose {
+        xyz: std::array::from_fn(|i| end.xyz[i] + back[i][1] * approach_m),
+        quat_xyzw: end.quat_xyzw,
+    };
+    let first = grasp.samples[0].clone();
+    let mut samples: Vec<Sample> = (0..APPROACH_SAMPLES)
+        .map(|i| {
+            let f = i as f64 / APPROACH_SAMPLES as f64;
+            let eased = f * f * (3.0 - 2.0 * f);
+            Sample {
+                time_s: APPROACH_S * f,
+                wrist: Some(start.lerp(&end, eased)),
+                ..first.clone()
+            }
+        })
+        .collect();
+    samples.extend(grasp.samples.into_iter().map(|s| Sample {
+        time_s: s.time_s + APPROACH_S,
+        wrist: Some(end),
+        ..s
+    }));
+    Recording {
+        metadata: grasp.metadata,
+        samples,
+    }
+}
+
+/// Chooses a wrist pose around the upright object and closes `fingers` from it, after an
+/// approach from `approach_m` away (see the module documentation). `Err` when the cloud holds no upright object at the height; when no pose
 /// makes every finger touch, the best attempt is returned and its `fingers` say which do not.
 pub fn auto_grasp_pose(
     model: &RobotModel,
@@ -280,6 +326,7 @@ pub fn auto_grasp_pose(
     metadata: Metadata,
     fingers: &[Finger],
     target: Option<[f64; 3]>,
+    approach_m: f64,
     params: &ContactParams,
 ) -> Result<AutoGrasp, HandError> {
     let map = ActuatorMap::for_model(model)?;
@@ -356,8 +403,9 @@ pub fn auto_grasp_pose(
             if !hand_clear(model, object, &pose, &values, clearance_m, &none) {
                 return None;
             }
-            let recording =
+            let closing =
                 contacts::auto_grasp(model, object, meta, start, fingers, params, 50, 2.0).ok()?;
+            let recording = with_approach(closing, approach_m);
             let last = recording.samples.last()?;
             let closed = map
                 .joint_values(model, &last.actuators, ActuatorUnits::Rad)

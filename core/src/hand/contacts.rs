@@ -11,7 +11,8 @@ use super::drive::Drive;
 use super::error::HandError;
 use super::kinematics::forward;
 use super::model::{RobotModel, Shape};
-use super::recording::{Metadata, Recording, Sample};
+use super::pose::Pose;
+use super::recording::{Metadata, Recording, Sample, WristPose};
 use super::tips::Tip;
 use crate::PointCloud;
 use crate::texture::{Classification, Features, Neighbourhoods};
@@ -222,15 +223,23 @@ pub fn search_contacts(
 ) -> Result<ContactSearch, HandError> {
     let drive = Drive::for_recording(model, recording)?;
     let units = recording.metadata.units;
-    let t_cloud_wrist = recording.metadata.t_cloud_wrist.pose();
     let mut found: Vec<Option<Contact>> = vec![None; pads.len()];
     let mut closest: Vec<Option<Miss>> = vec![None; pads.len()];
     // Per pad, the deepest its sphere reaches past the nearest cloud point, at any step.
     let mut deepest = vec![0.0f64; pads.len()];
     let mut previous: Option<Vec<[f64; 3]>> = None;
     let samples = &recording.samples;
+    // Pad centres in the cloud frame, with the wrist pose they were placed by.
+    let place = |values: &[f64], wrist: &WristPose| -> Result<(Vec<[f64; 3]>, Pose), HandError> {
+        let t_cloud_wrist = wrist.pose();
+        let centres = pad_centres(model, &drive, pads, values, units)?
+            .into_iter()
+            .map(|c| t_cloud_wrist.transform_point(c))
+            .collect();
+        Ok((centres, t_cloud_wrist))
+    };
     for (i, sample) in samples.iter().enumerate() {
-        let centres = pad_centres(model, &drive, pads, recording.channels(sample), units)?;
+        let (centres, t_sample) = place(recording.channels(sample), &recording.wrist_of(sample))?;
         // Sub-steps from the previous sample so that pads move at most the tolerance per step.
         let steps = match (&previous, i) {
             (Some(prev), i) if i > 0 => {
@@ -244,8 +253,8 @@ pub fn search_contacts(
             _ => 1,
         };
         for s in 1..=steps {
-            let (time_s, centres_now) = if steps == 1 || i == 0 {
-                (sample.time_s, centres.clone())
+            let (time_s, (centres_now, t_cloud_wrist)) = if steps == 1 || i == 0 {
+                (sample.time_s, (centres.clone(), t_sample))
             } else {
                 let f = s as f64 / steps as f64;
                 let a = &samples[i - 1];
@@ -255,13 +264,14 @@ pub fn search_contacts(
                     .zip(recording.channels(sample))
                     .map(|(a, b)| a + (b - a) * f)
                     .collect();
+                let wrist = recording.wrist_of(a).lerp(&recording.wrist_of(sample), f);
                 (
                     a.time_s + (sample.time_s - a.time_s) * f,
-                    pad_centres(model, &drive, pads, &values, units)?,
+                    place(&values, &wrist)?,
                 )
             };
             for (k, pad) in pads.iter().enumerate() {
-                let c_cloud = t_cloud_wrist.transform_point(centres_now[k]);
+                let c_cloud = centres_now[k];
                 let Some((index, d)) = object.nearest(c_cloud) else {
                     return Err(HandError::EmptyCloud);
                 };
@@ -689,6 +699,7 @@ pub fn auto_grasp(
                 actuators,
                 joints: Vec::new(),
                 measured: Default::default(),
+                wrist: None,
             }
         })
         .collect();

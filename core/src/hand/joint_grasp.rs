@@ -212,6 +212,7 @@ pub fn joint_grasp(
                     .map(|(a, b)| a + (b - a) * f)
                     .collect(),
                 measured: Default::default(),
+                wrist: None,
             }
         })
         .collect();

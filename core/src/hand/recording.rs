@@ -17,6 +17,11 @@
 //! or none. The JSON form holds the same fields (see [`Recording`]); a CSV may instead have its
 //! metadata in a JSON sidecar `<name>.json` with the same keys.
 //!
+//! A wrist that moves during the grasp (an approach) is recorded by seven optional columns,
+//! all or none: `wrist_pose_x, wrist_pose_y, wrist_pose_z` (metres) and `wrist_pose_qx,
+//! wrist_pose_qy, wrist_pose_qz, wrist_pose_qw` (a unit quaternion), `T_cloud_wrist` at that
+//! sample; without them the wrist stays at the metadata's `T_cloud_wrist`.
+//!
 //! A robot that is not an RH8D is recorded by its joints instead: every column after `time_s` is
 //! an independent joint's name (radians, or metres for a prismatic joint; `units: deg` turns the
 //! revolute ones into degrees), `hand` and `fingers` are optional, and the joints are checked
@@ -63,7 +68,45 @@ impl WristPose {
     pub fn pose(&self) -> super::pose::Pose {
         super::pose::Pose::from_quat_xyzw(self.quat_xyzw, self.xyz)
     }
+
+    /// The pose a fraction `t` (0..1) of the way from `self` to `to`: position linear,
+    /// orientation along the shorter great arc (spherical interpolation).
+    pub fn lerp(&self, to: &WristPose, t: f64) -> WristPose {
+        let xyz = std::array::from_fn(|k| self.xyz[k] + (to.xyz[k] - self.xyz[k]) * t);
+        let a = self.quat_xyzw;
+        let mut b = to.quat_xyzw;
+        let mut cos = (0..4).map(|k| a[k] * b[k]).sum::<f64>();
+        if cos < 0.0 {
+            b = b.map(|c| -c);
+            cos = -cos;
+        }
+        let (wa, wb) = if cos > 0.9995 {
+            (1.0 - t, t)
+        } else {
+            let angle = cos.clamp(-1.0, 1.0).acos();
+            let sin = angle.sin();
+            (((1.0 - t) * angle).sin() / sin, (t * angle).sin() / sin)
+        };
+        let q: [f64; 4] = std::array::from_fn(|k| a[k] * wa + b[k] * wb);
+        let n = q.iter().map(|c| c * c).sum::<f64>().sqrt();
+        WristPose {
+            xyz,
+            quat_xyzw: q.map(|c| c / n),
+        }
+    }
 }
+
+/// The names of the per-sample wrist columns, in the order of [`WristPose`]'s `xyz` then
+/// `quat_xyzw`.
+pub const WRIST_COLUMNS: [&str; 7] = [
+    "wrist_pose_x",
+    "wrist_pose_y",
+    "wrist_pose_z",
+    "wrist_pose_qx",
+    "wrist_pose_qy",
+    "wrist_pose_qz",
+    "wrist_pose_qw",
+];
 
 impl Default for WristPose {
     fn default() -> Self {
@@ -111,6 +154,9 @@ pub struct Sample {
     /// Measured fingertip positions (wrist frame, metres), where recorded.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub measured: BTreeMap<Finger, [f64; 3]>,
+    /// `T_cloud_wrist` at this sample when the wrist moves (every sample or none has one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wrist: Option<WristPose>,
 }
 
 /// A grasp recording.
@@ -281,6 +327,8 @@ enum Column {
     Measured(Finger, usize),
     /// A joint recording's joint, by position among the joint columns.
     Joint(usize),
+    /// A per-sample wrist pose component, by position in [`WRIST_COLUMNS`].
+    Wrist(usize),
 }
 
 fn column_of(name: &str) -> Option<Column> {
@@ -289,6 +337,9 @@ fn column_of(name: &str) -> Option<Column> {
     }
     if let Some(k) = ACTUATOR_NAMES.iter().position(|a| *a == name) {
         return Some(Column::Actuator(k));
+    }
+    if let Some(k) = WRIST_COLUMNS.iter().position(|a| *a == name) {
+        return Some(Column::Wrist(k));
     }
     if let Ok(id) = name.parse::<u8>()
         && (FIRST_BUS_ID..FIRST_BUS_ID + 8).contains(&id)
@@ -363,6 +414,7 @@ impl Recording {
         let mut seen_time = false;
         let mut measured_axes: BTreeMap<Finger, [bool; 3]> = BTreeMap::new();
         let mut joint_names: Vec<String> = Vec::new();
+        let mut seen_wrist = [false; 7];
         for (c, name) in header.split(',').map(str::trim).enumerate() {
             if name.is_empty() {
                 return Err(model_err(
@@ -392,6 +444,7 @@ impl Recording {
                 Column::Joint(k) => columns
                     .iter()
                     .any(|c| matches!(c, Column::Joint(j) if j == k)),
+                Column::Wrist(k) => std::mem::replace(&mut seen_wrist[*k], true),
             };
             if duplicate {
                 return Err(model_err(
@@ -444,6 +497,16 @@ impl Recording {
                 ));
             }
         }
+        let has_wrist = seen_wrist.iter().any(|s| *s);
+        if has_wrist && seen_wrist.iter().any(|s| !s) {
+            return Err(model_err(
+                source,
+                format!(
+                    "a moving wrist needs all seven columns {}",
+                    WRIST_COLUMNS.join(", ")
+                ),
+            ));
+        }
         let metadata = match metadata {
             Some(m) if meta.is_empty() => Metadata {
                 joints: joint_names.clone(),
@@ -470,7 +533,9 @@ impl Recording {
                 actuators: [0.0; 8],
                 joints: vec![0.0; joint_names.len()],
                 measured: BTreeMap::new(),
+                wrist: None,
             };
+            let mut wrist = [0.0f64; 7];
             for (c, (col, text)) in columns.iter().zip(&fields).enumerate() {
                 let at = || format!("line {}, column {}", n + 1, c + 1);
                 if text.is_empty() {
@@ -490,7 +555,25 @@ impl Recording {
                     Column::Actuator(k) => sample.actuators[*k] = v,
                     Column::Measured(f, a) => sample.measured.entry(*f).or_insert([0.0; 3])[*a] = v,
                     Column::Joint(k) => sample.joints[*k] = v,
+                    Column::Wrist(k) => wrist[*k] = v,
                 }
+            }
+            if has_wrist {
+                let q = [wrist[3], wrist[4], wrist[5], wrist[6]];
+                let norm = q.iter().map(|c| c * c).sum::<f64>().sqrt();
+                if (norm - 1.0).abs() > 1e-3 {
+                    return Err(model_err(
+                        source,
+                        format!(
+                            "line {}: the wrist quaternion has norm {norm:.4}, not 1",
+                            n + 1
+                        ),
+                    ));
+                }
+                sample.wrist = Some(WristPose {
+                    xyz: [wrist[0], wrist[1], wrist[2]],
+                    quat_xyzw: q.map(|c| c / norm),
+                });
             }
             samples.push(sample);
         }
@@ -514,8 +597,32 @@ impl Recording {
                 ),
             ));
         }
+        let moving = self.samples[0].wrist.is_some();
         let mut previous = f64::NEG_INFINITY;
         for (i, s) in self.samples.iter().enumerate() {
+            if s.wrist.is_some() != moving {
+                return Err(model_err(
+                    source,
+                    format!(
+                        "sample {}: a wrist pose is given for some samples and not others",
+                        i + 1
+                    ),
+                ));
+            }
+            if let Some(w) = &s.wrist {
+                let norm = w.quat_xyzw.iter().map(|c| c * c).sum::<f64>().sqrt();
+                if w.xyz.iter().chain(&w.quat_xyzw).any(|v| !v.is_finite())
+                    || (norm - 1.0).abs() > 1e-3
+                {
+                    return Err(model_err(
+                        source,
+                        format!(
+                            "sample {}: the wrist pose needs finite numbers and a unit quaternion",
+                            i + 1
+                        ),
+                    ));
+                }
+            }
             if s.joints.len() != self.metadata.joints.len() {
                 return Err(model_err(
                     source,
@@ -665,6 +772,33 @@ impl Recording {
         a.iter().zip(b).map(|(a, b)| a + (b - a) * t).collect()
     }
 
+    /// True when the samples carry their own wrist pose (the wrist moves).
+    pub fn has_moving_wrist(&self) -> bool {
+        self.samples.first().is_some_and(|s| s.wrist.is_some())
+    }
+
+    /// `T_cloud_wrist` at a sample: its own pose, or the metadata's.
+    pub fn wrist_of(&self, sample: &Sample) -> WristPose {
+        sample.wrist.unwrap_or(self.metadata.t_cloud_wrist)
+    }
+
+    /// `T_cloud_wrist` at `time_s`, interpolated between samples when the wrist moves.
+    pub fn wrist_at(&self, time_s: f64) -> WristPose {
+        let s = &self.samples;
+        if !self.has_moving_wrist() {
+            return self.metadata.t_cloud_wrist;
+        }
+        if time_s <= s[0].time_s {
+            return self.wrist_of(&s[0]);
+        }
+        let i = s.partition_point(|x| x.time_s <= time_s);
+        if i >= s.len() {
+            return self.wrist_of(&s[s.len() - 1]);
+        }
+        let t = (time_s - s[i - 1].time_s) / (s[i].time_s - s[i - 1].time_s);
+        self.wrist_of(&s[i - 1]).lerp(&self.wrist_of(&s[i]), t)
+    }
+
     /// The CSV form, metadata in header comments.
     pub fn to_csv(&self) -> String {
         let m = &self.metadata;
@@ -705,6 +839,10 @@ impl Recording {
         for f in &measured {
             header.extend(["x", "y", "z"].iter().map(|a| format!("{}_{a}", f.name())));
         }
+        let moving = self.has_moving_wrist();
+        if moving {
+            header.extend(WRIST_COLUMNS.iter().map(|c| (*c).to_owned()));
+        }
         out.push_str(&header.join(","));
         out.push('\n');
         for s in &self.samples {
@@ -712,6 +850,10 @@ impl Recording {
             row.extend(self.channels(s).iter().map(|v| format!("{v}")));
             for f in &measured {
                 row.extend(s.measured[f].iter().map(|v| format!("{v}")));
+            }
+            if moving {
+                let w = self.wrist_of(s);
+                row.extend(w.xyz.iter().chain(&w.quat_xyzw).map(|v| format!("{v}")));
             }
             out.push_str(&row.join(","));
             out.push('\n');
