@@ -24,6 +24,8 @@ pub mod demo;
 pub mod error;
 pub mod hand;
 pub mod io;
+#[cfg(feature = "live")]
+pub mod live;
 pub mod preprocess;
 pub mod texture;
 

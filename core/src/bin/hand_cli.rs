@@ -9,7 +9,7 @@ use tactile_core::hand::{ActuatorMap, FINGERS, Finger, RobotModel, SearchPath};
 use tactile_core::texture::{self, Control, FeatureParams, Neighbourhoods, Thresholds};
 
 /// The given URDF, or the bundled RH8D for `hand`; also returns a name for reports.
-fn load_model(urdf: Option<&Path>, hand: HandSide) -> Result<(RobotModel, String)> {
+pub fn load_model(urdf: Option<&Path>, hand: HandSide) -> Result<(RobotModel, String)> {
     let Some(path) = urdf else {
         let model = tactile_core::hand::bundled::rh8d(hand)?;
         return Ok((model, format!("bundled {:?} RH8D", hand).to_lowercase()));
@@ -17,6 +17,27 @@ fn load_model(urdf: Option<&Path>, hand: HandSide) -> Result<(RobotModel, String
     let model = RobotModel::load(path, &SearchPath::default())?;
     crate::report_meshes(&model, path);
     Ok((model, path.display().to_string()))
+}
+
+/// `T_cloud_wrist` from `--wrist x,y,z,qx,qy,qz,qw` (none: the identity).
+pub fn parse_wrist(wrist: &[f64]) -> Result<WristPose> {
+    Ok(match wrist {
+        [x, y, z, qx, qy, qz, qw] => {
+            let n = (qx * qx + qy * qy + qz * qz + qw * qw).sqrt();
+            if !(n - 1.0).abs().lt(&1e-3) {
+                bail!("--wrist quaternion has norm {n:.4}, not 1");
+            }
+            WristPose {
+                xyz: [*x, *y, *z],
+                quat_xyzw: [qx / n, qy / n, qz / n, qw / n],
+            }
+        }
+        [] => WristPose::default(),
+        other => bail!(
+            "--wrist needs 7 numbers x,y,z,qx,qy,qz,qw, got {}",
+            other.len()
+        ),
+    })
 }
 
 /// Arguments of `tactile contacts`.
@@ -251,23 +272,7 @@ pub fn grasp(a: GraspArgs<'_>) -> Result<()> {
         "left" => HandSide::Left,
         other => bail!("--hand must be right or left, got '{other}'"),
     };
-    let wrist = match a.wrist {
-        [x, y, z, qx, qy, qz, qw] => {
-            let n = (qx * qx + qy * qy + qz * qz + qw * qw).sqrt();
-            if !(n - 1.0).abs().lt(&1e-3) {
-                bail!("--wrist quaternion has norm {n:.4}, not 1");
-            }
-            WristPose {
-                xyz: [*x, *y, *z],
-                quat_xyzw: [qx / n, qy / n, qz / n, qw / n],
-            }
-        }
-        [] => WristPose::default(),
-        other => bail!(
-            "--wrist needs 7 numbers x,y,z,qx,qy,qz,qw, got {}",
-            other.len()
-        ),
-    };
+    let wrist = parse_wrist(a.wrist)?;
     let (model, urdf) = load_model(a.urdf, hand)?;
     let cp = ContactParams {
         tolerance_m: a.tolerance,

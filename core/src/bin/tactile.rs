@@ -14,6 +14,7 @@ use tactile_core::io;
 
 mod dataset_cli;
 mod hand_cli;
+mod live_cli;
 use tactile_core::preprocess::{self, CropBox, OutlierParams, PlaneParams};
 use tactile_core::texture::{self, Control, FeatureParams, Thresholds, UpAxis, export};
 
@@ -330,6 +331,76 @@ enum Command {
         /// Output recording (.csv or .json)
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Read the real hand live over its serial bus: print its actuator values (and, with a
+    /// cloud, its contacts) and record them losslessly in ticks
+    Live {
+        /// Serial port of the hand's bus (e.g. /dev/ttyUSB0, COM3, or a sim-hand link)
+        #[arg(long)]
+        port: String,
+        /// Baud rate
+        #[arg(long, default_value_t = 1_000_000)]
+        baud: u32,
+        /// Dynamixel protocol version: 1 or 2
+        #[arg(long, default_value_t = 1)]
+        protocol: u8,
+        /// Bus IDs of the eight actuators, in actuator order
+        #[arg(long, value_delimiter = ',', default_value = "31,32,33,34,35,36,37,38")]
+        ids: Vec<u8>,
+        /// Samples a second to read
+        #[arg(long, default_value_t = 100.0)]
+        rate: f64,
+        /// Stop after this many seconds (default: on Ctrl+C)
+        #[arg(long)]
+        seconds: Option<f64>,
+        /// Write a recording in ticks here (crash-safe: OUT.part until stopped)
+        #[arg(long, value_name = "OUT.csv")]
+        record: Option<PathBuf>,
+        /// A cloud to report the fingertips' contacts against
+        #[arg(long)]
+        cloud: Option<PathBuf>,
+        #[command(flatten)]
+        units: CloudUnits,
+        /// T_cloud_wrist: x,y,z,qx,qy,qz,qw
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        wrist: Vec<f64>,
+        /// right or left
+        #[arg(long, default_value = "right")]
+        hand: String,
+        /// The hand model; by default the bundled RH8D for --hand
+        #[arg(long)]
+        urdf: Option<PathBuf>,
+    },
+    /// A simulated RH8D on a pseudo-terminal, answering protocol 1.0 like the hand, for trying
+    /// `live` and the app's live mode without hardware
+    SimHand {
+        /// Where to link the pseudo-terminal (pass it to --port)
+        #[arg(long)]
+        link: PathBuf,
+        /// Play this recording (default: a built-in grasp, over and over)
+        #[arg(long)]
+        recording: Option<PathBuf>,
+        /// Play the recording once and hold its last pose
+        #[arg(long)]
+        once: bool,
+        /// Stop after this many seconds (default: on Ctrl+C)
+        #[arg(long)]
+        seconds: Option<f64>,
+        /// Fault: stop answering at this time, seconds
+        #[arg(long)]
+        silent_from: Option<f64>,
+        /// Fault: stay silent this long (default: for good)
+        #[arg(long, requires = "silent_from")]
+        silent_for: Option<f64>,
+        /// Fault: send every N-th status packet with a wrong checksum
+        #[arg(long, value_name = "N")]
+        corrupt_every: Option<u64>,
+        /// Fault: this ID does not answer
+        #[arg(long, value_name = "ID")]
+        missing_id: Option<u8>,
+        /// Fault: ignore SYNC READ and BULK READ
+        #[arg(long)]
+        no_sync_read: bool,
     },
     /// Forward kinematics of a URDF: every link's pose and the fingertips, in the base frame
     Fk {
@@ -865,6 +936,54 @@ fn run(cli: Cli) -> Result<()> {
             samples,
             duration,
             out: &out,
+        }),
+        Command::Live {
+            port,
+            baud,
+            protocol,
+            ids,
+            rate,
+            seconds,
+            record,
+            cloud,
+            units,
+            wrist,
+            hand,
+            urdf,
+        } => live_cli::live(live_cli::LiveArgs {
+            port: &port,
+            baud,
+            protocol,
+            ids: &ids,
+            rate_hz: rate,
+            seconds,
+            record: record.as_deref(),
+            cloud: cloud.as_deref(),
+            scale: units.scale(None)?,
+            wrist: &wrist,
+            hand: &hand,
+            urdf: urdf.as_deref(),
+        }),
+        Command::SimHand {
+            link,
+            recording,
+            once,
+            seconds,
+            silent_from,
+            silent_for,
+            corrupt_every,
+            missing_id,
+            no_sync_read,
+        } => live_cli::sim_hand(live_cli::SimArgs {
+            link: &link,
+            recording: recording.as_deref(),
+            once,
+            seconds,
+            silent_from,
+            silent_for,
+            corrupt_every,
+            missing_id,
+            no_sync_read,
         }),
         Command::Demo { scene, out } => {
             let cloud = scene.cloud();

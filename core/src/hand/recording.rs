@@ -832,7 +832,9 @@ impl Recording {
         let measured: Vec<Finger> = FINGERS
             .iter()
             .copied()
-            .filter(|f| self.samples.iter().all(|s| s.measured.contains_key(f)))
+            .filter(|f| {
+                !self.samples.is_empty() && self.samples.iter().all(|s| s.measured.contains_key(f))
+            })
             .collect();
         let mut header = vec!["time_s".to_owned()];
         header.extend(self.channel_names());
