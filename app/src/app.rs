@@ -650,6 +650,14 @@ impl Workbench {
                 .and_then(|h| h.contacts.job.as_ref())
                 .map(|(j, _)| j.label.as_str()),
         );
+        if self
+            .hand
+            .as_ref()
+            .and_then(|h| h.live.as_ref())
+            .is_some_and(|l| l.waiting())
+        {
+            labels.push("live: waiting for the hand");
+        }
         labels
     }
 
@@ -688,6 +696,21 @@ impl Workbench {
             self.active.and_then(|i| self.documents.get(i)),
         ) {
             hand.update_contacts(&doc.cloud, doc.id, waker);
+        }
+        let ctx = self.ctx.clone();
+        let waker = move || {
+            if let Some(ctx) = &ctx {
+                ctx.request_repaint();
+            }
+        };
+        let cloud = self
+            .active
+            .and_then(|i| self.documents.get(i))
+            .map(|d| (d.cloud.clone(), d.id));
+        if let Some(hand) = self.hand.as_mut()
+            && let Err(message) = hand.update_live(cloud.as_ref().map(|(c, id)| (c, *id)), waker)
+        {
+            self.report("live recording".to_owned(), message);
         }
     }
 
@@ -838,6 +861,8 @@ impl Workbench {
                 }
             }
             HandCommand::SaveKeyed(path) => self.save_keyed_recording(&path),
+            HandCommand::LiveRecord(path) => self.start_live_recording(&path),
+            HandCommand::LiveStopRecord => self.stop_live_recording(),
             other => {
                 if let Some(hand) = self.hand.as_mut() {
                     hand.apply(other);
@@ -847,10 +872,64 @@ impl Workbench {
     }
 
     /// Saves the keyed poses (atomically) and opens the result for playback.
+    /// Starts recording the live link to `path` (ticks, this cloud, the manual wrist pose).
+    fn start_live_recording(&mut self, path: &Path) {
+        let cloud = self
+            .active_document()
+            .map(|d| d.file_name())
+            .unwrap_or_default();
+        let Some(hand) = self.hand.as_mut() else {
+            return;
+        };
+        let side = if hand.model.robot.name.contains("left") {
+            tactile_core::hand::recording::HandSide::Left
+        } else {
+            tactile_core::hand::recording::HandSide::Right
+        };
+        let metadata = tactile_core::hand::recording::Metadata {
+            version: tactile_core::hand::recording::FORMAT_VERSION,
+            units: tactile_core::hand::ActuatorUnits::Ticks,
+            hand: side,
+            cloud,
+            fingers: 5,
+            t_cloud_wrist: hand.posing.wrist,
+            joints: Vec::new(),
+        };
+        let result = match hand.live.as_mut() {
+            Some(live) => live.start_recording(path, metadata),
+            None => Err("connect to the hand first".to_owned()),
+        };
+        if let Err(message) = result {
+            self.report(path.display().to_string(), message);
+        }
+    }
+
+    /// Finishes the live recording and plays it (which closes the link).
+    fn stop_live_recording(&mut self) {
+        let Some(result) = self
+            .hand
+            .as_mut()
+            .and_then(|h| h.live.as_mut())
+            .and_then(|l| l.stop_recording())
+        else {
+            return;
+        };
+        match result {
+            Ok(path) => {
+                self.notes.push(format!("recorded {}", path.display()));
+                if let Some(hand) = self.hand.as_mut() {
+                    hand.apply(HandCommand::LiveDisconnect);
+                }
+                self.open_recording(&path);
+            }
+            Err(message) => self.report("live recording".to_owned(), message),
+        }
+    }
+
     fn save_keyed_recording(&mut self, path: &Path) {
         let cloud = self
             .active_document()
-            .map(|d| d.name.clone())
+            .map(|d| d.file_name())
             .unwrap_or_default();
         let result = match self.hand.as_ref() {
             Some(hand) => hand
@@ -1229,6 +1308,10 @@ impl Workbench {
             hand.advance(dt_s);
             if hand.playback.playing {
                 ui.ctx().request_repaint();
+            }
+            // The live hand is shown as it moves: frames at up to 100 a second.
+            if hand.live.is_some() {
+                ui.ctx().request_repaint_after(Duration::from_millis(10));
             }
         }
         self.process_jobs();

@@ -139,6 +139,14 @@ pub enum HandCommand {
     SaveKeyed(PathBuf),
     /// Open a grasp recording.
     OpenRecording(PathBuf),
+    /// Connect to the hand's bus at this port: the hand mirrors the real one.
+    LiveConnect(String),
+    /// Close the live link; the hand stays in its last pose.
+    LiveDisconnect,
+    /// Record what the live link reads to this file (in ticks, crash-safe).
+    LiveRecord(PathBuf),
+    /// Finish the live recording, close the link and play what was recorded.
+    LiveStopRecord,
     /// Frame the hand in the view.
     Frame,
     /// Put the hand beside the cloud, fingers towards it, and frame both.

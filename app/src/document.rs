@@ -250,6 +250,20 @@ pub struct Document {
 }
 
 impl Document {
+    /// The cloud's file name, as recordings name it (a demo scene by its file name).
+    pub fn file_name(&self) -> String {
+        match &self.path {
+            Some(p) => p
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            None => self
+                .demo
+                .map_or(tactile_core::demo::DEMO_FILE_NAME, |k| k.file_name())
+                .to_owned(),
+        }
+    }
+
     /// Wraps a loaded cloud.
     pub fn new(
         id: u64,

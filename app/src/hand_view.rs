@@ -48,6 +48,9 @@ pub struct HandState {
     pub display: HandDisplay,
     /// The recording's contacts with the active cloud.
     pub contacts: Contacts,
+    /// The live link to the hand, when connected: it drives the actuators instead of a
+    /// recording or the manual sliders.
+    pub live: Option<crate::live::LiveSession>,
 }
 
 /// The hand's triangles for the renderer, rebuilt only when [`HandState::mesh_key`] changes:
@@ -256,6 +259,7 @@ impl HandState {
                 gizmo: true,
             },
             contacts: Contacts::default(),
+            live: None,
         })
     }
 
@@ -351,6 +355,7 @@ impl HandState {
             self.model = HandModel::new(model, None, MeshLibrary::default(), tip_names)?;
         }
         self.playback.drive = Some(drive);
+        self.live = None;
         self.playback.recording = Some((path, recording));
         self.playback.time_s = 0.0;
         self.playback.playing = true;
@@ -377,12 +382,9 @@ impl HandState {
             HandCommand::ToManual => {
                 self.posing.actuators_rad = self.actuators_rad();
                 self.posing.joints = self.joints_now();
-                self.posing.wrist = self
-                    .playback
-                    .recording
-                    .as_ref()
-                    .map(|(_, r)| r.wrist_at(self.playback.time_s))
-                    .unwrap_or_default();
+                if let Some((_, r)) = &self.playback.recording {
+                    self.posing.wrist = r.wrist_at(self.playback.time_s);
+                }
                 self.playback.recording = None;
                 self.playback.drive = None;
                 self.playback.playing = false;
@@ -395,11 +397,27 @@ impl HandState {
                 }
             }
             HandCommand::Wrist(wrist) => self.posing.wrist = wrist,
+            HandCommand::LiveConnect(port) => {
+                if self.model.map.is_some() {
+                    self.apply(HandCommand::ToManual);
+                    self.live = Some(crate::live::LiveSession::connect(&port));
+                    self.display.visible = true;
+                    self.contacts.clear();
+                }
+            }
+            HandCommand::LiveDisconnect => {
+                // The pose stays where the hand last was, for manual posing.
+                self.posing.actuators_rad = self.actuators_rad();
+                self.live = None;
+                self.contacts.clear();
+            }
             HandCommand::KeyPose => self.key_pose(),
             HandCommand::KeyInterval(s) => self.posing.key_interval_s = s,
             HandCommand::ClearKeys => self.posing.keyed.clear(),
             // The workbench carries out the rest (they need the cloud, the view or files).
             HandCommand::SaveKeyed(_)
+            | HandCommand::LiveRecord(_)
+            | HandCommand::LiveStopRecord
             | HandCommand::OpenRecording(_)
             | HandCommand::Frame
             | HandCommand::PlaceInFront
@@ -507,6 +525,9 @@ impl HandState {
         let Some(map) = &self.model.map else {
             return self.posing.actuators_rad;
         };
+        if let Some((rad, _)) = self.live.as_ref().and_then(|l| l.actuators_rad(map)) {
+            return rad;
+        }
         match &self.playback.recording {
             Some((_, r)) if !r.is_joint_recording() => {
                 let raw = r.actuators_at(self.playback.time_s);
@@ -757,48 +778,46 @@ impl HandState {
                 let search =
                     Neighbourhoods::build(cloud.positions(), 32).map_err(|e| e.to_string())?;
                 let object = Object::geometric(&cloud, &search);
-                let params = ContactParams::default();
-                let outcome =
-                    contacts::search_contacts(&model, &recording, &object, &params, &pads)
-                        .map_err(|e| e.to_string())?;
-                let reach = contacts::readout_reach_m(&params);
-                let drive = Drive::for_recording(&model, &recording).map_err(|e| e.to_string())?;
-                let found = outcome
-                    .contacts
-                    .into_iter()
-                    .map(|contact| {
-                        let mut near = Vec::new();
-                        search.for_each_within(
-                            cloud.positions()[contact.point_index],
-                            reach,
-                            |j, _| near.push(j),
-                        );
-                        let values = recording.channels_at(contact.time_s);
-                        let wrist = recording.wrist_at(contact.time_s).pose();
-                        let pad_cloud = pads
-                            .iter()
-                            .find(|p| p.label == contact.tip)
-                            .and_then(|p| {
-                                let v = drive
-                                    .joint_values_clamped(&model, &values, recording.metadata.units)
-                                    .ok()?;
-                                Some(wrist.transform_point(
-                                    forward(&model, &v)[p.link].transform_point(p.centre_link),
-                                ))
-                            })
-                            .unwrap_or(contact.point_cloud);
-                        FoundContact {
-                            contact,
-                            pad_cloud,
-                            near,
-                        }
-                    })
-                    .collect();
-                Ok((found, outcome.misses))
+                contacts_of(&model, &pads, &cloud, &search, &object, &recording)
             },
             waker,
         );
         self.contacts.job = Some((job, key));
+    }
+
+    /// Takes what the live link read, mirrors it, and collects the contacts of the newest pose
+    /// (found by the session's worker against `cloud`). `Err` when the live recording failed.
+    pub fn update_live(
+        &mut self,
+        cloud: Option<(&Arc<PointCloud>, u64)>,
+        waker: impl Fn() + Send + 'static,
+    ) -> Result<(), String> {
+        let Some(live) = self.live.as_mut() else {
+            return Ok(());
+        };
+        let polled = live.poll();
+        if let (Some((cloud, cloud_id)), Some(map)) = (cloud, &self.model.map) {
+            let pads = contacts::pads_for(&self.model.robot, &self.model.tips);
+            let found = live.contacts(
+                &self.model.robot,
+                map,
+                &pads,
+                cloud,
+                cloud_id,
+                self.posing.wrist,
+                waker,
+            );
+            match found {
+                Some(Ok((found, misses))) => {
+                    self.contacts.found = found;
+                    self.contacts.misses = misses;
+                    self.contacts.generation += 1;
+                }
+                Some(Err(_)) => self.contacts.clear(),
+                None => {}
+            }
+        }
+        polled
     }
 
     /// Readouts of the contacts with the current features and labels (cheap: the patches are small).
@@ -824,6 +843,53 @@ impl HandState {
             })
             .collect()
     }
+}
+
+/// The contacts of `pads` along `recording` against `object` (the cloud and its KD tree), each
+/// with the points within the readout's reach and the pad's centre at first contact.
+pub fn contacts_of(
+    model: &RobotModel,
+    pads: &[contacts::Pad],
+    cloud: &PointCloud,
+    search: &Neighbourhoods<'_>,
+    object: &Object<'_>,
+    recording: &Recording,
+) -> Result<ContactSearch, String> {
+    let params = ContactParams::default();
+    let outcome = contacts::search_contacts(model, recording, object, &params, pads)
+        .map_err(|e| e.to_string())?;
+    let reach = contacts::readout_reach_m(&params);
+    let drive = Drive::for_recording(model, recording).map_err(|e| e.to_string())?;
+    let found = outcome
+        .contacts
+        .into_iter()
+        .map(|contact| {
+            let mut near = Vec::new();
+            search.for_each_within(cloud.positions()[contact.point_index], reach, |j, _| {
+                near.push(j)
+            });
+            let values = recording.channels_at(contact.time_s);
+            let wrist = recording.wrist_at(contact.time_s).pose();
+            let pad_cloud =
+                pads.iter()
+                    .find(|p| p.label == contact.tip)
+                    .and_then(|p| {
+                        let v = drive
+                            .joint_values_clamped(model, &values, recording.metadata.units)
+                            .ok()?;
+                        Some(wrist.transform_point(
+                            forward(model, &v)[p.link].transform_point(p.centre_link),
+                        ))
+                    })
+                    .unwrap_or(contact.point_cloud);
+            FoundContact {
+                contact,
+                pad_cloud,
+                near,
+            }
+        })
+        .collect();
+    Ok((found, outcome.misses))
 }
 
 /// Segments around a circle.

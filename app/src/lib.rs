@@ -23,6 +23,7 @@ pub mod file_dialog;
 pub mod hand_view;
 pub mod histogram;
 pub mod jobs;
+pub mod live;
 pub mod panels;
 pub mod save;
 pub mod screenshot;

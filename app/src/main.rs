@@ -76,6 +76,10 @@ struct Args {
         conflicts_with = "recording"
     )]
     hand_pose: Option<[f64; 7]>,
+    /// Mirror the real hand live from its serial bus at this port (a `tactile sim-hand` link
+    /// too); place the hand with --hand-pose.
+    #[arg(long, value_name = "PORT", conflicts_with = "recording")]
+    live: Option<String>,
     /// Draw the hand see-through.
     #[arg(long)]
     see_through: bool,
@@ -238,6 +242,11 @@ impl Args {
                 hand.display.visible = true;
                 hand.posing.wrist.xyz = [p[0], p[1], p[2]];
                 hand.posing.wrist.quat_xyzw = [p[3], p[4], p[5], p[6]];
+            }
+            if let Some(port) = &self.live {
+                hand.apply(tactile_workbench::command::HandCommand::LiveConnect(
+                    port.clone(),
+                ));
             }
         }
     }

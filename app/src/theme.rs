@@ -36,6 +36,8 @@ pub const ERROR_TEXT: Color32 = Color32::from_rgb(255, 200, 200);
 pub const INVALID_ENTRY: Color32 = Color32::from_rgb(255, 110, 110);
 /// Warnings that need no action to dismiss (a recording made for another cloud).
 pub const WARNING: Color32 = Color32::from_rgb(255, 190, 70);
+/// A live link that is up.
+pub const OK: Color32 = Color32::from_rgb(120, 220, 130);
 /// Histogram bars.
 pub const HISTOGRAM: Color32 = Color32::from_rgb(110, 150, 210);
 /// The threshold line on a histogram.

@@ -31,6 +31,10 @@ pub struct HandPanel {
     pub export_with_panels: bool,
     /// Where "Save keyed recording" writes.
     pub save_path: String,
+    /// The live link's serial port.
+    pub live_port: String,
+    /// Where the live recording writes.
+    pub live_record_path: String,
 }
 
 impl Default for HandPanel {
@@ -42,6 +46,8 @@ impl Default for HandPanel {
             export_pngs: false,
             export_with_panels: false,
             save_path: "keyed-grasp.csv".to_owned(),
+            live_port: default_port(),
+            live_record_path: "live-grasp.csv".to_owned(),
         }
     }
 }
@@ -112,16 +118,7 @@ impl Edited {
 /// Shows the bottom hand panel.
 pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>, panel: &mut HandPanel) {
     let bench = cx.bench;
-    let shown_cloud = bench.active_document().map(|d| match &d.path {
-        Some(p) => p
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default(),
-        None => d
-            .demo
-            .map_or(tactile_core::demo::DEMO_FILE_NAME, |k| k.file_name())
-            .to_owned(),
-    });
+    let shown_cloud = bench.active_document().map(|d| d.file_name());
     egui::Panel::bottom("hand")
         .resizable(true)
         .default_size(300.0)
@@ -201,7 +198,13 @@ pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>, panel: &mut HandPanel) {
                     }
                 }
             });
-            if hand.playback.recording.is_some() {
+            if hand.model.map.is_some() {
+                live_row(ui, hand, cx, panel);
+            }
+            if let Some(live) = &hand.live {
+                live_values(ui, hand, live);
+                wrist_row(ui, &mut edited);
+            } else if hand.playback.recording.is_some() {
                 ui.horizontal_wrapped(|ui| {
                     if ui
                         .button(if edited.playing { "Pause" } else { "Play" })
@@ -325,6 +328,175 @@ pub fn show(ui: &mut egui::Ui, cx: &mut Context<'_>, panel: &mut HandPanel) {
                 });
             }
             edited.send_changes(hand, cx);
+        });
+}
+
+/// The first serial port the system lists, else the usual USB adapter's path.
+fn default_port() -> String {
+    tactile_core::live::available_ports()
+        .into_iter()
+        .find(|p| p.contains("USB") || p.contains("ACM") || p.contains("usbserial"))
+        .unwrap_or_else(|| {
+            if cfg!(windows) {
+                "COM3".to_owned()
+            } else {
+                "/dev/ttyUSB0".to_owned()
+            }
+        })
+}
+
+/// The live link: port, connect and disconnect, status, recording.
+fn live_row(ui: &mut egui::Ui, hand: &HandState, cx: &mut Context<'_>, panel: &mut HandPanel) {
+    use tactile_core::live::{LinkState, ReadMode};
+    ui.horizontal_wrapped(|ui| {
+        let label = ui.label("Live hand:");
+        let Some(live) = &hand.live else {
+            ui.add(
+                egui::TextEdit::singleline(&mut panel.live_port)
+                    .hint_text("serial port, e.g. /dev/ttyUSB0")
+                    .desired_width(200.0),
+            )
+            .labelled_by(label.id)
+            .on_hover_text(
+                "The hand's USB serial adapter (protocol 1.0, 1 Mbaud, IDs 30 and 31..38)",
+            );
+            egui::ComboBox::from_id_salt("live ports")
+                .selected_text("ports")
+                .show_ui(ui, |ui| {
+                    let ports = tactile_core::live::available_ports();
+                    if ports.is_empty() {
+                        ui.weak("no serial port found");
+                    }
+                    for p in ports {
+                        if ui.selectable_label(panel.live_port == p, &p).clicked() {
+                            panel.live_port = p;
+                        }
+                    }
+                })
+                .response
+                .on_hover_text("The serial ports the system lists");
+            if ui
+                .button("Connect")
+                .on_hover_text("Mirror the real hand: its actuators drive the model")
+                .clicked()
+            {
+                let port = panel.live_port.trim().to_owned();
+                cx.send(Command::Hand(HandCommand::LiveConnect(port)));
+            }
+            return;
+        };
+        ui.label(&live.port);
+        if ui.button("Disconnect").clicked() {
+            cx.send(Command::Hand(HandCommand::LiveDisconnect));
+        }
+        let s = &live.status;
+        let (colour, state) = match &s.state {
+            LinkState::Connecting => (theme::WARNING, "connecting".to_owned()),
+            LinkState::Connected(ReadMode::Sync) => (theme::OK, "connected (sync read)".to_owned()),
+            LinkState::Connected(ReadMode::OneByOne) => {
+                (theme::OK, "connected (one ID at a time)".to_owned())
+            }
+            LinkState::Lost => (theme::WARNING, "lost, connecting again".to_owned()),
+            LinkState::Stopped => (theme::WARNING, "stopped".to_owned()),
+        };
+        ui.colored_label(colour, state);
+        ui.label(format!("{:.0} samples/s", s.rate_hz));
+        ui.label(format!("{} errors", s.errors));
+        if live.latency.frames > 0 {
+            ui.label(format!(
+                "shown {:.0} ms after read (mean {:.0})",
+                live.latency.last_ms, live.latency.mean_ms
+            ))
+            .on_hover_text("From the last answer of a sample to the frame that draws it");
+        }
+        if let Some(e) = &s.last_error {
+            ui.colored_label(theme::WARNING, format!("last error: {e}"));
+        }
+    });
+    let Some(live) = &hand.live else {
+        return;
+    };
+    ui.horizontal_wrapped(|ui| match (&live.recording, live.recording_partial()) {
+        (Some(r), Some(partial)) => {
+            ui.colored_label(
+                theme::WARNING,
+                format!("Recording {} samples to {}", r.samples(), partial.display()),
+            );
+            if ui
+                .button("Stop and play")
+                .on_hover_text("Finish the recording, close the link and play what was recorded")
+                .clicked()
+            {
+                cx.send(Command::Hand(HandCommand::LiveStopRecord));
+            }
+        }
+        _ => {
+            let label = ui.label("Record to");
+            ui.add(egui::TextEdit::singleline(&mut panel.live_record_path).desired_width(200.0))
+                .labelled_by(label.id);
+            if ui
+                .button("Record")
+                .on_hover_text(
+                    "Write every sample as the hand reports it (ticks), flushed as it goes",
+                )
+                .clicked()
+            {
+                let path = PathBuf::from(panel.live_record_path.trim());
+                cx.send(Command::Hand(HandCommand::LiveRecord(path)));
+            }
+        }
+    });
+}
+
+/// The live actuator values: raw ticks and radians, those outside their range marked; and
+/// the last seconds as curves.
+fn live_values(ui: &mut egui::Ui, hand: &HandState, live: &crate::live::LiveSession) {
+    let Some(map) = &hand.model.map else {
+        return;
+    };
+    let Some(sample) = &live.latest else {
+        ui.weak("no sample yet");
+        return;
+    };
+    let (rad, outside) = live.actuators_rad(map).unwrap_or(([0.0; 8], Vec::new()));
+    egui::Grid::new("live actuators")
+        .num_columns(8)
+        .show(ui, |ui| {
+            for k in 0..8 {
+                let a = &map.actuators[k];
+                ui.label(format!("{} ({})", ACTUATOR_NAMES[k], a.bus_id));
+                let text = format!("{} ticks · {:.3} rad", sample.ticks[k], rad[k]);
+                if outside.contains(&k) {
+                    ui.colored_label(theme::WARNING, format!("{text} · out of range"))
+                        .on_hover_text(format!(
+                            "Outside {:.0}..{:.0} ticks: drawn at the limit, recorded as reported",
+                            a.ticks.0, a.ticks.1
+                        ));
+                } else {
+                    ui.label(text);
+                }
+                if k % 4 == 3 {
+                    ui.end_row();
+                }
+            }
+        });
+    let colour = |k: usize| theme::ACTUATORS[k % theme::ACTUATORS.len()];
+    Plot::new("live curves")
+        .height(ui.available_height().clamp(MIN_PLOT_HEIGHT, 240.0))
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .y_axis_label("ticks")
+        .x_axis_label("s")
+        .show(ui, |plot_ui| {
+            for (k, name) in ACTUATOR_NAMES.iter().enumerate() {
+                let points: PlotPoints = live
+                    .history
+                    .iter()
+                    .map(|(t, v)| [*t, f64::from(v[k])])
+                    .collect();
+                plot_ui.line(Line::new(*name, points).color(colour(k)));
+            }
         });
 }
 
@@ -541,11 +713,15 @@ pub fn readouts(ui: &mut egui::Ui, bench: &Workbench, cache: &mut ReadoutCache) 
     let Some(hand) = bench.hand.as_ref() else {
         return;
     };
-    let Some((_, recording)) = &hand.playback.recording else {
+    let recording = hand.playback.recording.as_ref().map(|(_, r)| r);
+    if recording.is_none() && hand.live.is_none() {
         return;
-    };
+    }
     // Localization error (the paper's Table 5 layout) when the recording carries measurements.
-    match tactile_core::hand::contacts::localization(&hand.model.robot, recording) {
+    let localization = recording.map_or(Ok(None), |r| {
+        tactile_core::hand::contacts::localization(&hand.model.robot, r)
+    });
+    match localization {
         Ok(Some(l)) => {
             ui.separator();
             ui.heading("Localization error");
@@ -634,7 +810,9 @@ pub fn readouts(ui: &mut egui::Ui, bench: &Workbench, cache: &mut ReadoutCache) 
         let [cr, cg, cb, _] = hand.tip_colour(&label);
         let colour = egui::Color32::from_rgb(cr, cg, cb);
         if let Some((_, time_s, r, texture)) = shown.iter().find(|s| s.0 == label) {
-            let when = if *time_s <= hand.playback.time_s + 1e-9 {
+            let when = if hand.live.is_some() {
+                "touching".to_owned()
+            } else if *time_s <= hand.playback.time_s + 1e-9 {
                 format!("touching since {time_s:.2} s")
             } else {
                 format!("touches at {time_s:.2} s")
@@ -682,14 +860,19 @@ pub fn readouts(ui: &mut egui::Ui, bench: &Workbench, cache: &mut ReadoutCache) 
                 });
             });
         } else if let Some(miss) = hand.contacts.misses.iter().find(|m| m.tip == label) {
-            ui.colored_label(
-                colour,
+            let text = if hand.live.is_some() {
+                format!(
+                    "{label}: no contact, {:.1} mm away",
+                    miss.closest_gap_m * 1e3
+                )
+            } else {
                 format!(
                     "{label}: no contact, closest gap {:.1} mm at {:.2} s",
                     miss.closest_gap_m * 1e3,
                     miss.time_s
-                ),
-            );
+                )
+            };
+            ui.colored_label(colour, text);
         }
     }
     if let Some(label) = &enlarged {

@@ -47,9 +47,9 @@ pub enum LiveError {
     NothingRecorded(PathBuf),
 }
 
-/// The serial ports the system lists (USB adapters and the like), by path.
+/// The serial ports the system lists, USB adapters (as the hand's) first.
 pub fn available_ports() -> Vec<String> {
-    serialport::available_ports()
-        .map(|ports| ports.into_iter().map(|p| p.port_name).collect())
-        .unwrap_or_default()
+    let mut ports = serialport::available_ports().unwrap_or_default();
+    ports.sort_by_key(|p| !matches!(p.port_type, serialport::SerialPortType::UsbPort(_)));
+    ports.into_iter().map(|p| p.port_name).collect()
 }

@@ -289,7 +289,8 @@ fn serve(master: &mut TTYPort, config: &SimConfig, stop: &AtomicBool, counters: 
             for (id, params) in replies {
                 let mut status = packet::status_bytes(id, 0, &params);
                 sent += 1;
-                if f.corrupt_every.is_some_and(|n| n > 0 && sent.is_multiple_of(n))
+                if f.corrupt_every
+                    .is_some_and(|n| n > 0 && sent.is_multiple_of(n))
                     && let Some(last) = status.last_mut()
                 {
                     *last ^= 0x5A;
