@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use tactile_core::PointCloud;
 use tactile_core::hand::contacts::{Object, Pad};
-use tactile_core::hand::recording::{Metadata, Recording, Sample, WristPose};
+use tactile_core::hand::recording::{Metadata, Recording, WristPose};
 use tactile_core::hand::{ActuatorMap, ActuatorUnits, RobotModel};
 use tactile_core::live::TicksRecorder;
 use tactile_core::live::{BusConfig, BusReader, BusSample, LinkEvent, LinkState, LinkStatus};
@@ -68,14 +68,7 @@ impl LiveSession {
         LiveSession {
             port: port.to_owned(),
             reader: BusReader::start(BusConfig::rh8d(port), None),
-            status: LinkStatus {
-                state: LinkState::Connecting,
-                rate_hz: 0.0,
-                samples: 0,
-                errors: 0,
-                last_error: None,
-                missing_ids: Vec::new(),
-            },
+            status: LinkStatus::connecting(),
             latest: None,
             history: VecDeque::new(),
             recording: None,
@@ -288,8 +281,8 @@ impl ContactWorker {
 
 /// A one-sample recording in ticks of a live pose.
 fn pose_recording((ticks, wrist): &Request) -> Recording {
-    Recording {
-        metadata: Metadata {
+    Recording::one_pose(
+        Metadata {
             version: tactile_core::hand::recording::FORMAT_VERSION,
             units: ActuatorUnits::Ticks,
             hand: tactile_core::hand::recording::HandSide::Right,
@@ -298,12 +291,6 @@ fn pose_recording((ticks, wrist): &Request) -> Recording {
             t_cloud_wrist: *wrist,
             joints: Vec::new(),
         },
-        samples: vec![Sample {
-            time_s: 0.0,
-            actuators: ticks.map(f64::from),
-            joints: Vec::new(),
-            measured: Default::default(),
-            wrist: None,
-        }],
-    }
+        ticks.map(f64::from),
+    )
 }

@@ -88,16 +88,23 @@ fn connected(
     h
 }
 
+/// Steps frames until the live recording holds `n` samples.
+fn until_recorded(h: &mut Harness<'static, Workbench>, n: usize) {
+    until(h, "samples recorded", |b| {
+        b.hand
+            .as_ref()
+            .and_then(|h| h.live.as_ref())
+            .and_then(|l| l.recording.as_ref())
+            .is_some_and(|r| r.samples() >= n)
+    });
+}
+
+fn session(b: &Workbench) -> &tactile_workbench::live::LiveSession {
+    b.hand.as_ref().unwrap().live.as_ref().unwrap()
+}
+
 fn state(b: &Workbench) -> LinkState {
-    b.hand
-        .as_ref()
-        .unwrap()
-        .live
-        .as_ref()
-        .unwrap()
-        .status
-        .state
-        .clone()
+    session(b).status.state.clone()
 }
 
 #[test]
@@ -202,26 +209,9 @@ fn a_silent_hand_is_reported_lost_then_mirrored_again_and_corrupt_packets_are_co
     );
     until(&mut h, "the link to be back", |b| {
         matches!(state(b), LinkState::Connected(_))
-            && b.hand
-                .as_ref()
-                .unwrap()
-                .live
-                .as_ref()
-                .unwrap()
-                .latest
-                .is_some_and(|s| s.time_s > 2.5)
+            && session(b).latest.is_some_and(|s| s.time_s > 2.5)
     });
-    until(&mut h, "a corrupt packet", |b| {
-        b.hand
-            .as_ref()
-            .unwrap()
-            .live
-            .as_ref()
-            .unwrap()
-            .status
-            .errors
-            > 0
-    });
+    until(&mut h, "a corrupt packet", |b| session(b).status.errors > 0);
     // Every value shown is one the hand sent.
     let live = h.state().hand.as_ref().unwrap().live.as_ref().unwrap();
     for (_, ticks) in &live.history {
@@ -255,17 +245,7 @@ fn values_outside_the_model_are_shown_as_such_and_recorded_as_reported() {
     h.get_by_label("Record").click_accesskit();
     h.run_steps(2);
     assert!(h.state().errors.is_empty(), "{:?}", h.state().errors);
-    until(&mut h, "samples recorded", |b| {
-        b.hand
-            .as_ref()
-            .unwrap()
-            .live
-            .as_ref()
-            .unwrap()
-            .recording
-            .as_ref()
-            .is_some_and(|r| r.samples() >= 30)
-    });
+    until_recorded(&mut h, 30);
     assert!(tactile_core::live::record::partial_path(&out).exists());
     h.get_by_label("Stop and play").click_accesskit();
     h.step();
@@ -299,17 +279,7 @@ fn a_live_recording_opens_for_playback_when_stopped() {
     h.state_mut().panels.hand.live_record_path = out.display().to_string();
     h.get_by_label("Record").click_accesskit();
     h.run_steps(2);
-    until(&mut h, "samples recorded", |b| {
-        b.hand
-            .as_ref()
-            .unwrap()
-            .live
-            .as_ref()
-            .unwrap()
-            .recording
-            .as_ref()
-            .is_some_and(|r| r.samples() >= 50)
-    });
+    until_recorded(&mut h, 50);
     h.get_by_label("Stop and play").click_accesskit();
     h.run_steps(2);
     let bench = h.state();

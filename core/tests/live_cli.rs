@@ -55,6 +55,25 @@ fn sim_hand(dir: &Path, recording: &Path, extra: &[&str]) -> (Child, std::path::
     (child, link)
 }
 
+/// Runs `tactile live` on `link` for `seconds`, recording to `out`, then stops the simulator.
+fn live_for(link: &Path, seconds: &str, out: &Path, sim: &mut Child) -> std::process::Output {
+    let done = tactile()
+        .args([
+            "live",
+            "--port",
+            s(link),
+            "--seconds",
+            seconds,
+            "--record",
+            s(out),
+        ])
+        .output()
+        .unwrap();
+    let _ = sim.kill();
+    let _ = sim.wait();
+    done
+}
+
 fn row_served(source: &Recording, values: &[f64; 8]) -> bool {
     source.samples.iter().any(|s| &s.actuators == values)
 }
@@ -70,20 +89,7 @@ fn live_records_every_value_as_the_hand_reported_it_at_50_hz_or_more() {
     let (ramp_path, source) = ramp(dir.path());
     let (mut sim, link) = sim_hand(dir.path(), &ramp_path, &[]);
     let out = dir.path().join("live.csv");
-    let done = tactile()
-        .args([
-            "live",
-            "--port",
-            s(&link),
-            "--seconds",
-            "2",
-            "--record",
-            s(&out),
-        ])
-        .output()
-        .unwrap();
-    let _ = sim.kill();
-    let _ = sim.wait();
+    let done = live_for(&link, "2", &out, &mut sim);
     let stdout = String::from_utf8_lossy(&done.stdout);
     let stderr = String::from_utf8_lossy(&done.stderr);
     assert!(done.status.success(), "{stdout}\n{stderr}");
@@ -176,20 +182,7 @@ fn live_says_when_the_hand_falls_silent_and_when_it_is_back() {
         ],
     );
     let out = dir.path().join("gappy.csv");
-    let done = tactile()
-        .args([
-            "live",
-            "--port",
-            s(&link),
-            "--seconds",
-            "4",
-            "--record",
-            s(&out),
-        ])
-        .output()
-        .unwrap();
-    let _ = sim.kill();
-    let _ = sim.wait();
+    let done = live_for(&link, "4", &out, &mut sim);
     let stderr = String::from_utf8_lossy(&done.stderr);
     assert!(done.status.success(), "{stderr}");
     assert!(stderr.contains("link lost (ID 3"), "{stderr}");

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use tactile_core::hand::contacts::{self, ContactParams, Object};
-use tactile_core::hand::recording::{FORMAT_VERSION, HandSide, Metadata, Recording, Sample};
+use tactile_core::hand::recording::{FORMAT_VERSION, HandSide, Metadata, Recording};
 use tactile_core::hand::{ActuatorMap, ActuatorUnits, RobotModel};
 use tactile_core::live::{
     BusConfig, BusReader, Faults, LinkEvent, LinkState, Motion, Protocol, ReadMode, SimConfig,
@@ -64,16 +64,7 @@ struct Scene {
 impl Scene {
     /// Each pad's gap at `ticks`, or why the pose cannot be placed.
     fn gaps(&self, ticks: &[u32; 8]) -> Result<Vec<(String, f64)>, String> {
-        let recording = Recording {
-            metadata: self.metadata.clone(),
-            samples: vec![Sample {
-                time_s: 0.0,
-                actuators: ticks.map(f64::from),
-                joints: Vec::new(),
-                measured: Default::default(),
-                wrist: None,
-            }],
-        };
+        let recording = Recording::one_pose(self.metadata.clone(), ticks.map(f64::from));
         let object = Object::geometric(self.cloud, &self.search);
         let pads = contacts::pads(&self.model);
         let found = contacts::search_contacts(

@@ -772,6 +772,20 @@ impl Recording {
         a.iter().zip(b).map(|(a, b)| a + (b - a) * t).collect()
     }
 
+    /// A recording of one pose of the eight actuators at time 0 (the contacts of a live pose).
+    pub fn one_pose(metadata: Metadata, actuators: [f64; 8]) -> Recording {
+        Recording {
+            metadata,
+            samples: vec![Sample {
+                time_s: 0.0,
+                actuators,
+                joints: Vec::new(),
+                measured: BTreeMap::new(),
+                wrist: None,
+            }],
+        }
+    }
+
     /// True when the samples carry their own wrist pose (the wrist moves).
     pub fn has_moving_wrist(&self) -> bool {
         self.samples.first().is_some_and(|s| s.wrist.is_some())

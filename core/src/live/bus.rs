@@ -132,6 +132,20 @@ pub struct LinkStatus {
     pub missing_ids: Vec<u8>,
 }
 
+impl LinkStatus {
+    /// The status before anything happened: connecting, nothing read.
+    pub fn connecting() -> LinkStatus {
+        LinkStatus {
+            state: LinkState::Connecting,
+            rate_hz: 0.0,
+            samples: 0,
+            errors: 0,
+            last_error: None,
+            missing_ids: Vec::new(),
+        }
+    }
+}
+
 /// What the reader sends.
 #[derive(Debug, Clone, PartialEq)]
 pub enum LinkEvent {
@@ -164,14 +178,7 @@ impl BusReader {
                         wake,
                         stop,
                         started: Instant::now(),
-                        status: LinkStatus {
-                            state: LinkState::Connecting,
-                            rate_hz: 0.0,
-                            samples: 0,
-                            errors: 0,
-                            last_error: None,
-                            missing_ids: Vec::new(),
-                        },
+                        status: LinkStatus::connecting(),
                     };
                     link.run();
                 })
