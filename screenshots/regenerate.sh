@@ -33,6 +33,18 @@ out=screenshots
 "$bin" --screenshot "$out/hand-cup-grasp.png" --demo hand-cup --recording assets/recordings/hand_cup_3_fingers.csv --fit-hand
 "$bin" --record "$out/hand-cup-replay.gif" --demo hand-cup --recording assets/recordings/hand_cup_3_fingers.csv --fit-hand --view-only --size 640x400 --record-frames 16
 
+# Live mode: the simulated hand (tactile sim-hand) holding the 3-finger grasp's last pose, mirrored
+# over the hand-sized cup at that grasp's wrist pose, with its contacts and readouts.
+cargo build -q --profile "${profile/debug/dev}" -p tactile-core --features cli
+link=$(mktemp -u)
+"target/$profile/tactile" sim-hand --link "$link" --recording assets/recordings/hand_cup_3_fingers.csv --once --seconds 60 > /dev/null &
+sim=$!
+while [ ! -L "$link" ]; do sleep 0.1; done
+wrist=$(sed -n 's/^# T_cloud_wrist: //p' assets/recordings/hand_cup_3_fingers.csv | tr ' ' ,)
+sleep 4  # the recording played through to its last pose
+"$bin" --screenshot "$out/live-hand.png" --demo hand-cup --live "$link" --hand-pose="$wrist" --fit-hand
+kill "$sim"
+
 # The same grasp as an animated replay of the 3D view (and no panels).
 "$bin" --record "$out/demo-hand-replay.gif" --recording assets/recordings/demo_5_fingers.csv --fit-hand --view-only --size 640x400 --record-frames 16
 

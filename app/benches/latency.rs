@@ -7,7 +7,9 @@
 //! Prints the median and the spread of several changes per radius. The first computation of a
 //! cloud builds its index; every later radius change reuses it. Then the CPU time of idle
 //! frames and of threshold changes on cup0226_raw, the demo scene and a million-point sheet:
-//! frames that did O(N) work would grow with the cloud.
+//! frames that did O(N) work would grow with the cloud. Last, the live hand: from a sample's
+//! read off the (simulated) bus to the frame that draws it, with the contacts of every pose
+//! found against cup0226_raw.
 #![allow(clippy::expect_used, clippy::unwrap_used)] // a benchmark that cannot run should stop loudly
 
 use std::path::Path;
@@ -101,6 +103,68 @@ fn main() {
     }
     frame_costs(h, "cup0226_raw.pcd");
     scale();
+    live(&path);
+}
+
+/// Frames paced at 60 Hz for five seconds while the simulated hand moves through its built-in
+/// grasp at 100 samples a second, the hand placed in front of cup0226_raw: how long after its
+/// read each frame's newest sample was taken into the frame, against the frame period.
+fn live(path: &Path) {
+    let dir = tempfile::tempdir().expect("a temporary directory");
+    let model = tactile_core::hand::bundled::rh8d(tactile_core::hand::recording::HandSide::Right)
+        .expect("the bundled hand");
+    let map = tactile_core::hand::ActuatorMap::for_model(&model).expect("an RH8D");
+    let _sim = tactile_core::live::SimHand::start(tactile_core::live::SimConfig {
+        link: dir.path().join("hand"),
+        ids: std::array::from_fn(|k| 31 + k as u8),
+        board_id: Some(30),
+        motion: tactile_core::live::Motion::built_in(&map),
+        faults: Default::default(),
+    })
+    .expect("the simulated hand");
+    let mut bench = Workbench::new(Settings::default(), "latency bench".to_owned());
+    bench.settings.radius_m = 0.01;
+    bench.open_path(path);
+    let mut h = harness(bench);
+    until_shown(&mut h, 0.01);
+    let port = dir.path().join("hand").display().to_string();
+    let hand = h.state_mut().hand.as_mut().expect("the hand");
+    hand.apply(tactile_workbench::command::HandCommand::LiveConnect(port));
+    h.state_mut().place_hand_in_front();
+    let started = Instant::now();
+    let mut frames = 0u32;
+    let mut with_contacts = 0u32;
+    let mut generation = 0;
+    while started.elapsed() < Duration::from_secs(5) {
+        let frame = Instant::now();
+        h.step();
+        frames += 1;
+        let contacts = &h.state().hand.as_ref().expect("the hand").contacts;
+        if contacts.generation != generation {
+            generation = contacts.generation;
+            with_contacts += 1;
+        }
+        std::thread::sleep(FRAME.saturating_sub(frame.elapsed()));
+    }
+    let period_ms = ms(started.elapsed()) / f64::from(frames);
+    let live = h
+        .state()
+        .hand
+        .as_ref()
+        .and_then(|h| h.live.as_ref())
+        .expect("the live session");
+    let l = live.latency;
+    println!(
+        "live hand on cup0226_raw: {} samples read ({:.0} a second), {frames} frames of {period_ms:.1} ms; \
+         read to frame: mean {:.1} ms ({:.2} frame periods), max {:.1} ms, over {} samples taken into frames; \
+         {with_contacts} frames brought new contacts",
+        live.status.samples,
+        live.status.rate_hz,
+        l.mean_ms,
+        l.mean_ms / period_ms,
+        l.max_ms,
+        l.frames
+    );
 }
 
 /// Idle frames and threshold changes on the demo scene and on a million-point sheet: an idle

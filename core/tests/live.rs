@@ -254,3 +254,81 @@ fn a_recording_is_valid_after_each_flush_and_finished_in_one_rename() {
     assert!(rec.finish().unwrap_err().to_string().contains("no sample"));
     assert!(!empty.exists() && !record::partial_path(&empty).exists());
 }
+
+#[test]
+fn an_unplugged_hand_is_reported_and_read_again_when_it_is_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let hand = sim(dir.path(), Faults::default());
+    let reader = BusReader::start(BusConfig::rh8d(&link(dir.path())), None);
+    let (before, _) = collect(&reader, 1.0);
+    assert!(!before.is_empty());
+    // Unplugged: the device and its link go away.
+    drop(hand);
+    let (_, statuses) = collect(&reader, 1.5);
+    assert!(
+        statuses.iter().any(|s| s.state == LinkState::Lost),
+        "{statuses:?}"
+    );
+    assert!(
+        statuses.iter().any(|s| s
+            .last_error
+            .as_deref()
+            .is_some_and(|e| e.contains("cannot open"))),
+        "{statuses:?}"
+    );
+    // Plugged back in at the same path.
+    let _hand = sim(dir.path(), Faults::default());
+    let (after, statuses) = collect(&reader, 1.5);
+    assert!(
+        statuses
+            .iter()
+            .any(|s| matches!(s.state, LinkState::Connected(_))),
+        "{statuses:?}"
+    );
+    assert!(after.len() > 20, "{} samples after replugging", after.len());
+    assert!(after[0].time_s > before.last().unwrap().time_s);
+}
+
+#[test]
+fn the_simulated_hand_answers_bulk_read_ping_and_read_as_protocol_1_0_says() {
+    use std::io::{Read, Write};
+    use tactile_core::live::packet::{self, BULK_READ, PING, READ};
+    let dir = tempfile::tempdir().unwrap();
+    let _hand = sim(dir.path(), Faults::default());
+    let mut port = serialport::new(link(dir.path()), 1_000_000)
+        .timeout(Duration::from_millis(200))
+        .open()
+        .unwrap();
+    let mut ask = |bytes: Vec<u8>, answer_len: usize| -> Vec<u8> {
+        port.write_all(&bytes).unwrap();
+        let mut got = vec![0u8; answer_len];
+        port.read_exact(&mut got).unwrap();
+        got
+    };
+    // PING of the main board: an empty status packet.
+    assert_eq!(
+        ask(packet::instruction_bytes(30, PING, &[]), 6),
+        packet::status_bytes(30, 0, &[])
+    );
+    // READ DATA of Present Position from ID 33: two bytes, little-endian.
+    let got = ask(packet::instruction_bytes(33, READ, &[36, 2]), 8);
+    assert_eq!(&got[..5], &[0xFF, 0xFF, 33, 4, 0]);
+    assert_eq!(got[7], packet::checksum(&got[2..7]));
+    let value = u16::from_le_bytes([got[5], got[6]]);
+    assert!(ramp().rows.iter().any(|(_, r)| r[2] == value), "{value}");
+    // BULK READ of 31 and 38: each answers in turn with its own status packet.
+    let got = ask(
+        packet::instruction_bytes(packet::BROADCAST_ID, BULK_READ, &[0, 2, 31, 36, 2, 38, 36]),
+        16,
+    );
+    assert_eq!(&got[..5], &[0xFF, 0xFF, 31, 4, 0]);
+    assert_eq!(&got[8..13], &[0xFF, 0xFF, 38, 4, 0]);
+    let (a, b) = (
+        u16::from_le_bytes([got[5], got[6]]),
+        u16::from_le_bytes([got[13], got[14]]),
+    );
+    assert!(
+        ramp().rows.iter().any(|(_, r)| r[0] == a && r[7] == b),
+        "{a} {b}"
+    );
+}
