@@ -51,7 +51,7 @@ pub struct LiveSession {
     pub status: LinkStatus,
     /// The newest sample.
     pub latest: Option<BusSample>,
-    /// The last [`HISTORY_S`] seconds of samples, for the plot.
+    /// The last ten seconds of samples, for the plot.
     pub history: VecDeque<(f64, [u32; 8])>,
     /// The recording being written, if any.
     pub recording: Option<TicksRecorder>,

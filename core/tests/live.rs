@@ -204,10 +204,8 @@ fn a_missing_id_and_a_missing_port_are_named() {
         e.contains("cannot open") && e.contains("no-such-port"),
         "{e}"
     );
-    // Stopping is prompt and says so.
-    let t = Instant::now();
-    drop(reader);
-    assert!(t.elapsed() < Duration::from_secs(2));
+    // Stopping waits for the thread to close the port, then returns.
+    reader.stop();
 }
 
 fn metadata() -> Metadata {

@@ -280,7 +280,7 @@ pub fn live(a: LiveArgs<'_>) -> Result<()> {
             }
         }
     }
-    drop(reader);
+    reader.stop();
     let span_s = first_sample.map_or(0.0, |t| t.elapsed().as_secs_f64());
     match recorder {
         Some(r) => {

@@ -282,7 +282,7 @@ const APPROACH_SAMPLES: usize = 30;
 
 /// Puts an approach before `grasp`: the wrist starts `approach_m` back along the palm's normal
 /// (the wrist frame's +y) with the hand as at the grasp's first sample, and moves in, easing in
-/// and out, over [`APPROACH_S`]; the grasp follows, its times shifted. The samples carry the
+/// and out, over 1.5 s; the grasp follows, its times shifted. The samples carry the
 /// wrist pose; `approach_m` = 0 returns the grasp unchanged.
 pub fn with_approach(grasp: Recording, approach_m: f64) -> Recording {
     if approach_m <= 0.0 || grasp.samples.is_empty() {

@@ -205,14 +205,21 @@ impl BusReader {
     pub fn request_stop(&self) {
         self.stop.store(true, Ordering::Relaxed);
     }
-}
 
-impl Drop for BusReader {
-    fn drop(&mut self) {
+    /// Stops the reader and waits until its thread has closed the port.
+    pub fn stop(mut self) {
         self.request_stop();
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
+    }
+}
+
+impl Drop for BusReader {
+    /// Asks the thread to stop without waiting for it (a UI drops the reader and carries on;
+    /// the thread closes the port within a read's timeout). [`BusReader::stop`] waits.
+    fn drop(&mut self) {
+        self.request_stop();
     }
 }
 
@@ -300,6 +307,9 @@ impl Link {
         let _ = port.clear(serialport::ClearBuffer::All);
         let mut missing = Vec::new();
         for id in c.board_id.iter().chain(&c.ids) {
+            if self.stop.load(Ordering::Relaxed) {
+                return None;
+            }
             // A ping that fails on the way (a garbled answer) is tried once more.
             let answered = (0..2).any(|_| io.ping(port.as_mut(), *id).unwrap_or(false));
             if !answered {
