@@ -54,14 +54,14 @@ pub struct LiveArgs<'a> {
 }
 
 /// Contacts of the hand's pads with a cloud at one pose.
-struct Scene {
+struct Scene<'a> {
     model: RobotModel,
-    cloud: &'static tactile_core::PointCloud,
-    search: Neighbourhoods<'static>,
+    cloud: &'a tactile_core::PointCloud,
+    search: Neighbourhoods<'a>,
     metadata: Metadata,
 }
 
-impl Scene {
+impl Scene<'_> {
     /// Each pad's gap at `ticks`, or why the pose cannot be placed.
     fn gaps(&self, ticks: &[u32; 8]) -> Result<Vec<(String, f64)>, String> {
         let recording = Recording::one_pose(self.metadata.clone(), ticks.map(f64::from));
@@ -126,20 +126,18 @@ pub fn live(a: LiveArgs<'_>) -> Result<()> {
         t_cloud_wrist: wrist,
         joints: Vec::new(),
     };
-    let scene = match a.cloud {
+    let cloud = match a.cloud {
+        Some(path) => Some(crate::load(path, a.scale)?.0),
         None => None,
-        Some(path) => {
-            let (cloud, _) = crate::load(path, a.scale)?;
-            // The cloud lives as long as the command; the search borrows it for that long.
-            let cloud: &'static tactile_core::PointCloud = Box::leak(Box::new(cloud));
-            let search = Neighbourhoods::build(cloud.positions(), 32)?;
-            Some(Scene {
-                model: model.clone(),
-                cloud,
-                search,
-                metadata: metadata.clone(),
-            })
-        }
+    };
+    let scene = match &cloud {
+        Some(cloud) => Some(Scene {
+            model: model.clone(),
+            cloud,
+            search: Neighbourhoods::build(cloud.positions(), 32)?,
+            metadata: metadata.clone(),
+        }),
+        None => None,
     };
     let mut recorder = match a.record {
         Some(out) => {
