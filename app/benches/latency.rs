@@ -118,6 +118,7 @@ fn live(path: &Path) {
         link: dir.path().join("hand"),
         ids: std::array::from_fn(|k| 31 + k as u8),
         board_id: Some(30),
+        protocol: tactile_core::live::Protocol::V1,
         motion: tactile_core::live::Motion::built_in(&map),
         faults: Default::default(),
     })

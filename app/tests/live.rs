@@ -44,6 +44,7 @@ fn sim(dir: &Path, motion: Motion, faults: Faults) -> SimHand {
         link: dir.join("hand"),
         ids: std::array::from_fn(|k| 31 + k as u8),
         board_id: Some(30),
+        protocol: tactile_core::live::Protocol::V1,
         motion,
         faults,
     })
@@ -216,10 +217,7 @@ fn a_silent_hand_is_reported_lost_then_mirrored_again_and_corrupt_packets_are_co
     let live = h.state().hand.as_ref().unwrap().live.as_ref().unwrap();
     for (_, ticks) in &live.history {
         assert!(
-            motion
-                .rows
-                .iter()
-                .any(|(_, r)| r.iter().zip(ticks).all(|(a, b)| u32::from(*a) == *b)),
+            (0..8).all(|k| motion.rows.iter().any(|(_, r)| u32::from(r[k]) == ticks[k])),
             "{ticks:?} was not sent"
         );
     }

@@ -6,8 +6,8 @@ use std::time::{Duration, Instant};
 
 use tactile_core::hand::recording::{Metadata, Recording};
 use tactile_core::live::{
-    BusConfig, BusReader, Faults, LinkEvent, LinkState, LinkStatus, Motion, ReadMode, SimConfig,
-    SimHand, TicksRecorder, record,
+    BusConfig, BusReader, Faults, LinkEvent, LinkState, LinkStatus, Motion, Protocol, ReadMode,
+    SimConfig, SimHand, TicksRecorder, record,
 };
 
 /// A motion whose every row is distinct, so that a sample can be matched to what was served.
@@ -30,6 +30,7 @@ fn sim(dir: &Path, faults: Faults) -> SimHand {
         link: dir.join("hand"),
         ids: std::array::from_fn(|k| 31 + k as u8),
         board_id: Some(30),
+        protocol: Protocol::V1,
         motion: ramp(),
         faults,
     })
@@ -53,11 +54,11 @@ fn collect(
     (samples, statuses)
 }
 
+/// Every value is one its actuator reported (read one by one, or after a late answer, the
+/// eight may come from different moments of the motion).
 fn served(ticks: &[u32; 8]) -> bool {
-    ramp()
-        .rows
-        .iter()
-        .any(|(_, r)| r.iter().zip(ticks).all(|(a, b)| u32::from(*a) == *b))
+    let rows = ramp().rows;
+    (0..8).all(|k| rows.iter().any(|(_, r)| u32::from(r[k]) == ticks[k]))
 }
 
 fn link(dir: &Path) -> String {
@@ -328,5 +329,41 @@ fn the_simulated_hand_answers_bulk_read_ping_and_read_as_protocol_1_0_says() {
     assert!(
         ramp().rows.iter().any(|(_, r)| r[0] == a && r[7] == b),
         "{a} {b}"
+    );
+}
+
+#[test]
+fn protocol_2_0_is_read_by_option() {
+    let dir = tempfile::tempdir().unwrap();
+    let _hand = SimHand::start(SimConfig {
+        link: dir.path().join("hand"),
+        ids: std::array::from_fn(|k| 31 + k as u8),
+        board_id: Some(30),
+        protocol: Protocol::V2,
+        motion: ramp(),
+        faults: Faults {
+            corrupt_every: Some(17),
+            ..Faults::default()
+        },
+    })
+    .unwrap();
+    let config = BusConfig {
+        protocol: Protocol::V2,
+        position: Protocol::V2.present_position(),
+        ..BusConfig::rh8d(&link(dir.path()))
+    };
+    let reader = BusReader::start(config, None);
+    let (samples, statuses) = collect(&reader, 1.5);
+    assert!(
+        statuses
+            .iter()
+            .any(|s| s.state == LinkState::Connected(ReadMode::Sync)),
+        "{statuses:?}"
+    );
+    assert!(samples.len() > 50, "{} samples", samples.len());
+    assert!(samples.iter().all(|s| served(&s.ticks)));
+    assert!(
+        statuses.last().unwrap().errors > 0,
+        "corrupt packets counted"
     );
 }

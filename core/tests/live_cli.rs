@@ -74,8 +74,9 @@ fn live_for(link: &Path, seconds: &str, out: &Path, sim: &mut Child) -> std::pro
     done
 }
 
+/// Every value is one its actuator reported.
 fn row_served(source: &Recording, values: &[f64; 8]) -> bool {
-    source.samples.iter().any(|s| &s.actuators == values)
+    (0..8).all(|k| source.samples.iter().any(|s| s.actuators[k] == values[k]))
 }
 
 fn sample_rate(r: &Recording) -> f64 {

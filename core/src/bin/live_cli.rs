@@ -301,6 +301,7 @@ pub fn live(a: LiveArgs<'_>) -> Result<()> {
 /// Arguments of `tactile sim-hand`.
 pub struct SimArgs<'a> {
     pub link: &'a Path,
+    pub protocol: u8,
     pub recording: Option<&'a Path>,
     pub once: bool,
     pub seconds: Option<f64>,
@@ -325,12 +326,15 @@ pub fn sim_hand(a: SimArgs<'_>) -> Result<()> {
             Motion::built_in(&ActuatorMap::for_model(&model)?)
         }
     };
+    let protocol = Protocol::from_number(a.protocol)
+        .with_context(|| format!("--protocol must be 1 or 2, got {}", a.protocol))?;
     let stop = stop_on_signals()?;
     let link: PathBuf = a.link.to_path_buf();
     let hand = SimHand::start(SimConfig {
         link: link.clone(),
         ids: std::array::from_fn(|k| 31 + k as u8),
         board_id: Some(30),
+        protocol,
         motion,
         faults: Faults {
             silent_from_s: a.silent_from,
@@ -341,9 +345,10 @@ pub fn sim_hand(a: SimArgs<'_>) -> Result<()> {
         },
     })?;
     println!(
-        "simulated RH8D on {} (linked at {}): protocol 1.0, IDs 30 and 31..38; Ctrl+C stops",
+        "simulated RH8D on {} (linked at {}): protocol {}.0, IDs 30 and 31..38; Ctrl+C stops",
         hand.device(),
-        link.display()
+        link.display(),
+        a.protocol
     );
     let started = Instant::now();
     while !stop.load(Ordering::Relaxed)

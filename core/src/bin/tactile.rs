@@ -377,6 +377,9 @@ enum Command {
         /// Where to link the pseudo-terminal (pass it to --port)
         #[arg(long)]
         link: PathBuf,
+        /// Dynamixel protocol version it speaks: 1 (the RH8D's) or 2
+        #[arg(long, default_value_t = 1)]
+        protocol: u8,
         /// Play this recording (default: a built-in grasp, over and over)
         #[arg(long)]
         recording: Option<PathBuf>,
@@ -966,6 +969,7 @@ fn run(cli: Cli) -> Result<()> {
         }),
         Command::SimHand {
             link,
+            protocol,
             recording,
             once,
             seconds,
@@ -976,6 +980,7 @@ fn run(cli: Cli) -> Result<()> {
             no_sync_read,
         } => live_cli::sim_hand(live_cli::SimArgs {
             link: &link,
+            protocol,
             recording: recording.as_deref(),
             once,
             seconds,

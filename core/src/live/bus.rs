@@ -326,9 +326,10 @@ impl Link {
             self.status.missing_ids = missing;
             return None;
         }
-        // SYNC READ where the bus answers it (twice running, to not mistake a glitch).
+        // SYNC READ where the bus answers it: one whole answer in three tries (a bus without it
+        // never answers; a glitch does not make it look so).
         let (address, length) = c.position;
-        let sync = (0..2).all(|_| {
+        let sync = (0..3).any(|_| {
             io.sync_read(port.as_mut(), &c.ids, address, length)
                 .is_ok_and(|v| v.len() == 8 && v.iter().all(|b| b.len() == usize::from(length)))
         });

@@ -137,3 +137,156 @@ mod tests {
         assert_eq!(d.next_instruction(), None);
     }
 }
+
+/// Dynamixel protocol 2.0 packets: `FF FF FD 00 id len_lo len_hi instruction params… crc_lo
+/// crc_hi`, where the length counts the instruction, the parameters and the CRC, the CRC-16
+/// (polynomial 0x8005) covers everything before it, and a `FF FF FD` inside the body is
+/// followed by a stuffing `FD`. Status packets carry instruction `0x55` and an error byte.
+pub mod v2 {
+    use super::Instruction;
+
+    /// The instruction byte of a status packet.
+    pub const STATUS: u8 = 0x55;
+
+    /// Protocol 2.0's CRC-16.
+    pub fn crc16(bytes: &[u8]) -> u16 {
+        let mut crc: u16 = 0;
+        for &b in bytes {
+            crc ^= u16::from(b) << 8;
+            for _ in 0..8 {
+                crc = if crc & 0x8000 != 0 {
+                    (crc << 1) ^ 0x8005
+                } else {
+                    crc << 1
+                };
+            }
+        }
+        crc
+    }
+
+    /// Adds a stuffing `FD` after every `FF FF FD` of `body`.
+    fn stuff(body: &[u8]) -> Vec<u8> {
+        let mut out = Vec::with_capacity(body.len());
+        for &b in body {
+            out.push(b);
+            if out.len() >= 3 && out[out.len() - 3..] == [0xFF, 0xFF, 0xFD] {
+                out.push(0xFD);
+            }
+        }
+        out
+    }
+
+    /// Removes the stuffing `FD` after every `FF FF FD` of `body`.
+    fn unstuff(body: &[u8]) -> Vec<u8> {
+        let mut out = Vec::with_capacity(body.len());
+        let mut i = 0;
+        while i < body.len() {
+            out.push(body[i]);
+            if out.len() >= 3
+                && out[out.len() - 3..] == [0xFF, 0xFF, 0xFD]
+                && body.get(i + 1) == Some(&0xFD)
+            {
+                i += 1;
+            }
+            i += 1;
+        }
+        out
+    }
+
+    fn frame(id: u8, code: u8, body: &[u8]) -> Vec<u8> {
+        let body = stuff(body);
+        let length = (body.len() + 3) as u16;
+        let mut out = vec![0xFF, 0xFF, 0xFD, 0x00, id];
+        out.extend(length.to_le_bytes());
+        out.push(code);
+        out.extend(&body);
+        let crc = crc16(&out);
+        out.extend(crc.to_le_bytes());
+        out
+    }
+
+    /// The bytes of an instruction packet.
+    pub fn instruction_bytes(id: u8, instruction: u8, params: &[u8]) -> Vec<u8> {
+        frame(id, instruction, params)
+    }
+
+    /// The bytes of a status packet of `id` with error byte `error`.
+    pub fn status_bytes(id: u8, error: u8, params: &[u8]) -> Vec<u8> {
+        let mut body = vec![error];
+        body.extend(params);
+        frame(id, STATUS, &body)
+    }
+
+    /// Splits a byte stream into protocol 2.0 instruction packets; bytes before a header and
+    /// packets whose CRC fails are dropped.
+    #[derive(Debug, Default)]
+    pub struct Decoder {
+        buffer: Vec<u8>,
+        /// Packets dropped for a bad CRC.
+        pub bad_checksums: u64,
+    }
+
+    impl Decoder {
+        /// Adds received bytes.
+        pub fn push(&mut self, bytes: &[u8]) {
+            self.buffer.extend_from_slice(bytes);
+        }
+
+        /// The next whole instruction, if one has arrived.
+        pub fn next_instruction(&mut self) -> Option<Instruction> {
+            loop {
+                let start = self
+                    .buffer
+                    .windows(4)
+                    .position(|w| w == [0xFF, 0xFF, 0xFD, 0x00])?;
+                self.buffer.drain(..start);
+                if self.buffer.len() < 7 {
+                    return None;
+                }
+                let length = usize::from(u16::from_le_bytes([self.buffer[5], self.buffer[6]]));
+                if length < 3 {
+                    self.buffer.drain(..4);
+                    continue;
+                }
+                let total = 7 + length;
+                if self.buffer.len() < total {
+                    return None;
+                }
+                let packet: Vec<u8> = self.buffer.drain(..total).collect();
+                let crc = u16::from_le_bytes([packet[total - 2], packet[total - 1]]);
+                if crc16(&packet[..total - 2]) != crc {
+                    self.bad_checksums += 1;
+                    continue;
+                }
+                return Some(Instruction {
+                    id: packet[4],
+                    instruction: packet[7],
+                    params: unstuff(&packet[8..total - 2]),
+                });
+            }
+        }
+    }
+
+    #[cfg(test)]
+    mod tests {
+        use super::*;
+
+        #[test]
+        fn the_manuals_ping_has_its_crc_and_stuffing_round_trips() {
+            // PING of ID 1: FF FF FD 00 01 03 00 01 19 4E.
+            assert_eq!(
+                instruction_bytes(1, 0x01, &[]),
+                [0xFF, 0xFF, 0xFD, 0x00, 0x01, 0x03, 0x00, 0x01, 0x19, 0x4E]
+            );
+            let params = [0x10, 0xFF, 0xFF, 0xFD, 0x20];
+            let bytes = instruction_bytes(5, 0x03, &params);
+            assert_eq!(bytes[5], 9, "the length counts the stuffing byte");
+            let mut d = Decoder::default();
+            d.push(&[0x00, 0xFF]);
+            d.push(&bytes);
+            let got = d.next_instruction().unwrap();
+            assert_eq!((got.id, got.instruction), (5, 0x03));
+            assert_eq!(got.params, params);
+        }
+    }
+}

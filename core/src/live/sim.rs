@@ -1,10 +1,12 @@
 //! A simulated RH8D on a pseudo-terminal: it answers Dynamixel protocol 1.0 like the hand (PING,
 //! READ DATA, SYNC READ, BULK READ) with the present positions of a motion, so that the live
-//! link can be tried and tested without hardware.
+//! link can be tried and tested without hardware; protocol 2.0 on request, as a bus of 2.0
+//! servos (Present Position at 132, four bytes).
 //!
 //! The pseudo-terminal's device is linked at a path of the user's choice; a reader opens that
 //! path as it would `/dev/ttyUSB0`. Each ID has a 256-byte control table whose Present Position
-//! (address 36, two bytes, little-endian) follows the motion; the other bytes read as 0. Faults
+//! (address 36, two bytes, little-endian; 2.0: 132, four bytes) follows the motion; the other
+//! bytes read as 0. Faults
 //! can be asked for: a silent spell, corrupt status packets, a missing ID, no SYNC READ.
 
 use std::io::{Read, Write};
@@ -17,12 +19,10 @@ use std::time::{Duration, Instant};
 use serialport::{SerialPort, TTYPort};
 
 use super::LiveError;
-use super::packet::{self, BULK_READ, Decoder, PING, READ, SYNC_READ};
+use super::bus::Protocol;
+use super::packet::{self, BULK_READ, Instruction, PING, READ, SYNC_READ};
 use crate::hand::actuators::{ActuatorMap, ActuatorUnits};
 use crate::hand::recording::Recording;
-
-/// The control table address of Present Position (protocol 1.0 devices).
-pub const PRESENT_POSITION_ADDRESS: u8 = 36;
 
 /// What the simulated actuators do over time: raw positions, one row per step.
 #[derive(Debug, Clone, PartialEq)]
@@ -155,6 +155,8 @@ pub struct SimConfig {
     pub ids: [u8; 8],
     /// The main board's ID, which answers PING (30 on the RH8D).
     pub board_id: Option<u8>,
+    /// The protocol it speaks.
+    pub protocol: Protocol,
     /// What the actuators do.
     pub motion: Motion,
     /// Faults to show.
@@ -255,7 +257,7 @@ impl Drop for SimHand {
 
 fn serve(master: &mut TTYPort, config: &SimConfig, stop: &AtomicBool, counters: &SimCounters) {
     let started = Instant::now();
-    let mut decoder = Decoder::default();
+    let mut decoder = Decoder::new(config.protocol);
     let mut buf = [0u8; 512];
     let mut sent = 0u64;
     while !stop.load(Ordering::Relaxed) {
@@ -271,7 +273,7 @@ fn serve(master: &mut TTYPort, config: &SimConfig, stop: &AtomicBool, counters: 
         }
         counters
             .bad_instructions
-            .store(decoder.bad_checksums, Ordering::Relaxed);
+            .store(decoder.bad_checksums(), Ordering::Relaxed);
         while let Some(ins) = decoder.next_instruction() {
             counters.instructions.fetch_add(1, Ordering::Relaxed);
             let now_s = started.elapsed().as_secs_f64();
@@ -287,7 +289,10 @@ fn serve(master: &mut TTYPort, config: &SimConfig, stop: &AtomicBool, counters: 
             let replies = answers(config, &ins, &positions);
             let count = replies.len() as u64;
             for (id, params) in replies {
-                let mut status = packet::status_bytes(id, 0, &params);
+                let mut status = match config.protocol {
+                    Protocol::V1 => packet::status_bytes(id, 0, &params),
+                    Protocol::V2 => packet::v2::status_bytes(id, 0, &params),
+                };
                 sent += 1;
                 if f.corrupt_every
                     .is_some_and(|n| n > 0 && sent.is_multiple_of(n))
@@ -308,48 +313,116 @@ fn serve(master: &mut TTYPort, config: &SimConfig, stop: &AtomicBool, counters: 
     }
 }
 
+/// Instruction packets of either protocol.
+enum Decoder {
+    V1(packet::Decoder),
+    V2(packet::v2::Decoder),
+}
+
+impl Decoder {
+    fn new(protocol: Protocol) -> Decoder {
+        match protocol {
+            Protocol::V1 => Decoder::V1(Default::default()),
+            Protocol::V2 => Decoder::V2(Default::default()),
+        }
+    }
+
+    fn push(&mut self, bytes: &[u8]) {
+        match self {
+            Decoder::V1(d) => d.push(bytes),
+            Decoder::V2(d) => d.push(bytes),
+        }
+    }
+
+    fn next_instruction(&mut self) -> Option<Instruction> {
+        match self {
+            Decoder::V1(d) => d.next_instruction(),
+            Decoder::V2(d) => d.next_instruction(),
+        }
+    }
+
+    fn bad_checksums(&self) -> u64 {
+        match self {
+            Decoder::V1(d) => d.bad_checksums,
+            Decoder::V2(d) => d.bad_checksums,
+        }
+    }
+}
+
+/// A READ's address and length, and a group read's IDs with their address and length, as the
+/// protocol lays them out.
+struct Request {
+    /// `(id, address, length)` per device asked, in the order they answer.
+    reads: Vec<(u8, usize, usize)>,
+}
+
+fn request(protocol: Protocol, ins: &Instruction) -> Option<Request> {
+    let p = ins.params.as_slice();
+    let w = |lo: u8, hi: u8| usize::from(u16::from_le_bytes([lo, hi]));
+    let reads = match (protocol, ins.instruction, p) {
+        (Protocol::V1, READ, [a, l]) => vec![(ins.id, usize::from(*a), usize::from(*l))],
+        (Protocol::V2, READ, [a0, a1, l0, l1]) => vec![(ins.id, w(*a0, *a1), w(*l0, *l1))],
+        (Protocol::V1, SYNC_READ, [a, l, ids @ ..]) => ids
+            .iter()
+            .map(|&id| (id, usize::from(*a), usize::from(*l)))
+            .collect(),
+        (Protocol::V2, SYNC_READ, [a0, a1, l0, l1, ids @ ..]) => ids
+            .iter()
+            .map(|&id| (id, w(*a0, *a1), w(*l0, *l1)))
+            .collect(),
+        (Protocol::V1, BULK_READ, [0, rest @ ..]) => rest
+            .chunks_exact(3)
+            .map(|c| (c[1], usize::from(c[2]), usize::from(c[0])))
+            .collect(),
+        (Protocol::V2, BULK_READ, rest) => rest
+            .chunks_exact(5)
+            .map(|c| (c[0], w(c[1], c[2]), w(c[3], c[4])))
+            .collect(),
+        _ => return None,
+    };
+    Some(Request { reads })
+}
+
 /// The status packets an instruction calls for: `(id, params)` in the order the IDs answer.
-fn answers(
-    config: &SimConfig,
-    ins: &packet::Instruction,
-    positions: &[u16; 8],
-) -> Vec<(u8, Vec<u8>)> {
+fn answers(config: &SimConfig, ins: &Instruction, positions: &[u16; 8]) -> Vec<(u8, Vec<u8>)> {
     let present = |id: u8| {
         config.faults.missing_id != Some(id)
             && (config.ids.contains(&id) || config.board_id == Some(id))
     };
-    let table = |id: u8, address: u8, length: u8| -> Vec<u8> {
-        let mut t = [0u8; 256];
+    let (position_at, position_len) = config.protocol.present_position();
+    let table = |id: u8, address: usize, length: usize| -> Vec<u8> {
+        let mut t = vec![0u8; 1024];
         if let Some(k) = config.ids.iter().position(|&i| i == id) {
-            let a = usize::from(PRESENT_POSITION_ADDRESS);
-            t[a..a + 2].copy_from_slice(&positions[k].to_le_bytes());
+            let a = usize::from(position_at);
+            let bytes = u32::from(positions[k]).to_le_bytes();
+            t[a..a + usize::from(position_len)]
+                .copy_from_slice(&bytes[..usize::from(position_len)]);
         }
-        let a = usize::from(address);
-        let end = (a + usize::from(length)).min(256);
-        t[a..end].to_vec()
+        let end = (address + length).min(t.len());
+        t[address.min(end)..end].to_vec()
     };
-    match (ins.instruction, ins.params.as_slice()) {
-        (PING, _) if present(ins.id) => vec![(ins.id, Vec::new())],
-        (READ, [address, length]) if present(ins.id) => {
-            vec![(ins.id, table(ins.id, *address, *length))]
-        }
-        (SYNC_READ, [address, length, ids @ ..])
-            if ins.id == packet::BROADCAST_ID && !config.faults.no_group_read =>
-        {
-            ids.iter()
-                .copied()
-                .filter(|&id| present(id))
-                .map(|id| (id, table(id, *address, *length)))
-                .collect()
-        }
-        (BULK_READ, [0, rest @ ..])
-            if ins.id == packet::BROADCAST_ID && !config.faults.no_group_read =>
-        {
-            rest.chunks_exact(3)
-                .filter(|c| present(c[1]))
-                .map(|c| (c[1], table(c[1], c[2], c[0])))
-                .collect()
-        }
+    let group = ins.id == packet::BROADCAST_ID;
+    if ins.instruction == PING && !group {
+        return if present(ins.id) {
+            match config.protocol {
+                Protocol::V1 => vec![(ins.id, Vec::new())],
+                // Model number and firmware version.
+                Protocol::V2 => vec![(ins.id, vec![0x06, 0x04, 0x2A])],
+            }
+        } else {
+            Vec::new()
+        };
+    }
+    if group && config.faults.no_group_read {
+        return Vec::new();
+    }
+    match request(config.protocol, ins) {
+        Some(r) if group == (ins.instruction != READ) => r
+            .reads
+            .into_iter()
+            .filter(|(id, _, _)| present(*id))
+            .map(|(id, a, l)| (id, table(id, a, l)))
+            .collect(),
         _ => Vec::new(),
     }
 }
