@@ -377,6 +377,10 @@ impl Link {
                 Err(problem) => {
                     self.status.errors += 1;
                     self.status.last_error = Some(problem.clone());
+                    // Answers still on their way belong to the failed read: let them arrive and
+                    // drop them, so that the next read takes only its own.
+                    std::thread::sleep(self.config.timeout);
+                    let _ = port.clear(serialport::ClearBuffer::Input);
                     if problem.contains("No such file")
                         || problem.contains("Input/output")
                         || last_whole.elapsed() > LOST_AFTER
