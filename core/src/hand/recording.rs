@@ -753,22 +753,30 @@ impl Recording {
         }
     }
 
-    /// The recorded values at `time_s`, interpolated between samples (see
-    /// [`Recording::channels`]).
-    pub fn channels_at(&self, time_s: f64) -> Vec<f64> {
+    /// Where `time_s` falls: the samples before and after it and the fraction between them
+    /// (the first or last sample twice outside the recording); `None` without samples.
+    fn bracket(&self, time_s: f64) -> Option<(&Sample, &Sample, f64)> {
         let s = &self.samples;
-        let Some(first) = s.first() else {
-            return Vec::new();
-        };
+        let first = s.first()?;
         if time_s <= first.time_s {
-            return self.channels(first).to_vec();
+            return Some((first, first, 0.0));
         }
         let i = s.partition_point(|x| x.time_s <= time_s);
         if i >= s.len() {
-            return self.channels(&s[s.len() - 1]).to_vec();
+            let last = &s[s.len() - 1];
+            return Some((last, last, 0.0));
         }
-        let (a, b) = (self.channels(&s[i - 1]), self.channels(&s[i]));
-        let t = (time_s - s[i - 1].time_s) / (s[i].time_s - s[i - 1].time_s);
+        let (a, b) = (&s[i - 1], &s[i]);
+        Some((a, b, (time_s - a.time_s) / (b.time_s - a.time_s)))
+    }
+
+    /// The recorded values at `time_s`, interpolated between samples (see
+    /// [`Recording::channels`]).
+    pub fn channels_at(&self, time_s: f64) -> Vec<f64> {
+        let Some((a, b, t)) = self.bracket(time_s) else {
+            return Vec::new();
+        };
+        let (a, b) = (self.channels(a), self.channels(b));
         a.iter().zip(b).map(|(a, b)| a + (b - a) * t).collect()
     }
 
@@ -798,19 +806,12 @@ impl Recording {
 
     /// `T_cloud_wrist` at `time_s`, interpolated between samples when the wrist moves.
     pub fn wrist_at(&self, time_s: f64) -> WristPose {
-        let s = &self.samples;
-        if !self.has_moving_wrist() {
-            return self.metadata.t_cloud_wrist;
+        match self.bracket(time_s) {
+            Some((a, b, t)) if self.has_moving_wrist() => {
+                self.wrist_of(a).lerp(&self.wrist_of(b), t)
+            }
+            _ => self.metadata.t_cloud_wrist,
         }
-        if time_s <= s[0].time_s {
-            return self.wrist_of(&s[0]);
-        }
-        let i = s.partition_point(|x| x.time_s <= time_s);
-        if i >= s.len() {
-            return self.wrist_of(&s[s.len() - 1]);
-        }
-        let t = (time_s - s[i - 1].time_s) / (s[i].time_s - s[i - 1].time_s);
-        self.wrist_of(&s[i - 1]).lerp(&self.wrist_of(&s[i]), t)
     }
 
     /// The CSV form, metadata in header comments.
@@ -891,21 +892,11 @@ impl Recording {
         crate::io::atomic::write(path, text.as_bytes())
     }
 
-    /// The sample interval containing `time_s` and the interpolated actuator values.
+    /// The actuator values at `time_s`, interpolated between samples.
     pub fn actuators_at(&self, time_s: f64) -> [f64; 8] {
-        let s = &self.samples;
-        let Some(first) = s.first() else {
+        let Some((a, b, t)) = self.bracket(time_s) else {
             return [0.0; 8];
         };
-        if time_s <= first.time_s {
-            return first.actuators;
-        }
-        let i = s.partition_point(|x| x.time_s <= time_s);
-        if i >= s.len() {
-            return s[s.len() - 1].actuators;
-        }
-        let (a, b) = (&s[i - 1], &s[i]);
-        let t = (time_s - a.time_s) / (b.time_s - a.time_s);
         std::array::from_fn(|k| a.actuators[k] + (b.actuators[k] - a.actuators[k]) * t)
     }
 }
