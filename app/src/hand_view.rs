@@ -797,11 +797,10 @@ impl HandState {
         };
         let polled = live.poll();
         if let (Some((cloud, cloud_id)), Some(map)) = (cloud, &self.model.map) {
-            let pads = contacts::pads_for(&self.model.robot, &self.model.tips);
             let found = live.contacts(
                 &self.model.robot,
                 map,
-                &pads,
+                &self.model.tips,
                 cloud,
                 cloud_id,
                 self.posing.wrist,

@@ -8,7 +8,8 @@ use std::sync::mpsc::{Receiver, Sender};
 use std::time::Instant;
 
 use tactile_core::PointCloud;
-use tactile_core::hand::contacts::{Object, Pad};
+use tactile_core::hand::Tip;
+use tactile_core::hand::contacts::{self, Object, Pad};
 use tactile_core::hand::recording::{Metadata, Recording, WristPose};
 use tactile_core::hand::{ActuatorMap, ActuatorUnits, RobotModel};
 use tactile_core::live::TicksRecorder;
@@ -173,7 +174,7 @@ impl LiveSession {
         &mut self,
         model: &RobotModel,
         map: &ActuatorMap,
-        pads: &[Pad],
+        tips: &[Tip],
         cloud: &Arc<PointCloud>,
         cloud_id: u64,
         wrist: WristPose,
@@ -182,7 +183,7 @@ impl LiveSession {
         if self.worker.as_ref().is_none_or(|w| w.cloud_id != cloud_id) {
             self.worker = Some(ContactWorker::start(
                 model.clone(),
-                pads.to_vec(),
+                contacts::pads_for(model, tips),
                 cloud.clone(),
                 cloud_id,
                 waker,

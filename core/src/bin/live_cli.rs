@@ -58,6 +58,7 @@ struct Scene<'a> {
     model: RobotModel,
     cloud: &'a tactile_core::PointCloud,
     search: Neighbourhoods<'a>,
+    pads: Vec<contacts::Pad>,
     metadata: Metadata,
 }
 
@@ -66,13 +67,12 @@ impl Scene<'_> {
     fn gaps(&self, ticks: &[u32; 8]) -> Result<Vec<(String, f64)>, String> {
         let recording = Recording::one_pose(self.metadata.clone(), ticks.map(f64::from));
         let object = Object::geometric(self.cloud, &self.search);
-        let pads = contacts::pads(&self.model);
         let found = contacts::search_contacts(
             &self.model,
             &recording,
             &object,
             &ContactParams::default(),
-            &pads,
+            &self.pads,
         )
         .map_err(|e| e.to_string())?;
         let mut gaps: Vec<(String, f64)> = found
@@ -133,6 +133,7 @@ pub fn live(a: LiveArgs<'_>) -> Result<()> {
     let scene = match &cloud {
         Some(cloud) => Some(Scene {
             model: model.clone(),
+            pads: contacts::pads(&model),
             cloud,
             search: Neighbourhoods::build(cloud.positions(), 32)?,
             metadata: metadata.clone(),

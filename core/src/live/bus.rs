@@ -452,29 +452,23 @@ fn read_positions(
     Ok(ticks)
 }
 
-/// A rustypot error in words, naming the ID where known.
+/// A rustypot error in words, naming the ID where known (a sync read's error names its own).
 fn describe(e: &(dyn std::error::Error + 'static), id: Option<u8>) -> String {
-    let what = e.to_string();
-    let what = if what.contains("timed out") || what.contains("Timeout") {
-        "no answer in time".to_owned()
-    } else if what.contains("Checksum") {
-        "corrupt answer (checksum)".to_owned()
-    } else if what.contains("Parsing") {
-        "garbled answer".to_owned()
-    } else {
-        what
+    let plain = |what: String| {
+        if what.contains("timed out") || what.contains("Timeout") {
+            "no answer in time".to_owned()
+        } else if what.contains("Checksum") {
+            "corrupt answer (checksum)".to_owned()
+        } else if what.contains("Parsing") {
+            "garbled answer".to_owned()
+        } else {
+            what
+        }
     };
     if let Some(sync) = e.downcast_ref::<rustypot::SyncReadError>() {
-        let cause = sync.cause.to_string();
-        let cause = if cause.contains("timed out") || cause.contains("Timeout") {
-            "no answer in time".to_owned()
-        } else if cause.contains("Checksum") {
-            "corrupt answer (checksum)".to_owned()
-        } else {
-            cause
-        };
-        return format!("ID {}: {cause}", sync.id);
+        return format!("ID {}: {}", sync.id, plain(sync.cause.to_string()));
     }
+    let what = plain(e.to_string());
     match id {
         Some(id) => format!("ID {id}: {what}"),
         None => what,
