@@ -19,11 +19,14 @@ done
 
 # The hand-sized cup, in metres: the auto-grasp chooses the wrist pose beside the cup (palm
 # towards it), approaches from 12 cm out and closes thumb+index, + middle, + ring, + little
-# until each touches.
+# until each touches. Two and three fingers grasp low (the hand centred 3 cm up), so that the
+# thumb and index land on the knurled band; four and five at the height the grasp chooses.
 cup=$(dirname "$demo")/hand-cup.ply
 "$tactile" demo --scene hand-cup --out "$cup"
 for fingers in thumb,index thumb,index,middle thumb,index,middle,ring thumb,index,middle,ring,little; do
   n=$(tr ',' '\n' <<<"$fingers" | wc -l)
-  "$tactile" grasp --cloud "$cup" --auto --fingers "$fingers" \
+  target=()
+  if [ "$n" -le 3 ]; then target=(--target 0,0.03,0); fi
+  "$tactile" grasp --cloud "$cup" --auto "${target[@]}" --fingers "$fingers" \
     --out "assets/recordings/hand_cup_${n}_fingers.csv"
 done

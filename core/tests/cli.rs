@@ -1583,6 +1583,14 @@ fn the_auto_grasp_wraps_the_hand_sized_cup_with_every_finger_asked_for() {
             s(&out),
         ]);
         assert!(!said.contains("does not touch"), "{fingers}: {said}");
+        // No link of the closed hand, finger or palm, comes into the cup past the tolerance.
+        let deepest_mm: f64 = said
+            .split("deepest link ")
+            .nth(1)
+            .and_then(|rest| rest.split(' ').next())
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("{fingers}: {said}"));
+        assert!(deepest_mm <= 1.0, "{fingers}: a link {deepest_mm} mm in");
         // The hand approaches from 12 cm out along its palm's normal, then closes.
         let recording = tactile_core::hand::recording::Recording::load(&out).unwrap();
         let first = recording.samples[0].wrist.unwrap();
@@ -1626,6 +1634,15 @@ fn the_auto_grasp_wraps_the_hand_sized_cup_with_every_finger_asked_for() {
                 .unwrap_or_else(|| panic!("{fingers}: {finger} touches: {found}"));
             let gap = c["distance_m"].as_f64().unwrap();
             assert!(gap <= 0.001, "{fingers}: {finger} ends {gap} m away");
+            // On the cup's wall or lid, outside it: the pad is farther from the axis, or above.
+            let p: Vec<f64> = (0..3)
+                .map(|k| c["point_cloud"][k].as_f64().unwrap())
+                .collect();
+            let rho = p[0].hypot(p[2]);
+            assert!(
+                (0.037..0.046).contains(&rho) || p[1] > 0.098,
+                "{fingers}: {finger} at {p:?}"
+            );
             let t = c["first_contact_s"].as_f64().unwrap();
             assert!(
                 t > 1.5,
@@ -1647,8 +1664,9 @@ fn the_auto_grasp_wraps_the_hand_sized_cup_with_every_finger_asked_for() {
         let mean: Vec<f64> = (0..3)
             .map(|k| others.iter().map(|n| n[k]).sum::<f64>() / others.len() as f64)
             .collect();
+        let norm = dot(&mean, &mean).sqrt();
         assert!(
-            dot(&thumb, &mean) < 0.0,
+            dot(&thumb, &mean) / norm < -0.8,
             "{fingers}: thumb {thumb:?} against {mean:?}"
         );
     }

@@ -6,8 +6,10 @@ use std::path::Path;
 mod common;
 
 use tactile_core::PointCloud;
+use tactile_core::hand::auto_pose;
 use tactile_core::hand::contacts::{self, ContactParams, Object};
 use tactile_core::hand::recording::{HandSide, Metadata, Recording, Sample, WristPose};
+use tactile_core::hand::solid::UprightSolid;
 use tactile_core::hand::{ActuatorMap, ActuatorUnits, Finger, RobotModel, SearchPath, forward};
 use tactile_core::texture::{
     Control, FeatureParams, Neighbourhoods, Thresholds, classify, compute_features,
@@ -289,6 +291,7 @@ fn the_tactile_image_of_a_ridge_shows_the_ridge() {
         search: &search,
         features: Some(&features),
         labels: Some(&labels),
+        solid: None,
     };
     // A flat-plane point as the contact, so that the normal is the plane's (+y, towards the pad).
     let contact = cloud
@@ -627,7 +630,12 @@ fn the_tactile_image_of_a_sparse_cloud_is_a_height_field_not_empty_cells() {
 fn the_sample_grasps_of_the_hand_sized_cup_touch_with_every_finger_they_close() {
     let cloud = tactile_core::demo::DemoKind::HandCup.cloud();
     let search = Neighbourhoods::build(cloud.positions(), 32).unwrap();
-    let object = Object::geometric(&cloud, &search);
+    // The cup as a solid too, so that a pad inside it counts as sinking in.
+    let upright = auto_pose::find_upright(&cloud, None).unwrap();
+    let object = Object {
+        solid: Some(UprightSolid::around(&cloud, &upright)),
+        ..Object::geometric(&cloud, &search)
+    };
     let model = right_hand();
     let params = ContactParams::default();
     for n in 2..=5 {
@@ -653,4 +661,103 @@ fn the_sample_grasps_of_the_hand_sized_cup_touch_with_every_finger_they_close() 
                 .all(|c| c.max_penetration_m <= params.tolerance_m)
         );
     }
+}
+
+/// Distance from `p` to the hand-sized cup as generated (wall 40 mm, lid 42 mm round, 0.1 m
+/// tall), negative inside.
+fn cup_distance_m(p: [f64; 3]) -> f64 {
+    let scene = tactile_core::demo::hand_cup::HandCupScene::default();
+    let rho = p[0].hypot(p[2]);
+    let top = scene.wall_height_m + scene.lid_height_m;
+    let part = |radius: f64, lo: f64, hi: f64| {
+        let r = rho - radius;
+        let v = (lo - p[1]).max(p[1] - hi);
+        if r > 0.0 && v > 0.0 {
+            r.hypot(v)
+        } else {
+            r.max(v)
+        }
+    };
+    part(scene.cup_radius_m, 0.0, scene.wall_height_m).min(part(
+        scene.lid_radius_m,
+        scene.wall_height_m,
+        top,
+    ))
+}
+
+#[test]
+fn seen_from_one_side_the_cup_is_grasped_from_outside_its_unseen_back() {
+    // One camera sees the front of the cup only: the fitted solid stands for its back.
+    let scene = tactile_core::demo::hand_cup::HandCupScene {
+        views: 1,
+        ..Default::default()
+    };
+    let cloud = scene.generate();
+    let search = Neighbourhoods::build(cloud.positions(), 32).unwrap();
+    let normals = compute_features(
+        &cloud,
+        &FeatureParams {
+            radius_m: 0.004,
+            ..FeatureParams::default()
+        },
+        Control::default(),
+    )
+    .unwrap();
+    let object = Object {
+        features: Some(&normals),
+        ..Object::geometric(&cloud, &search)
+    };
+    let model = right_hand();
+    let params = ContactParams::default();
+    let fingers = [Finger::Thumb, Finger::Index, Finger::Middle];
+    let grasp =
+        auto_pose::auto_grasp_pose(&model, &object, metadata(3), &fingers, None, 0.12, &params)
+            .unwrap();
+    assert!(
+        (grasp.solid.radius_m - 0.039).abs() < 0.002,
+        "{:?}",
+        grasp.solid
+    );
+    assert!(grasp.phalanx_overlap_m <= params.tolerance_m);
+    // Every pad, at every sample and between samples, stays out of the real cup.
+    let map = ActuatorMap::for_model(&model).unwrap();
+    let pads = contacts::pads(&model);
+    let samples = &grasp.recording.samples;
+    for pair in samples.windows(2) {
+        for k in 0..=10 {
+            let f = f64::from(k) / 10.0;
+            let acts: [f64; 8] = std::array::from_fn(|i| {
+                pair[0].actuators[i] + (pair[1].actuators[i] - pair[0].actuators[i]) * f
+            });
+            let wrist = grasp
+                .recording
+                .wrist_of(&pair[0])
+                .lerp(&grasp.recording.wrist_of(&pair[1]), f)
+                .pose();
+            let values = map.joint_values(&model, &acts, ActuatorUnits::Rad).unwrap();
+            let poses = forward(&model, &values);
+            for pad in &pads {
+                let c = wrist.transform_point(poses[pad.link].transform_point(pad.centre_link));
+                let gap = cup_distance_m(c) - pad.radius_m;
+                assert!(
+                    gap >= -params.tolerance_m,
+                    "{:?} {gap} m from the cup at {:.3} s",
+                    pad.finger,
+                    pair[0].time_s
+                );
+            }
+        }
+    }
+    // Each requested finger touches seen points of the cup's surface.
+    let found = contacts::find_contacts(&model, &grasp.recording, &object, &params).unwrap();
+    for finger in fingers {
+        let c = found
+            .iter()
+            .find(|c| c.finger == Some(finger))
+            .unwrap_or_else(|| panic!("{finger:?} touches: {:?}", grasp.fingers));
+        let p = c.point_cloud;
+        assert!(cup_distance_m(p).abs() < 0.003, "{finger:?} at {p:?}");
+    }
+    let opposition = grasp.opposition.unwrap();
+    assert!(opposition < -0.8, "thumb against the others: {opposition}");
 }

@@ -90,6 +90,7 @@ pub fn contacts(a: ContactsArgs<'_>) -> Result<()> {
         search: &search,
         features: Some(&features),
         labels: labels.as_ref(),
+        solid: None,
     };
     let cp = ContactParams {
         tolerance_m: a.tolerance,
@@ -485,6 +486,13 @@ fn auto_pose_grasp(
     if let Some(o) = grasp.opposition {
         println!("thumb against the other fingers: normals' dot product {o:.2} (-1 opposite)");
     }
+    let s = &grasp.solid;
+    println!(
+        "unseen side filled by a cylinder of radius {:.1} mm up to {:.3} m; closed hand: deepest link {:.2} mm into the object",
+        s.radius_m * 1e3,
+        s.top_y_m,
+        grasp.phalanx_overlap_m * 1e3
+    );
     grasp.recording.save(a.out)?;
     println!(
         "wrote {} samples to {}",

@@ -1,14 +1,16 @@
 //! The hand-sized demo scene: a lidded cup 8 cm across and 10 cm tall, in metres, on a table,
 //! with a knurled band around its wall at grip height — the size of object the RH8D grasps.
 //!
-//! Sampled like a RealSense D435 frame at about half a metre: rays from a 640 × 480 camera with a
-//! 58° field of view, depth with Gaussian noise and quantised to 1 mm. The band is a diamond knurl
+//! Captured as the paper's clouds are, by a camera carried round the object: three RealSense D435
+//! frames from half a metre, 120° apart, each of rays from a 640 × 480 camera with a 58° field of
+//! view, depth with Gaussian noise and quantised to 1 mm, merged in the world frame. Every side
+//! of the cup is seen, so a hand wrapping round it touches points all the way round. The band is a diamond knurl
 //! (two crossed helical grooves, 0.5 mm deep) whose grooves are dark and crests light, so its grey
 //! variance stands out against the plain wall, lid and table. Its preset
 //! ([`HandCupScene::preset`]) finds it: a 4 mm radius and, since the band faces sideways, a
 //! normal threshold of 0 (texture by grey variance alone).
 
-use super::{Capture, V3, add, mul};
+use super::{Capture, V3, add, generated, mul};
 use crate::cloud::PointCloud;
 use crate::texture::{FeatureParams, Thresholds};
 
@@ -29,6 +31,8 @@ pub struct HandCupScene {
     pub knurl_grooves: u32,
     /// Depth of the grooves.
     pub knurl_depth_m: f64,
+    /// Camera positions, evenly spaced round the cup.
+    pub views: u32,
     /// Image width in pixels.
     pub width_px: u32,
     /// Image height in pixels.
@@ -48,9 +52,10 @@ impl Default for HandCupScene {
             wall_height_m: 0.088,
             lid_radius_m: 0.042,
             lid_height_m: 0.012,
-            band_m: (0.035, 0.065),
+            band_m: (0.03, 0.08),
             knurl_grooves: 90,
             knurl_depth_m: 0.0005,
+            views: 3,
             width_px: 640,
             height_px: 480,
             depth_noise_m: 0.0006,
@@ -77,9 +82,13 @@ pub enum CupSurface {
 const TABLE_HALF_M: f64 = 0.15;
 
 impl HandCupScene {
-    /// Camera position (world): in front of the cup and above it, about 0.5 m away.
-    pub fn camera_position(&self) -> V3 {
-        [0.06, 0.32, 0.40]
+    /// Camera position (world) of view `k`: the first in front of the cup and above it, about
+    /// 0.5 m away, the others turned round the cup's axis.
+    pub fn camera_position(&self, k: u32) -> V3 {
+        let [x, y, z] = [0.06, 0.32, 0.40];
+        let turn = std::f64::consts::TAU * f64::from(k) / f64::from(self.views.max(1));
+        let (sin, cos) = turn.sin_cos();
+        [x * cos + z * sin, y, z * cos - x * sin]
     }
 
     /// The point the camera looks at.
@@ -204,21 +213,32 @@ impl HandCupScene {
         best
     }
 
-    /// Renders the scene into a cloud (deterministic for a given scene).
+    /// Renders the scene into a cloud, every view's points in turn (deterministic for a given
+    /// scene).
     pub fn generate(&self) -> PointCloud {
-        Capture {
-            camera: self.camera_position(),
-            target: self.target(),
-            width_px: self.width_px,
-            height_px: self.height_px,
-            depth_noise_m: self.depth_noise_m,
-            depth_step_m: self.depth_step_m,
-            seed: self.seed,
-        }
-        .render(
-            |o, d| self.cast(o, d).map(|(t, _, g)| (t, g)),
-            "hand-sized cup scene",
-        )
+        let views: Vec<PointCloud> = (0..self.views.max(1))
+            .map(|k| {
+                Capture {
+                    camera: self.camera_position(k),
+                    target: self.target(),
+                    width_px: self.width_px,
+                    height_px: self.height_px,
+                    depth_noise_m: self.depth_noise_m,
+                    depth_step_m: self.depth_step_m,
+                    seed: self.seed.wrapping_add(u64::from(k)),
+                }
+                .render(
+                    |o, d| self.cast(o, d).map(|(t, _, g)| (t, g)),
+                    "hand-sized cup scene",
+                )
+            })
+            .collect();
+        let positions = views.iter().flat_map(|v| v.positions().to_vec()).collect();
+        let rgb = views
+            .iter()
+            .flat_map(|v| v.rgb().map(<[_]>::to_vec).unwrap_or_default())
+            .collect();
+        generated(positions, rgb, "hand-sized cup scene")
     }
 }
 

@@ -3,15 +3,18 @@
 //!
 //! The object is found in the cloud at the grasp height (the target's, else the middle of what
 //! stands on the table): a circle fitted to the points of a 2 cm slice gives its axis and radius.
-//! Candidate poses put the wrist's x axis along the object's axis (the fingers spread along it and
-//! curl around it, the palm facing it), from eight directions around it, thumb up or down, with
-//! the object at several places in front of the palm, the thumb at several adductions and the
-//! palm turned a little about the fingers' direction (so that a coupled finger, ring or little,
-//! is not kept off the object by its partner touching first). Each
-//! candidate is closed with [`super::contacts::auto_grasp`] and checked with the contact search:
-//! a pose where any pad sinks in by more than the tolerance at any sample is dropped; of the rest
-//! the one kept is where the most requested fingers touch, then where no phalanx of the closed
-//! hand comes into the object, then where the thumb best opposes the other fingers.
+//! Where the camera did not see it, the fitted cylinder on the table's plane stands for it
+//! ([`UprightSolid`]), so that no finger closes through an unseen back. Candidate poses put the
+//! wrist's x axis along the object's axis (the fingers spread along it and curl around it, the
+//! palm facing it), from eight directions around it, thumb up or down, with the object at several
+//! places in front of the palm, the thumb at several adductions and the palm turned a little
+//! about the fingers' direction (so that a coupled finger, ring or little, is not kept off the
+//! object by its partner touching first). Each candidate is closed with
+//! [`super::contacts::auto_grasp`] and checked with the contact search: a pose where any pad
+//! sinks in by more than the tolerance at any sample, or touches during the approach, is
+//! dropped; the rest are ranked (most requested fingers touching, then no link of the closed
+//! hand in the object, then the thumb best opposing the other fingers), and the best few are
+//! refined by a pattern search over the pose's continuous parameters.
 //!
 //! The recording starts with the approach: the open hand moves in along its palm's normal from
 //! `approach_m` away (the samples carry the moving wrist pose), then the fingers close; the
@@ -26,6 +29,7 @@ use super::kinematics::forward;
 use super::model::RobotModel;
 use super::pose::Pose;
 use super::recording::{Metadata, Recording, Sample, WristPose};
+use super::solid::UprightSolid;
 
 /// Half the height of the slice the object's circle is fitted to, metres.
 const SLICE_HALF_M: f64 = 0.01;
@@ -48,11 +52,15 @@ pub struct AutoGrasp {
     pub recording: Recording,
     /// The object as found in the cloud.
     pub object: Upright,
+    /// The solid the hand was kept out of where the cloud does not see the object.
+    pub solid: UprightSolid,
     /// Per requested finger: its gap at the end, metres (`None`: it never touches).
     pub fingers: Vec<(Finger, Option<f64>)>,
     /// How well the thumb opposes the other fingers: the dot product of its contact normal with
     /// the mean of theirs (−1 is squarely opposite), when the thumb and another finger touch.
     pub opposition: Option<f64>,
+    /// How deep the closed hand's deepest link comes into the object, metres (0 when none does).
+    pub phalanx_overlap_m: f64,
 }
 
 /// Fits a circle to (x, z) points (Kåsa's algebraic fit): centre and radius.
@@ -155,6 +163,21 @@ struct Candidate {
 }
 
 impl Candidate {
+    /// This candidate with continuous parameter `k` (margin, along, roll, adduction, yaw) moved
+    /// by `by`, the pose's within their ranges (an adduction past the joint's limits is refused
+    /// when the candidate is tried).
+    fn nudged(&self, k: usize, by: f64) -> Candidate {
+        let mut c = *self;
+        match k {
+            0 => c.margin_m = (c.margin_m + by).clamp(0.0, 0.03),
+            1 => c.along_m = (c.along_m + by).clamp(0.18, 0.32),
+            2 => c.roll_rad = (c.roll_rad + by).clamp(-1.2, 1.2),
+            3 => c.adduction_rad += by,
+            _ => c.yaw_rad += by,
+        }
+        c
+    }
+
     /// `T_cloud_wrist` for this candidate around `object`.
     fn pose(&self, object: &Upright) -> Pose {
         // Approach direction from the hand towards the axis, horizontal.
@@ -210,19 +233,21 @@ fn finger_links(model: &RobotModel, map: &ActuatorMap) -> Vec<bool> {
     moved
 }
 
-/// True when no link of the hand, its collision primitives taken as the spheres that bound their
-/// cross-sections along their length, comes within `clearance_m` into the cloud with the joint
-/// values `values` at `pose`: the forearm and the palm stay out of the table and the object.
-fn hand_clear(
+/// How deep any link of the hand, its collision primitives taken as the spheres that bound their
+/// cross-sections along their length, comes into the object (the cloud and its solid) with the
+/// joint values `values` at `pose`, metres (negative: the nearest stays that far out). Links
+/// marked in `skip` are left out; the search ends at the first overlap deeper than `stop_m`.
+fn hand_overlap_m(
     model: &RobotModel,
     object: &Object<'_>,
     pose: &Pose,
     values: &super::kinematics::JointValues,
-    clearance_m: f64,
     skip: &[bool],
-) -> bool {
+    stop_m: f64,
+) -> f64 {
     use super::model::Shape;
     let poses = forward(model, values);
+    let mut deepest = f64::NEG_INFINITY;
     for ((link, link_pose), &skipped) in model.links.iter().zip(&poses).zip(skip) {
         if skipped {
             continue;
@@ -247,21 +272,18 @@ fn hand_clear(
             };
             let steps = ((2.0 * half / radius.max(1e-3)).ceil() as usize).clamp(1, 16);
             for k in 0..=steps {
-                let t = if steps == 0 {
-                    0.0
-                } else {
-                    -half + 2.0 * half * k as f64 / steps as f64
-                };
+                let t = -half + 2.0 * half * k as f64 / steps as f64;
                 let p = frame.transform_point(axis.map(|a| a * t));
-                if let Some((_, d)) = object.nearest(p)
-                    && d < radius - clearance_m
-                {
-                    return false;
+                if let Some(d) = object.distance_m(p) {
+                    deepest = deepest.max(radius - d);
+                    if deepest > stop_m {
+                        return deepest;
+                    }
                 }
             }
         }
     }
-    true
+    deepest
 }
 
 /// The outcome of closing one candidate.
@@ -270,8 +292,8 @@ struct Tried {
     recording: Recording,
     fingers: Vec<(Finger, Option<f64>)>,
     touching: usize,
-    /// No phalanx of the closed hand comes into the cloud either.
-    phalanges_clear: bool,
+    /// How deep the closed hand's deepest phalanx comes into the object, metres.
+    phalanx_overlap_m: f64,
     opposition: Option<f64>,
 }
 
@@ -342,6 +364,12 @@ pub fn auto_grasp_pose(
             }
         }
     }
+    // The back of the object, which the camera does not see, is its fitted cylinder.
+    let solid = UprightSolid::around(object.cloud, &upright);
+    let object = &Object {
+        solid: Some(solid),
+        ..*object
+    };
     let pads = contacts::pads(model);
     let fingers_moved = finger_links(model, &map);
     let none = vec![false; model.links.len()];
@@ -349,8 +377,8 @@ pub fn auto_grasp_pose(
     for height in 0..heights.len() {
         for k in 0..8 {
             for thumb_up in [true, false] {
-                for margin_m in [0.0, 0.006] {
-                    for along_m in [0.21, 0.23, 0.25, 0.27] {
+                for margin_m in [0.0, 0.008, 0.016, 0.024] {
+                    for along_m in [0.22, 0.24, 0.26, 0.28] {
                         for adduction_rad in [-0.6, 0.0, 0.4, 0.785] {
                             for roll_rad in [0.0, -0.15, 0.15, -0.3, 0.3, -0.45, 0.45, -0.6, 0.6] {
                                 candidates.push(Candidate {
@@ -369,128 +397,179 @@ pub fn auto_grasp_pose(
             }
         }
     }
-    let tried: Vec<Tried> = candidates
-        .par_iter()
-        .filter_map(|c| {
-            let pose = c.pose(&heights[c.height]);
-            let wrist = WristPose {
-                xyz: pose.translation,
-                quat_xyzw: pose.quat_xyzw(),
-            };
-            let start: [f64; 8] = std::array::from_fn(|k| match k {
-                0..=2 => 0.0,
-                3 => c.adduction_rad,
-                _ => map.actuators[k].limits.0,
-            });
-            // The open hand must start clear of the object.
-            let values = map.joint_values(model, &start, ActuatorUnits::Rad).ok()?;
-            let poses = forward(model, &values);
-            for pad in &pads {
-                let p = pose.transform_point(poses[pad.link].transform_point(pad.centre_link));
-                let (_, d) = object.nearest(p)?;
-                if d - pad.radius_m <= params.tolerance_m {
-                    return None;
-                }
-            }
-            let meta = Metadata {
-                t_cloud_wrist: wrist,
-                fingers: fingers.len() as u8,
-                ..metadata.clone()
-            };
-            // The open hand stays out of the table and the object; closed, its forearm, wrist
-            // and palm do (the fingers' pads are checked by the contact search).
-            let clearance_m = 0.002;
-            if !hand_clear(model, object, &pose, &values, clearance_m, &none) {
+    // Ranking needs each contact's normal, not its patch or tactile image.
+    let ranking = ContactParams {
+        patch_radius_m: 0.0,
+        image_side_m: 0.0,
+        image_cells: 1,
+        ..*params
+    };
+    let evaluate = |c: &Candidate| -> Option<Tried> {
+        let pose = c.pose(&heights[c.height]);
+        let wrist = WristPose {
+            xyz: pose.translation,
+            quat_xyzw: pose.quat_xyzw(),
+        };
+        let start: [f64; 8] = std::array::from_fn(|k| match k {
+            0..=2 => 0.0,
+            3 => c.adduction_rad,
+            _ => map.actuators[k].limits.0,
+        });
+        // The open hand must start clear of the object.
+        let values = map.joint_values(model, &start, ActuatorUnits::Rad).ok()?;
+        let poses = forward(model, &values);
+        for pad in &pads {
+            let p = pose.transform_point(poses[pad.link].transform_point(pad.centre_link));
+            let d = object.distance_m(p)?;
+            if d - pad.radius_m <= params.tolerance_m {
                 return None;
             }
-            let closing =
-                contacts::auto_grasp(model, object, meta, start, fingers, params, 50, 2.0).ok()?;
-            let recording = with_approach(closing, approach_m);
-            let last = recording.samples.last()?;
-            let closed = map
-                .joint_values(model, &last.actuators, ActuatorUnits::Rad)
+        }
+        let meta = Metadata {
+            t_cloud_wrist: wrist,
+            fingers: fingers.len() as u8,
+            ..metadata.clone()
+        };
+        // The open hand stays out of the table and the object; closed, its forearm, wrist
+        // and palm do (the fingers' pads are checked by the contact search).
+        let clearance_m = 0.002;
+        if hand_overlap_m(model, object, &pose, &values, &none, clearance_m) > clearance_m {
+            return None;
+        }
+        let closing =
+            contacts::auto_grasp(model, object, meta, start, fingers, params, 50, 2.0).ok()?;
+        let recording = with_approach(closing, approach_m);
+        let last = recording.samples.last()?;
+        let closed = map
+            .joint_values(model, &last.actuators, ActuatorUnits::Rad)
+            .ok()?;
+        if hand_overlap_m(model, object, &pose, &closed, &fingers_moved, clearance_m) > clearance_m
+        {
+            return None;
+        }
+        let phalanx_overlap_m = hand_overlap_m(model, object, &pose, &closed, &none, f64::INFINITY);
+        let search =
+            contacts::search_contacts_with(model, &recording, object, &ranking, &pads, false)
                 .ok()?;
-            if !hand_clear(model, object, &pose, &closed, clearance_m, &fingers_moved) {
-                return None;
+        // No pad, requested or carried along by a coupling, may sink in at any sample, nor
+        // touch before the approach ends.
+        let approach_s = if approach_m > 0.0 { APPROACH_S } else { 0.0 };
+        if search
+            .contacts
+            .iter()
+            .any(|c| c.max_penetration_m > params.tolerance_m || c.time_s < approach_s)
+        {
+            return None;
+        }
+        let mut outcome = Vec::new();
+        let mut touching = 0;
+        for &f in fingers {
+            let c = search.contacts.iter().find(|c| c.finger == Some(f));
+            let ok = c.filter(|c| c.max_penetration_m <= params.tolerance_m);
+            if ok.is_some() {
+                touching += 1;
             }
-            let phalanges_clear = hand_clear(model, object, &pose, &closed, clearance_m, &none);
-            let search =
-                contacts::search_contacts(model, &recording, object, params, &pads).ok()?;
-            // No pad, requested or carried along by a coupling, may sink in at any sample.
-            if search
+            outcome.push((f, ok.map(|c| c.distance_m)));
+        }
+        let normal_of = |f: Finger| {
+            search
                 .contacts
                 .iter()
-                .any(|c| c.max_penetration_m > params.tolerance_m)
-            {
-                return None;
-            }
-            let mut outcome = Vec::new();
-            let mut touching = 0;
-            for &f in fingers {
-                let c = search.contacts.iter().find(|c| c.finger == Some(f));
-                let ok = c.filter(|c| c.max_penetration_m <= params.tolerance_m);
-                if ok.is_some() {
-                    touching += 1;
-                }
-                outcome.push((f, ok.map(|c| c.distance_m)));
-            }
-            let normal_of = |f: Finger| {
-                search
-                    .contacts
-                    .iter()
-                    .find(|c| c.finger == Some(f))
-                    .map(|c| c.readout.normal)
-            };
-            let opposition = normal_of(Finger::Thumb).and_then(|t| {
-                let others: Vec<[f64; 3]> = fingers
-                    .iter()
-                    .filter(|&&f| f != Finger::Thumb)
-                    .filter_map(|&f| normal_of(f))
-                    .collect();
-                (!others.is_empty()).then(|| {
-                    let mean: [f64; 3] = std::array::from_fn(|k| {
-                        others.iter().map(|n| n[k]).sum::<f64>() / others.len() as f64
-                    });
-                    let norm = (0..3).map(|k| mean[k] * mean[k]).sum::<f64>().sqrt();
-                    (0..3).map(|k| t[k] * mean[k]).sum::<f64>() / norm.max(1e-12)
-                })
-            });
-            Some(Tried {
-                candidate: *c,
-                recording,
-                fingers: outcome,
-                touching,
-                phalanges_clear,
-                opposition,
+                .find(|c| c.finger == Some(f))
+                .map(|c| c.readout.normal)
+        };
+        let opposition = normal_of(Finger::Thumb).and_then(|t| {
+            let others: Vec<[f64; 3]> = fingers
+                .iter()
+                .filter(|&&f| f != Finger::Thumb)
+                .filter_map(|&f| normal_of(f))
+                .collect();
+            (!others.is_empty()).then(|| {
+                let mean: [f64; 3] = std::array::from_fn(|k| {
+                    others.iter().map(|n| n[k]).sum::<f64>() / others.len() as f64
+                });
+                let norm = (0..3).map(|k| mean[k] * mean[k]).sum::<f64>().sqrt();
+                (0..3).map(|k| t[k] * mean[k]).sum::<f64>() / norm.max(1e-12)
             })
+        });
+        Some(Tried {
+            candidate: *c,
+            recording,
+            fingers: outcome,
+            touching,
+            phalanx_overlap_m,
+            opposition,
+        })
+    };
+    let better = |a: &Tried, b: &Tried| rank(a, b, params.tolerance_m).is_gt();
+    let mut tried: Vec<Tried> = candidates.par_iter().filter_map(evaluate).collect();
+    tried.sort_by(|a, b| rank(b, a, params.tolerance_m));
+    // The best few are refined by a pattern search over the pose's continuous parameters:
+    // each step tries every parameter a step up and down, keeps the best if it ranks higher,
+    // else halves the steps.
+    let refined: Vec<Tried> = tried
+        .into_iter()
+        .take(REFINED)
+        .collect::<Vec<_>>()
+        .into_par_iter()
+        .map(|mut best| {
+            let mut steps = [0.004, 0.01, 0.08, 0.1, 0.08];
+            for _ in 0..REFINE_ROUNDS {
+                let neighbours: Vec<Candidate> = (0..steps.len())
+                    .flat_map(|k| [-1.0, 1.0].map(|sign| best.candidate.nudged(k, sign * steps[k])))
+                    .collect();
+                let next = neighbours
+                    .par_iter()
+                    .filter_map(evaluate)
+                    .max_by(|a, b| rank(a, b, params.tolerance_m));
+                match next {
+                    Some(n) if better(&n, &best) => best = n,
+                    _ => steps = steps.map(|s| s / 2.0),
+                }
+            }
+            best
         })
         .collect();
-    // Most fingers touching, then phalanges clear, then the thumb most opposed, then the pose the
-    // furthest out.
-    let best = tried
+    let best = refined
         .into_iter()
-        .max_by(|a, b| {
-            a.touching
-                .cmp(&b.touching)
-                .then_with(|| a.phalanges_clear.cmp(&b.phalanges_clear))
-                .then_with(|| {
-                    let o = |t: &Tried| -t.opposition.unwrap_or(1.0);
-                    o(a).total_cmp(&o(b))
-                })
-                .then_with(|| a.candidate.margin_m.total_cmp(&b.candidate.margin_m))
-                .then_with(|| {
-                    b.candidate
-                        .roll_rad
-                        .abs()
-                        .total_cmp(&a.candidate.roll_rad.abs())
-                })
-                .then_with(|| b.candidate.height.cmp(&a.candidate.height))
-        })
+        .max_by(|a, b| rank(a, b, params.tolerance_m))
         .ok_or(HandError::NoClearPose)?;
     Ok(AutoGrasp {
         recording: best.recording,
         object: heights[best.candidate.height],
+        solid,
         fingers: best.fingers,
         opposition: best.opposition,
+        phalanx_overlap_m: best.phalanx_overlap_m.max(0.0),
     })
+}
+
+/// Candidates refined after the coarse search.
+const REFINED: usize = 4;
+/// Steps of the refinement per candidate.
+const REFINE_ROUNDS: usize = 12;
+
+/// Orders two outcomes, the better greater: most requested fingers touching, then no phalanx
+/// deeper in the object than `tolerance_m` (else the shallowest), then the thumb most opposed to
+/// the other fingers (to within 0.05, then the thumb above the fingers as a person holds a cup,
+/// then exactly), then the pose furthest out, least turned, at the object's middle height.
+fn rank(a: &Tried, b: &Tried, tolerance_m: f64) -> std::cmp::Ordering {
+    let excess = |t: &Tried| (t.phalanx_overlap_m - tolerance_m).max(0.0);
+    let opposed = |t: &Tried| -t.opposition.unwrap_or(1.0);
+    // Oppositions within a twentieth of each other count alike, before the thumb's side.
+    let coarse = |t: &Tried| (opposed(t) * 20.0).round();
+    a.touching
+        .cmp(&b.touching)
+        .then_with(|| excess(b).total_cmp(&excess(a)))
+        .then_with(|| coarse(a).total_cmp(&coarse(b)))
+        .then_with(|| a.candidate.thumb_up.cmp(&b.candidate.thumb_up))
+        .then_with(|| opposed(a).total_cmp(&opposed(b)))
+        .then_with(|| a.candidate.margin_m.total_cmp(&b.candidate.margin_m))
+        .then_with(|| {
+            b.candidate
+                .roll_rad
+                .abs()
+                .total_cmp(&a.candidate.roll_rad.abs())
+        })
+        .then_with(|| b.candidate.height.cmp(&a.candidate.height))
 }

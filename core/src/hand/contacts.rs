@@ -13,6 +13,7 @@ use super::kinematics::forward;
 use super::model::{RobotModel, Shape};
 use super::pose::Pose;
 use super::recording::{Metadata, Recording, Sample, WristPose};
+use super::solid::UprightSolid;
 use super::tips::Tip;
 use crate::PointCloud;
 use crate::texture::{Classification, Features, Neighbourhoods};
@@ -98,6 +99,9 @@ pub struct Object<'a> {
     pub features: Option<&'a Features>,
     /// Texture labels, if classified.
     pub labels: Option<&'a Classification>,
+    /// The object's shape where the cloud does not see it, when known: pads sinking into it
+    /// count as sinking into the object.
+    pub solid: Option<UprightSolid>,
 }
 
 impl<'a> Object<'a> {
@@ -108,13 +112,24 @@ impl<'a> Object<'a> {
             search,
             features: None,
             labels: None,
+            solid: None,
         }
+    }
+
+    /// Distance from `p` (cloud frame) to the object: to its nearest cloud point, or to its solid
+    /// where that is nearer (negative inside the solid).
+    pub(crate) fn distance_m(&self, p: [f64; 3]) -> Option<f64> {
+        let (_, d) = self.nearest(p)?;
+        Some(match &self.solid {
+            Some(solid) => d.min(solid.signed_distance_m(p)),
+            None => d,
+        })
     }
 
     /// Nearest cloud point to `p` (cloud frame) and its distance.
     pub(crate) fn nearest(&self, p: [f64; 3]) -> Option<(usize, f64)> {
         let q = p.map(|c| c as f32);
-        self.search.nearest(q, 1).first().map(|&(i, _)| {
+        self.search.nearest_one(q).map(|(i, _)| {
             let c = self.cloud.positions()[i];
             let d = (0..3)
                 .map(|k| (f64::from(c[k]) - p[k]).powi(2))
@@ -187,12 +202,22 @@ pub struct Contact {
     pub point_wrist: [f64; 3],
     /// Gap between the pad's surface and the point (negative: the pad penetrates).
     pub distance_m: f64,
-    /// The deepest the pad's sphere overlaps the nearest cloud point at any moment of the
-    /// recording, first contact or after (0 when it never does). A cloud has no inside, so the
-    /// overlap is at most the pad's radius, reached when the pad's centre is on the surface.
+    /// The deepest the pad's sphere overlaps the nearest cloud point, or the object's solid when
+    /// it has one, at any moment of the recording, first contact or after (0 when it never
+    /// does). A cloud alone has no inside, so without a solid the overlap is at most the pad's
+    /// radius, reached when the pad's centre is on the surface.
     pub max_penetration_m: f64,
     /// Pseudo-tactile readout.
     pub readout: Readout,
+}
+
+/// Slack on a distance bound, metres, for the rounding of the distances it is made of.
+const BOUND_SLACK_M: f64 = 1e-9;
+
+/// Euclidean distance between two points.
+fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    let d = sub(a, b);
+    dot(d, d).sqrt()
 }
 
 /// Pad centres of every pad in the wrist frame for one sample's values.
@@ -221,12 +246,29 @@ pub fn search_contacts(
     params: &ContactParams,
     pads: &[Pad],
 ) -> Result<ContactSearch, HandError> {
+    search_contacts_with(model, recording, object, params, pads, true)
+}
+
+/// The contact search; `misses` asks for the closest approach of the pads that do not touch
+/// (without it `misses` is empty, and a pad far from the object is measured only when it may
+/// touch).
+pub(crate) fn search_contacts_with(
+    model: &RobotModel,
+    recording: &Recording,
+    object: &Object<'_>,
+    params: &ContactParams,
+    pads: &[Pad],
+    misses: bool,
+) -> Result<ContactSearch, HandError> {
     let drive = Drive::for_recording(model, recording)?;
     let units = recording.metadata.units;
     let mut found: Vec<Option<Contact>> = vec![None; pads.len()];
     let mut closest: Vec<Option<Miss>> = vec![None; pads.len()];
     // Per pad, the deepest its sphere reaches past the nearest cloud point, at any step.
     let mut deepest = vec![0.0f64; pads.len()];
+    // Per pad, its last queried cloud distance and where: the distance falls no faster than the
+    // pad moves (the triangle inequality), which bounds it until the next query.
+    let mut known: Vec<Option<([f64; 3], f64)>> = vec![None; pads.len()];
     let mut previous: Option<Vec<[f64; 3]>> = None;
     let samples = &recording.samples;
     // Pad centres in the cloud frame, with the wrist pose they were placed by.
@@ -272,15 +314,38 @@ pub fn search_contacts(
             };
             for (k, pad) in pads.iter().enumerate() {
                 let c_cloud = centres_now[k];
+                // A pad whose distance bound cannot touch, beat its closest approach or sink
+                // deeper than before is not queried; the solid is cheap and always measured.
+                let solid_gap = object
+                    .solid
+                    .map(|s| s.signed_distance_m(c_cloud) - pad.radius_m);
+                if let Some(bound) =
+                    known[k].map(|(at, d)| d - distance(at, c_cloud) - pad.radius_m - BOUND_SLACK_M)
+                {
+                    let needed = if found[k].is_some() {
+                        bound < -deepest[k]
+                    } else {
+                        bound <= params.tolerance_m
+                            || misses && closest[k].as_ref().is_none_or(|m| bound < m.closest_gap_m)
+                    };
+                    if !needed {
+                        if let Some(g) = solid_gap {
+                            deepest[k] = deepest[k].max(-g);
+                        }
+                        continue;
+                    }
+                }
                 let Some((index, d)) = object.nearest(c_cloud) else {
                     return Err(HandError::EmptyCloud);
                 };
+                known[k] = Some((c_cloud, d));
                 let gap = d - pad.radius_m;
-                deepest[k] = deepest[k].max(-gap);
+                let depth = -solid_gap.map_or(gap, |g| gap.min(g));
+                deepest[k] = deepest[k].max(depth);
                 if found[k].is_some() {
                     continue;
                 }
-                if closest[k].as_ref().is_none_or(|m| gap < m.closest_gap_m) {
+                if misses && closest[k].as_ref().is_none_or(|m| gap < m.closest_gap_m) {
                     closest[k] = Some(Miss {
                         finger: pad.finger,
                         tip: pad.label.clone(),
@@ -638,21 +703,54 @@ pub fn auto_grasp(
                     .is_some_and(|f| fingers.contains(&f) && actuator_of(f) == k)
             })
             .collect();
-        // The smallest gap of the fingers this actuator drives, at actuator value q.
-        let gap = |q: f64| -> Result<f64, HandError> {
+        // Centres of the pads this actuator drives at actuator value q, cloud frame.
+        let centres = |q: f64| -> Result<Vec<[f64; 3]>, HandError> {
             let mut acts = start;
             acts[k] = q;
             let values = map.joint_values(model, &acts, ActuatorUnits::Rad)?;
             let poses = forward(model, &values);
+            Ok(driven
+                .iter()
+                .map(|pad| {
+                    t_cloud_wrist.transform_point(poses[pad.link].transform_point(pad.centre_link))
+                })
+                .collect())
+        };
+        // The smallest gap of the fingers this actuator drives, at actuator value q.
+        let gap = |q: f64| -> Result<f64, HandError> {
             let mut best = f64::INFINITY;
-            for pad in &driven {
-                let c =
-                    t_cloud_wrist.transform_point(poses[pad.link].transform_point(pad.centre_link));
-                if let Some((_, d)) = object.nearest(c) {
+            for (pad, c) in driven.iter().zip(centres(q)?) {
+                if let Some(d) = object.distance_m(c) {
                     best = best.min(d - pad.radius_m);
                 }
             }
             Ok(best)
+        };
+        // Whether any of them is within the tolerance at q; a pad is queried only when the
+        // bound from its last query (its distance falls no faster than it moves) allows it.
+        let mut known: Vec<Option<([f64; 3], f64)>> = vec![None; driven.len()];
+        let mut touches = |q: f64| -> Result<bool, HandError> {
+            for ((pad, c), known) in driven.iter().zip(centres(q)?).zip(&mut known) {
+                if let Some((at, d)) = *known
+                    && d - distance(at, c) - pad.radius_m - BOUND_SLACK_M > params.tolerance_m
+                    && object
+                        .solid
+                        .is_none_or(|s| s.signed_distance_m(c) - pad.radius_m > params.tolerance_m)
+                {
+                    continue;
+                }
+                let Some(d) = object.nearest(c).map(|(_, d)| d) else {
+                    continue;
+                };
+                *known = Some((c, d));
+                let solid = object
+                    .solid
+                    .map_or(f64::INFINITY, |s| s.signed_distance_m(c));
+                if d.min(solid) - pad.radius_m <= params.tolerance_m {
+                    return Ok(true);
+                }
+            }
+            Ok(false)
         };
         let from = start[k].clamp(lo, hi);
         if gap(from)? <= params.tolerance_m {
@@ -665,7 +763,7 @@ pub fn auto_grasp(
         let mut hit = None;
         for s in 1..=steps {
             let q = from + (hi - from) * s as f64 / steps as f64;
-            if gap(q)? <= params.tolerance_m {
+            if touches(q)? {
                 hit = Some(q);
                 break;
             }

@@ -118,7 +118,7 @@ pub fn joint_grasp(
         for &t in tips {
             let pad = &pads[t];
             let c = t_cloud_root.transform_point(poses[pad.link].transform_point(pad.centre_link));
-            let Some((_, d)) = object.nearest(c) else {
+            let Some(d) = object.distance_m(c) else {
                 return Err(HandError::EmptyCloud);
             };
             min = min.min(d - pad.radius_m);

@@ -13,6 +13,7 @@ pub mod mesh_gltf;
 pub mod model;
 pub mod pose;
 pub mod recording;
+pub mod solid;
 pub mod tips;
 
 pub use actuators::{ActuatorMap, ActuatorUnits, FINGERS, Finger};

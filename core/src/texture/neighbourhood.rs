@@ -123,6 +123,30 @@ impl<'a> Neighbourhoods<'a> {
         }
     }
 
+    /// The nearest point to `q` and its distance, metres (`None` for an empty tree).
+    pub fn nearest_one(&self, q: [f32; 3]) -> Option<(usize, f64)> {
+        macro_rules! run {
+            ($t:expr) => {{
+                let r = $t
+                    .query(&q)
+                    .nearest_one::<SquaredEuclidean<f32>>()
+                    .execute();
+                (r.distance.is_finite()).then(|| (r.item as usize, f64::from(r.distance).sqrt()))
+            }};
+        }
+        if self.points.is_empty() {
+            return None;
+        }
+        match &self.tree {
+            AnyTree::B8(t) => run!(t),
+            AnyTree::B16(t) => run!(t),
+            AnyTree::B32(t) => run!(t),
+            AnyTree::B64(t) => run!(t),
+            AnyTree::B128(t) => run!(t),
+            AnyTree::B256(t) => run!(t),
+        }
+    }
+
     /// The `k` nearest neighbours of `q` (excluding nothing), nearest first, as (index, distance).
     pub fn nearest(&self, q: [f32; 3], k: usize) -> Vec<(usize, f64)> {
         let Some(k) = std::num::NonZeroUsize::new(k) else {
