@@ -30,8 +30,10 @@ out=screenshots
 
 # The hand-sized cup grasped by the auto-grasp (thumb, index, middle): the pose chosen beside the
 # cup, each finger's tactile image of the knurled band; and its replay.
-"$bin" --screenshot "$out/hand-cup-grasp.png" --demo hand-cup --recording assets/recordings/hand_cup_3_fingers.csv --fit-hand
-"$bin" --record "$out/hand-cup-replay.gif" --demo hand-cup --recording assets/recordings/hand_cup_3_fingers.csv --fit-hand --view-only --size 640x400 --record-frames 16
+"$bin" --screenshot "$out/hand-cup-grasp.png" --demo hand-cup --recording assets/recordings/hand_cup_3_fingers.csv --fit-hand --camera=180,35 --eye-dome
+# All five fingers wrapping the cup, the thumb over the lid on the far side.
+"$bin" --screenshot "$out/hand-cup-grasp-5.png" --demo hand-cup --recording assets/recordings/hand_cup_5_fingers.csv --fit-hand --camera=0,35 --eye-dome
+"$bin" --record "$out/hand-cup-replay.gif" --demo hand-cup --recording assets/recordings/hand_cup_3_fingers.csv --fit-hand --camera=180,35 --eye-dome --view-only --size 640x400 --record-frames 16
 
 # Live mode: the simulated hand (tactile sim-hand) holding the 3-finger grasp's last pose, mirrored
 # over the hand-sized cup at that grasp's wrist pose, with its contacts and readouts.
@@ -42,7 +44,7 @@ sim=$!
 while [ ! -L "$link" ]; do sleep 0.1; done
 wrist=$(sed -n 's/^# T_cloud_wrist: //p' assets/recordings/hand_cup_3_fingers.csv | tr ' ' ,)
 sleep 4  # the recording played through to its last pose
-"$bin" --screenshot "$out/live-hand.png" --demo hand-cup --live "$link" --hand-pose="$wrist" --fit-hand
+"$bin" --screenshot "$out/live-hand.png" --demo hand-cup --live "$link" --hand-pose="$wrist" --fit-hand --camera=180,35 --eye-dome
 kill "$sim"
 
 # The same grasp as an animated replay of the 3D view (and no panels).

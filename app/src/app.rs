@@ -118,6 +118,9 @@ pub struct Workbench {
     pub chrome: bool,
     /// Frame the hand once a cloud is shown (`--fit-hand` before the cloud has loaded).
     pub fit_hand_pending: bool,
+    /// The direction framing the hand looks from, yaw about +Y and pitch above the horizon,
+    /// radians (`--camera`); `None` keeps the view's own.
+    pub hand_view_rad: Option<(f32, f32)>,
     /// The whole window's area last frame, for exports with the panels.
     pub window_rect: Option<egui::Rect>,
     /// Recordings opened while a robot model was loading: they play on that model once it is
@@ -148,6 +151,7 @@ impl Workbench {
             dataset: None,
             chrome: true,
             fit_hand_pending: false,
+            hand_view_rad: None,
             window_rect: None,
             recordings_waiting: Vec::new(),
             latest_request: 0,
@@ -575,8 +579,13 @@ impl Workbench {
             return;
         };
         let aspect = self.view_aspect();
+        let direction = self.hand_view_rad;
         match self.active.and_then(|i| self.documents.get_mut(i)) {
             Some(doc) => {
+                if let Some((yaw, pitch)) = direction {
+                    doc.camera.yaw_rad = yaw;
+                    doc.camera.pitch_rad = pitch;
+                }
                 doc.camera.fit(min, max, aspect);
                 doc.needs_fit = false;
                 self.fit_hand_pending = false;

@@ -66,6 +66,10 @@ struct Args {
     /// Frame the hand instead of the whole cloud.
     #[arg(long)]
     fit_hand: bool,
+    /// With --fit-hand, look from this direction: yaw about the up axis and pitch above the
+    /// horizon, degrees (pitch −89..89).
+    #[arg(long, value_name = "YAW,PITCH", value_parser = parse_view, allow_hyphen_values = true)]
+    camera: Option<(f32, f32)>,
     /// Pose the hand by hand (no recording) with the wrist at X,Y,Z,QX,QY,QZ,QW in the cloud
     /// frame; the wrist gizmo is shown.
     #[arg(
@@ -152,6 +156,25 @@ fn parse_pose(s: &str) -> Result<[f64; 7], String> {
     Ok(pose)
 }
 
+fn parse_view(s: &str) -> Result<(f32, f32), String> {
+    let parts: Vec<f32> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("view '{s}' is not two numbers: yaw,pitch in degrees"))?;
+    let [yaw, pitch] = parts[..] else {
+        return Err(format!(
+            "view '{s}' needs two numbers: yaw,pitch in degrees"
+        ));
+    };
+    if !yaw.is_finite() || !(-89.0..=89.0).contains(&pitch) {
+        return Err(format!(
+            "view '{s}': the yaw must be finite and the pitch within -89..89 degrees"
+        ));
+    }
+    Ok((yaw, pitch))
+}
+
 fn parse_size(s: &str) -> Result<[u32; 2], String> {
     let (w, h) = s
         .split_once(['x', 'X'])
@@ -211,6 +234,9 @@ impl Args {
 
     fn open(&self, bench: &mut Workbench) {
         bench.chrome = !self.view_only;
+        bench.hand_view_rad = self
+            .camera
+            .map(|(yaw, pitch)| (yaw.to_radians(), pitch.to_radians()));
         let is_cloud = |p: &PathBuf| {
             !p.extension()
                 .and_then(|e| e.to_str())

@@ -68,6 +68,20 @@ fn bad_parameters_are_refused_not_clamped() {
     assert_eq!(output.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(stderr.contains("normal threshold"), "{stderr}");
+    for view in ["10,95", "10", "a,b"] {
+        let output = Command::new(BIN)
+            .args([
+                "--screenshot",
+                "x.png",
+                "--fit-hand",
+                &format!("--camera={view}"),
+            ])
+            .output()
+            .unwrap();
+        assert_eq!(output.status.code(), Some(2), "--camera={view}");
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(stderr.contains(&format!("view '{view}'")), "{stderr}");
+    }
 }
 
 #[test]

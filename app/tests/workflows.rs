@@ -586,6 +586,30 @@ fn fit_hand_before_the_cloud_arrives_frames_the_hand_once_it_does() {
 }
 
 #[test]
+fn framing_the_hand_looks_from_the_direction_asked_for() {
+    let recording = sample("hand_cup_3_fingers.csv");
+    let (h, _) = common::harness(
+        move |bench| {
+            bench.open_demo_scene(tactile_core::demo::DemoKind::HandCup);
+            bench.open_recording(&recording);
+            bench.hand_view_rad = Some((180f32.to_radians(), 35f32.to_radians()));
+            bench.fit_to_hand();
+        },
+        false,
+    );
+    let bench = h.state();
+    let camera = bench.active_document().unwrap().camera;
+    assert!((camera.yaw_rad - std::f32::consts::PI).abs() < 1e-6);
+    assert!((camera.pitch_rad - 35f32.to_radians()).abs() < 1e-6);
+    // Framed on the hand: the eye is behind it, looking from −Z and above.
+    let eye = camera.eye();
+    let (min, max) = bench.hand.as_ref().unwrap().bounds().unwrap();
+    let centre = glam::Vec3::from(std::array::from_fn(|k| (min[k] + max[k]) / 2.0));
+    let towards_eye = (eye - centre).normalize();
+    assert!(towards_eye.z < -0.7 && towards_eye.y > 0.5, "{towards_eye}");
+}
+
+#[test]
 fn a_computation_finishes_for_a_tab_left_while_it_ran() {
     let dir = tempfile::tempdir().unwrap();
     let other = dir.path().join("other.ply");

@@ -19,11 +19,12 @@
     <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.014"/></geometry></collision>
   </link>
   <link name="l_palm">
-    <visual><origin xyz="0.004 0.043 0" rpy="0 0 0"/><geometry><box size="0.026 0.07 0.064"/></geometry></visual>
+    <visual><origin xyz="0.004 0.043 0.003" rpy="0 0 0"/><geometry><box size="0.026 0.07 0.058"/></geometry></visual>
+    <visual><origin xyz="0.004 0.043 -0.0255" rpy="-0.1418970546041639 0 0"/><geometry><box size="0.026 0.07071067811865477 0.011"/></geometry></visual>
     <visual><origin xyz="0.004 0.043 0.032" rpy="1.5707963267948966 0 0"/><geometry><capsule radius="0.013" length="0.07"/></geometry></visual>
-    <visual><origin xyz="0.004 0.043 -0.032" rpy="1.5707963267948966 0 0"/><geometry><capsule radius="0.013" length="0.07"/></geometry></visual>
-    <visual><origin xyz="0.004 0.078 0" rpy="0 0 0"/><geometry><capsule radius="0.013" length="0.064"/></geometry></visual>
-    <visual><origin xyz="0.004 0.008 0" rpy="0 0 0"/><geometry><capsule radius="0.013" length="0.064"/></geometry></visual>
+    <visual><origin xyz="0.004 0.043 -0.031" rpy="1.4288992721907325 0 0"/><geometry><capsule radius="0.013" length="0.07071067811865477"/></geometry></visual>
+    <visual><origin xyz="0.004 0.078 -0.002" rpy="0 0 0"/><geometry><capsule radius="0.013" length="0.068"/></geometry></visual>
+    <visual><origin xyz="0.004 0.008 0.003" rpy="0 0 0"/><geometry><capsule radius="0.013" length="0.058"/></geometry></visual>
     <collision><origin xyz="0.004 0.042 0" rpy="0 0 0"/><geometry><box size="0.03 0.084 0.09"/></geometry></collision>
   </link>
   <link name="l_tool0"/>

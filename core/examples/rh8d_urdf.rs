@@ -4,8 +4,9 @@
 //!
 //! Two sets of geometry: the collisions are simple primitives (the fingertip spheres are the pads
 //! the contact search uses); the visuals are shaped after the hand, from the maker's link lengths
-//! and joint origins: capsule phalanges with rounded knuckles, a palm slab with rounded sides and
-//! knuckle line, the thumb's base, a wrist and a forearm that tapers towards it.
+//! and joint origins: capsule phalanges with rounded knuckles, a palm slab in the hand's outline
+//! with rounded sides and knuckle line, the thumb's base, a wrist and a forearm that tapers
+//! towards it.
 //!
 //! `cargo run -p tactile-core --example rh8d_urdf -- ../shared/data/rh8d-official/rh8d_right.urdf assets/rh8d`
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -68,14 +69,29 @@ fn visual(link: &str) -> Vec<(String, [f64; 3], [f64; 3])> {
             })
             .collect(),
         "palm_axis" => vec![(sph(0.019), [0.0; 3], [0.0; 3])],
-        // A slab 26 mm thick with rounded sides, a rounded knuckle line and a rounded heel.
-        "palm" => vec![
-            (bx(0.026, 0.07, 0.064), [-0.004, 0.043, 0.0], [0.0; 3]),
-            (cap(0.013, 0.07), [-0.004, 0.043, 0.032], along_y),
-            (cap(0.013, 0.07), [-0.004, 0.043, -0.032], along_y),
-            (cap(0.013, 0.064), [-0.004, 0.078, 0.0], [0.0; 3]),
-            (cap(0.013, 0.064), [-0.004, 0.008, 0.0], [0.0; 3]),
-        ],
+        // A slab 26 mm thick with rounded sides, a rounded knuckle line and a rounded heel, in
+        // the hand's outline: straight on the thumb's side, where the thumb's base sits, and
+        // narrowing from the little finger's knuckle (z = −36 mm) to the heel (z = −26 mm).
+        "palm" => {
+            let taper = (0.010f64 / 0.070).atan();
+            let side = 0.070f64.hypot(0.010);
+            vec![
+                (bx(0.026, 0.07, 0.058), [-0.004, 0.043, 0.003], [0.0; 3]),
+                (
+                    bx(0.026, side, 0.011),
+                    [-0.004, 0.043, -0.0255],
+                    [-taper, 0.0, 0.0],
+                ),
+                (cap(0.013, 0.07), [-0.004, 0.043, 0.032], along_y),
+                (
+                    cap(0.013, side),
+                    [-0.004, 0.043, -0.031],
+                    [h - taper, 0.0, 0.0],
+                ),
+                (cap(0.013, 0.068), [-0.004, 0.078, -0.002], [0.0; 3]),
+                (cap(0.013, 0.058), [-0.004, 0.008, 0.003], [0.0; 3]),
+            ]
+        }
         "thumb_base" => vec![
             (sph(0.0125), [0.0, -0.004, 0.004], [0.0; 3]),
             (cap(0.0095, 0.008), [0.0, -0.006, 0.012], [0.0; 3]),

@@ -158,6 +158,7 @@ pub fn show(
         });
     let request = FrameRequest {
         view_proj: camera.view_projection(aspect),
+        eye_m: camera.eye(),
         size_px,
         point_size_px: bench.settings.point_size_px * ppp,
         background: theme::BACKGROUND,

@@ -46,6 +46,8 @@ pub struct ColoursHandle {
 pub struct FrameRequest {
     /// World → clip.
     pub view_proj: glam::Mat4,
+    /// The camera's position, world frame, metres: the meshes' highlights follow it.
+    pub eye_m: glam::Vec3,
     /// Size of the viewport in physical pixels.
     pub size_px: [u32; 2],
     /// Splat diameter in physical pixels.

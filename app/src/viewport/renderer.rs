@@ -22,6 +22,8 @@ struct FrameUniform {
     viewport_px: [f32; 2],
     point_size_px: f32,
     _pad: f32,
+    eye: [f32; 3],
+    _pad_eye: f32,
 }
 
 /// The composite's parameters: eye-dome lighting on or off and its constants.
@@ -78,7 +80,7 @@ impl ViewportRenderer {
             label: Some("viewport frame"),
             entries: &[wgpu::BindGroupLayoutEntry {
                 binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
                 ty: wgpu::BindingType::Buffer {
                     ty: wgpu::BufferBindingType::Uniform,
                     has_dynamic_offset: false,
@@ -469,6 +471,8 @@ impl ViewportRenderer {
             viewport_px: [size[0] as f32, size[1] as f32],
             point_size_px: frame.point_size_px,
             _pad: 0.0,
+            eye: frame.eye_m.to_array(),
+            _pad_eye: 0.0,
         };
         queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&uniform));
         let composite = match frame.eye_dome {

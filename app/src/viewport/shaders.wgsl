@@ -5,6 +5,8 @@ struct Frame {
     viewport_px: vec2<f32>,
     point_size_px: f32,
     _pad: f32,
+    eye: vec3<f32>,
+    _pad_eye: f32,
 };
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -175,11 +177,14 @@ fn fs_composite_linear(in: CompositeOut) -> @location(0) vec4<f32> {
 }
 
 // Meshes: a key light from above and in front, a dimmer fill from the other side and a little
-// ambient, both faces lit, so that a dark surface still shows its form.
+// ambient, both faces lit, so that a dark surface still shows its form, and a highlight of the
+// key light towards the eye (Blinn-Phong), so that curved surfaces read as the hand's moulded
+// shell.
 struct MeshOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) colour: vec4<f32>,
     @location(1) normal: vec3<f32>,
+    @location(2) world: vec3<f32>,
 };
 
 @vertex
@@ -192,6 +197,7 @@ fn vs_mesh(
     out.clip = frame.view_proj * vec4<f32>(position, 1.0);
     out.colour = colour;
     out.normal = normal;
+    out.world = position;
     return out;
 }
 
@@ -201,8 +207,12 @@ fn fs_mesh(in: MeshOut) -> Targets {
     let key = normalize(vec3<f32>(0.35, 1.0, 0.55));
     let fill = normalize(vec3<f32>(-0.6, 0.25, -0.45));
     let lit = 0.22 + 0.95 * abs(dot(n, key)) + 0.38 * abs(dot(n, fill));
+    let v = normalize(frame.eye - in.world);
+    let facing = select(-n, n, dot(n, v) >= 0.0);
+    let h = normalize(key + v);
+    let highlight = 0.28 * pow(max(dot(facing, h), 0.0), 48.0);
     var out: Targets;
-    out.colour = vec4<f32>(in.colour.rgb * lit, in.colour.a);
+    out.colour = vec4<f32>(in.colour.rgb * lit + vec3<f32>(highlight), in.colour.a);
     out.id = 0u;
     return out;
 }
