@@ -1671,3 +1671,101 @@ fn the_auto_grasp_wraps_the_hand_sized_cup_with_every_finger_asked_for() {
         );
     }
 }
+
+#[test]
+fn contacts_with_upright_measure_a_pad_sinking_through_the_unseen_back() {
+    use tactile_core::hand::recording::{HandSide, Metadata, Recording, Sample, WristPose};
+    use tactile_core::hand::{ActuatorMap, ActuatorUnits, contacts, forward};
+    let dir = tempfile::tempdir().unwrap();
+    // One frame of the cup, seen from +Z: its back (−Z) has no points.
+    let cloud = dir.path().join("cup-front.ply");
+    let scene = tactile_core::demo::hand_cup::HandCupScene {
+        views: 1,
+        ..Default::default()
+    };
+    tactile_core::io::save(&scene.generate(), &cloud).unwrap();
+    // The open hand moves in along +Z until the index pad is on the cup's axis.
+    let model = tactile_core::hand::bundled::rh8d(HandSide::Right).unwrap();
+    let map = ActuatorMap::for_model(&model).unwrap();
+    let open = [0.0, 0.0, 0.0, 0.0, -0.05, -0.05, -0.05, -0.05];
+    let values = map.joint_values(&model, &open, ActuatorUnits::Rad).unwrap();
+    let poses = forward(&model, &values);
+    let index = contacts::pads(&model)
+        .into_iter()
+        .find(|p| p.finger == Some(tactile_core::hand::Finger::Index))
+        .unwrap();
+    let c = poses[index.link].transform_point(index.centre_link);
+    let wrist_at = |z: f64| WristPose {
+        xyz: [-c[0], 0.05 - c[1], z - c[2]],
+        quat_xyzw: [0.0, 0.0, 0.0, 1.0],
+    };
+    let end = wrist_at(0.0);
+    let samples = [(0.0, -0.15), (1.0, 0.0)]
+        .map(|(t, z)| Sample {
+            time_s: t,
+            actuators: open,
+            joints: Vec::new(),
+            measured: Default::default(),
+            wrist: Some(wrist_at(z)),
+        })
+        .to_vec();
+    let recording = Recording {
+        metadata: Metadata {
+            version: 1,
+            units: ActuatorUnits::Rad,
+            hand: HandSide::Right,
+            cloud: "cup-front.ply".to_owned(),
+            fingers: 2,
+            t_cloud_wrist: end,
+            joints: Vec::new(),
+        },
+        samples,
+    };
+    let path = dir.path().join("through.csv");
+    recording.save(&path).unwrap();
+    let index_miss = |upright: bool| -> (serde_json::Value, serde_json::Value) {
+        let mut args = vec![
+            "contacts",
+            "--cloud",
+            s(&cloud),
+            "--recording",
+            s(&path),
+            "--radius",
+            "0.004",
+            "--json",
+        ];
+        if upright {
+            args.push("--upright");
+        }
+        let out: serde_json::Value = serde_json::from_str(&ok(&args)).unwrap();
+        assert!(
+            out["contacts"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .all(|c| c["finger"] != "index"),
+            "the index meets no seen point: {out}"
+        );
+        let miss = out["misses"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|m| m["finger"] == "index")
+            .cloned()
+            .unwrap();
+        (miss, out["solid"].clone())
+    };
+    // The cloud alone sees nothing of it; completed by the fitted cylinder, the index is its
+    // radius and the pad's deep in.
+    let (miss, solid) = index_miss(false);
+    assert_eq!(miss["max_penetration_m"].as_f64(), Some(0.0));
+    assert!(solid.is_null());
+    let (miss, solid) = index_miss(true);
+    let radius = solid["radius_m"].as_f64().unwrap();
+    assert!((radius - 0.039).abs() < 0.002, "{solid}");
+    let depth = miss["max_penetration_m"].as_f64().unwrap();
+    assert!(
+        (depth - (radius + index.radius_m)).abs() < 0.002,
+        "the index sinks {depth} m"
+    );
+}

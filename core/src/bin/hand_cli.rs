@@ -5,6 +5,7 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 use tactile_core::hand::contacts::{self, ContactParams, Object};
 use tactile_core::hand::recording::{HandSide, Metadata, OutOfRange, Recording, WristPose};
+use tactile_core::hand::solid::UprightSolid;
 use tactile_core::hand::{ActuatorMap, FINGERS, Finger, RobotModel, SearchPath};
 use tactile_core::texture::{self, Control, FeatureParams, Neighbourhoods, Thresholds};
 
@@ -55,6 +56,8 @@ pub struct ContactsArgs<'a> {
     pub tactile_dir: Option<&'a Path>,
     /// Tip links named by the user; empty to find them automatically.
     pub tips: &'a [String],
+    /// Complete the object's unseen side with the upright cylinder fitted to it.
+    pub upright: bool,
 }
 
 fn check_length(name: &str, v: f64) -> Result<()> {
@@ -85,12 +88,24 @@ pub fn contacts(a: ContactsArgs<'_>) -> Result<()> {
     let features = texture::compute_features(&cloud, &params, Control::default())?;
     let labels = texture::classify(&features, &a.thresholds).ok();
     let search = Neighbourhoods::build(cloud.positions(), params.leaf_size)?;
+    let solid = if a.upright {
+        let upright =
+            tactile_core::hand::auto_pose::find_upright(&cloud, None).ok_or_else(|| {
+                tactile_core::Error::Hand {
+                    source_name: a.cloud.display().to_string(),
+                    problem: tactile_core::hand::HandError::NoUprightObject,
+                }
+            })?;
+        Some(UprightSolid::around(&cloud, &upright))
+    } else {
+        None
+    };
     let object = Object {
         cloud: &cloud,
         search: &search,
         features: Some(&features),
         labels: labels.as_ref(),
-        solid: None,
+        solid,
     };
     let cp = ContactParams {
         tolerance_m: a.tolerance,
@@ -103,9 +118,9 @@ pub fn contacts(a: ContactsArgs<'_>) -> Result<()> {
             problem,
         })?;
     let pads = contacts::pads_for(&model, &tips);
-    let found = contacts::search_contacts(&model, &recording, &object, &cp, &pads)
-        .map_err(|m| anyhow::anyhow!("{}: {m}", a.recording.display()))?
-        .contacts;
+    let search = contacts::search_contacts(&model, &recording, &object, &cp, &pads)
+        .map_err(|m| anyhow::anyhow!("{}: {m}", a.recording.display()))?;
+    let found = search.contacts;
     if let Some(dir) = a.tactile_dir {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         for c in &found {
@@ -161,8 +176,21 @@ pub fn contacts(a: ContactsArgs<'_>) -> Result<()> {
         "recording": a.recording.display().to_string(),
         "urdf": urdf,
         "tolerance_m": a.tolerance,
+        "solid": solid.map(|s| serde_json::json!({
+            "axis_xz": s.axis_xz,
+            "radius_m": s.radius_m,
+            "top_y_m": s.top_y_m,
+            "floor_y_m": s.floor_y_m,
+        })),
         "contacts": out,
         "no_contact": untouched,
+        "misses": search.misses.iter().map(|m| serde_json::json!({
+            "tip": m.tip,
+            "finger": m.finger,
+            "closest_gap_m": m.closest_gap_m,
+            "closest_s": m.time_s,
+            "max_penetration_m": m.max_penetration_m,
+        })).collect::<Vec<_>>(),
         "localization": localization.map(|l| serde_json::json!({
             "finger_count": l.finger_count,
             "errors_m": l.errors_m.iter().map(|(f, e)| (f.name().to_owned(), serde_json::json!(e))).collect::<serde_json::Map<_, _>>(),

@@ -269,6 +269,11 @@ enum Command {
         /// A tip link, repeatable; replaces the tips found automatically
         #[arg(long = "tip", value_name = "LINK")]
         tips: Vec<String>,
+        /// Complete the side of an upright object the camera did not see with the cylinder
+        /// fitted to it (as `grasp --auto` does), so that a pad inside it counts in
+        /// max_penetration_m
+        #[arg(long)]
+        upright: bool,
         /// Print JSON (the only output format)
         #[arg(long)]
         json: bool,
@@ -857,6 +862,7 @@ fn run(cli: Cli) -> Result<()> {
             clamp,
             tactile_dir,
             tips,
+            upright,
             json: _,
         } => hand_cli::contacts(hand_cli::ContactsArgs {
             cloud: &cloud,
@@ -870,6 +876,7 @@ fn run(cli: Cli) -> Result<()> {
             clamp,
             tactile_dir: tactile_dir.as_deref(),
             tips: &tips,
+            upright,
         }),
         Command::Batch {
             dir,

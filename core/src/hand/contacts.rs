@@ -351,6 +351,7 @@ pub(crate) fn search_contacts_with(
                         tip: pad.label.clone(),
                         closest_gap_m: gap,
                         time_s,
+                        max_penetration_m: 0.0,
                     });
                 }
                 if gap <= params.tolerance_m {
@@ -379,8 +380,14 @@ pub(crate) fn search_contacts_with(
     let misses = found
         .iter()
         .zip(closest)
-        .filter(|(f, _)| f.is_none())
-        .filter_map(|(_, m)| m)
+        .zip(&deepest)
+        .filter(|((f, _), _)| f.is_none())
+        .filter_map(|((_, m), depth)| {
+            m.map(|m| Miss {
+                max_penetration_m: *depth,
+                ..m
+            })
+        })
         .collect();
     Ok(ContactSearch {
         contacts: found.into_iter().flatten().collect(),
@@ -410,6 +417,9 @@ pub struct Miss {
     pub closest_gap_m: f64,
     /// When that gap was reached, seconds.
     pub time_s: f64,
+    /// The deepest its pad enters the object's solid at any moment (0 when the object has no
+    /// solid or the pad never enters it): a pad can pass through a side the cloud does not see.
+    pub max_penetration_m: f64,
 }
 
 /// Every finger's outcome along a recording: first contacts, and the closest approach of the
