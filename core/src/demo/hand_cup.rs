@@ -216,28 +216,23 @@ impl HandCupScene {
     /// Renders the scene into a cloud, every view's points in turn (deterministic for a given
     /// scene).
     pub fn generate(&self) -> PointCloud {
-        let views: Vec<PointCloud> = (0..self.views.max(1))
-            .map(|k| {
-                Capture {
-                    camera: self.camera_position(k),
-                    target: self.target(),
-                    width_px: self.width_px,
-                    height_px: self.height_px,
-                    depth_noise_m: self.depth_noise_m,
-                    depth_step_m: self.depth_step_m,
-                    seed: self.seed.wrapping_add(u64::from(k)),
-                }
-                .render(
-                    |o, d| self.cast(o, d).map(|(t, _, g)| (t, g)),
-                    "hand-sized cup scene",
-                )
-            })
-            .collect();
-        let positions = views.iter().flat_map(|v| v.positions().to_vec()).collect();
-        let rgb = views
-            .iter()
-            .flat_map(|v| v.rgb().map(<[_]>::to_vec).unwrap_or_default())
-            .collect();
+        let (mut positions, mut rgb) = (Vec::new(), Vec::new());
+        for k in 0..self.views.max(1) {
+            Capture {
+                camera: self.camera_position(k),
+                target: self.target(),
+                width_px: self.width_px,
+                height_px: self.height_px,
+                depth_noise_m: self.depth_noise_m,
+                depth_step_m: self.depth_step_m,
+                seed: self.seed.wrapping_add(u64::from(k)),
+            }
+            .capture_into(
+                |o, d| self.cast(o, d).map(|(t, _, g)| (t, g)),
+                &mut positions,
+                &mut rgb,
+            );
+        }
         generated(positions, rgb, "hand-sized cup scene")
     }
 }

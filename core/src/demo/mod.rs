@@ -313,6 +313,18 @@ impl Capture {
     /// The cloud seen through the camera; `cast` gives the distance along a ray from a point in
     /// a direction, and the grey value it meets, or `None` for a miss.
     fn render(&self, cast: impl Fn(V3, V3) -> Option<(f64, f64)>, format: &str) -> PointCloud {
+        let (mut positions, mut rgb) = (Vec::new(), Vec::new());
+        self.capture_into(cast, &mut positions, &mut rgb);
+        generated(positions, rgb, format)
+    }
+
+    /// Appends the points the camera sees and their colours (see [`Capture::render`]).
+    fn capture_into(
+        &self,
+        cast: impl Fn(V3, V3) -> Option<(f64, f64)>,
+        positions: &mut Vec<[f32; 3]>,
+        rgb: &mut Vec<[u8; 3]>,
+    ) {
         let cam = self.camera;
         let forward = norm(sub(self.target, cam));
         let right = norm(cross(forward, [0.0, 1.0, 0.0]));
@@ -321,8 +333,6 @@ impl Capture {
         let fx = 0.5 * w / (0.5 * 58f64.to_radians()).tan();
         let (cx, cy) = (0.5 * w, 0.5 * h);
         let mut rng = Rng(self.seed);
-        let mut positions = Vec::new();
-        let mut rgb = Vec::new();
         for v in 0..self.height_px {
             for u in 0..self.width_px {
                 let dx = (f64::from(u) + 0.5 - cx) / fx;
@@ -342,7 +352,6 @@ impl Capture {
                 rgb.push([g8, g8, g8]);
             }
         }
-        generated(positions, rgb, format)
     }
 }
 

@@ -214,10 +214,14 @@ pub struct Contact {
 /// Slack on a distance bound, metres, for the rounding of the distances it is made of.
 const BOUND_SLACK_M: f64 = 1e-9;
 
-/// Euclidean distance between two points.
-fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
-    let d = sub(a, b);
-    dot(d, d).sqrt()
+/// A lower bound on the gap between a pad of `radius_m` centred at `c` and the cloud, from its
+/// last query (centred at `at`, `d` from its nearest point): the distance falls no faster than
+/// the pad moves (the triangle inequality).
+fn gap_bound(known: Option<([f64; 3], f64)>, c: [f64; 3], radius_m: f64) -> Option<f64> {
+    known.map(|(at, d)| {
+        let moved = sub(c, at);
+        d - dot(moved, moved).sqrt() - radius_m - BOUND_SLACK_M
+    })
 }
 
 /// Pad centres of every pad in the wrist frame for one sample's values.
@@ -319,9 +323,7 @@ pub(crate) fn search_contacts_with(
                 let solid_gap = object
                     .solid
                     .map(|s| s.signed_distance_m(c_cloud) - pad.radius_m);
-                if let Some(bound) =
-                    known[k].map(|(at, d)| d - distance(at, c_cloud) - pad.radius_m - BOUND_SLACK_M)
-                {
+                if let Some(bound) = gap_bound(known[k], c_cloud, pad.radius_m) {
                     let needed = if found[k].is_some() {
                         bound < -deepest[k]
                     } else {
@@ -741,8 +743,7 @@ pub fn auto_grasp(
         let mut known: Vec<Option<([f64; 3], f64)>> = vec![None; driven.len()];
         let mut touches = |q: f64| -> Result<bool, HandError> {
             for ((pad, c), known) in driven.iter().zip(centres(q)?).zip(&mut known) {
-                if let Some((at, d)) = *known
-                    && d - distance(at, c) - pad.radius_m - BOUND_SLACK_M > params.tolerance_m
+                if gap_bound(*known, c, pad.radius_m).is_some_and(|b| b > params.tolerance_m)
                     && object
                         .solid
                         .is_none_or(|s| s.signed_distance_m(c) - pad.radius_m > params.tolerance_m)
